@@ -1,0 +1,46 @@
+"""The ``pgt2m`` command line: one module per group of subcommands, each with ``register``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .. import __version__
+from ..errors import Pgt2mError
+
+# Modules under pgt2m_engine.cli that add subcommands; each defines register(subparsers).
+COMMAND_MODULES = ("clip_commands", "preview_commands", "data_commands", "split_commands", "embed_commands")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pgt2m", description="Pose-guided text-to-motion for animators.")
+    parser.add_argument("--version", action="version", version=f"pgt2m {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"{__name__}.{name}":
+                continue  # a command group not built yet
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except Pgt2mError as exc:
+        print(f"pgt2m: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pgt2m: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
