@@ -213,17 +213,20 @@ def quat_from_frames(src_a: np.ndarray, src_b: np.ndarray, dst_a: np.ndarray, ds
     ``a`` is matched exactly; ``b`` is matched as well as ``a`` allows (its component
     perpendicular to ``a``). All arguments ``(..., 3)``.
     """
-
-    def basis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        e1 = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), _EPS)
-        e3 = np.cross(e1, b)
-        e3 = e3 / np.maximum(np.linalg.norm(e3, axis=-1, keepdims=True), _EPS)
-        e2 = np.cross(e3, e1)
-        return np.stack([e1, e2, e3], axis=-1)
-
-    src = basis(np.asarray(src_a, float), np.asarray(src_b, float))
-    dst = basis(np.asarray(dst_a, float), np.asarray(dst_b, float))
+    src = frame_basis(src_a, src_b)
+    dst = frame_basis(dst_a, dst_b)
     return quat_from_matrix(dst @ np.swapaxes(src, -1, -2))
+
+
+def frame_basis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Orthonormal basis ``(..., 3, 3)`` (columns) with the first axis along ``a`` and the second
+    in the plane of ``a`` and ``b``; ``a, b (..., 3)``."""
+    a = np.asarray(a, dtype=np.float64)
+    e1 = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), _EPS)
+    e3 = np.cross(e1, np.asarray(b, dtype=np.float64))
+    e3 = e3 / np.maximum(np.linalg.norm(e3, axis=-1, keepdims=True), _EPS)
+    e2 = np.cross(e3, e1)
+    return np.stack([e1, e2, e3], axis=-1)
 
 
 def sixd_from_quat(q: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ World frame: metres, Z up, the body faces -Y, its left side is +X.
 Rest offsets: SMPL's joint topology (which joint sits where relative to its parent) made into a
 clean T-pose (legs straight down, arms horizontal along X, left/right mirror images), with each
 bone's length set to the mean over the two real skeletons in the training data (Bandai-Namco and
-CMU iClone), measured with ``pgt2m data bone-lengths`` and frozen here so every clip, model and
+CMU iClone), measured with ``scripts/measure_bone_lengths.py`` and frozen here so every clip, model and
 rig agrees. See docs/skeleton.md.
 """
 
@@ -31,19 +31,19 @@ MIRROR_INDEX = np.array(
 # Offsets of the left side and the midline (metres, Z up); the right side mirrors x.
 # Values: bone direction from SMPL's neutral T-pose, length from the data (see module doc).
 _LEFT_AND_MID_OFFSETS = {
-    "left_hip": (0.0880, 0.0, -0.0750),
-    "left_knee": (0.0, 0.0, -0.3935),
-    "left_ankle": (0.0, 0.0, -0.4070),
-    "left_foot": (0.0, -0.1230, -0.0450),
-    "spine1": (0.0, 0.0, 0.1150),
-    "spine2": (0.0, 0.0, 0.1300),
-    "spine3": (0.0, 0.0, 0.0550),
-    "neck": (0.0, 0.0, 0.2050),
-    "head": (0.0, -0.0300, 0.0700),
-    "left_collar": (0.0750, 0.0, 0.1150),
-    "left_shoulder": (0.1050, 0.0, 0.0250),
-    "left_elbow": (0.2600, 0.0, 0.0),
-    "left_wrist": (0.2450, 0.0, 0.0),
+    "left_hip": (0.0633, 0.0000, -0.0540),
+    "left_knee": (0.0000, 0.0000, -0.4353),
+    "left_ankle": (0.0000, 0.0000, -0.4557),
+    "left_foot": (0.0000, -0.1189, -0.0435),
+    "spine1": (0.0000, 0.0000, 0.1020),
+    "spine2": (0.0000, 0.0000, 0.1263),
+    "spine3": (0.0000, 0.0000, 0.0524),
+    "neck": (0.0000, 0.0000, 0.1993),
+    "head": (0.0000, -0.0284, 0.0662),
+    "left_collar": (0.0611, 0.0000, 0.0937),
+    "left_shoulder": (0.1276, 0.0000, 0.0304),
+    "left_elbow": (0.2511, 0.0000, 0.0000),
+    "left_wrist": (0.2417, 0.0000, 0.0000),
 }
 
 

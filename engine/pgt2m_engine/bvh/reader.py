@@ -1,0 +1,228 @@
+"""BVH reader for real-world files.
+
+Accepts any rotation channel order, 3 or 6 (or any subset of position + rotation) channels per
+joint, a root with or without position channels, tabs or spaces anywhere, End Sites, zero
+offsets and any frame rate. Units are whatever the file uses; :func:`skeleton_height` lets the
+caller work them out.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import Pgt2mError
+from ..kinematics import global_rotations
+from ..rotations import qrot, quat_from_euler
+
+_POSITION = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
+_ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
+
+
+class BvhError(Pgt2mError, ValueError):
+    """A BVH file that cannot be read; the message names the file and the problem."""
+
+
+@dataclass
+class BvhMotion:
+    """A BVH file's skeleton and motion.
+
+    Attributes:
+        names: ``J`` joint names in file order.
+        parents: ``(J,)`` parent index, ``-1`` for the root.
+        offsets: ``(J, 3)`` OFFSET of each joint from its parent, file units.
+        end_sites: joint index -> End Site offset ``(3,)`` for joints that have one.
+        channels: per joint, its channel names in file order.
+        frame_time: seconds per frame.
+        rotations: ``(F, J, 4)`` local quaternions from the rotation channels (identity if none).
+        translations: ``(F, J, 3)`` local translation of each joint: its position channels
+            where present, else its OFFSET.
+    """
+
+    names: list[str]
+    parents: np.ndarray
+    offsets: np.ndarray
+    end_sites: dict[int, np.ndarray]
+    channels: list[list[str]]
+    frame_time: float
+    rotations: np.ndarray
+    translations: np.ndarray
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / self.frame_time
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.rotations.shape[0])
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    def world_positions(self) -> np.ndarray:
+        """World joint positions ``(F, J, 3)`` in file units and axes."""
+        pos, _ = self.world_transforms()
+        return pos
+
+    def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """World joint positions ``(F, J, 3)`` and rotations ``(F, J, 4)``."""
+        # translations vary per frame where joints have position channels, so FK adds them directly
+        F, J = self.rotations.shape[:2]
+        glob = global_rotations(self.rotations, self.parents)
+        pos = np.empty((F, J, 3))
+        for j, p in enumerate(self.parents):
+            pos[:, j] = self.translations[:, j] if p < 0 else pos[:, p] + qrot(glob[:, p], self.translations[:, j])
+        return pos, glob
+
+
+def _fail(path: str, msg: str) -> BvhError:
+    return BvhError(f"{path}: {msg}")
+
+
+def read_bvh(path: str | os.PathLike) -> BvhMotion:
+    """Parse a BVH file; raise :class:`BvhError` (one line, naming the file) if it is malformed."""
+    where = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise _fail(where, f"cannot read ({exc.strerror or exc})") from None
+    head, sep, motion = text.partition("MOTION")
+    if not sep:
+        raise _fail(where, "no MOTION section (truncated or not a BVH file)")
+    tokens = head.split()
+    if not tokens or tokens[0] != "HIERARCHY":
+        raise _fail(where, "does not start with HIERARCHY")
+
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[list[str]] = []
+    end_sites: dict[int, np.ndarray] = {}
+    stack: list[int] = []
+    i = 1
+    pending_end = False
+
+    def number(k: int) -> float:
+        try:
+            return float(tokens[k])
+        except (IndexError, ValueError):
+            raise _fail(where, f"expected a number in the hierarchy near {' '.join(tokens[max(0, k - 3):k + 1])!r}") from None
+
+    try:
+        while i < len(tokens):
+            tok = tokens[i]
+            if tok in ("ROOT", "JOINT"):
+                if tok == "ROOT" and names:
+                    raise _fail(where, "more than one ROOT (only single-skeleton files are supported)")
+                names.append(tokens[i + 1])
+                parents.append(stack[-1] if stack else -1)
+                offsets.append([0.0, 0.0, 0.0])
+                channels.append([])
+                i += 2
+            elif tok == "End":
+                pending_end = True
+                i += 2  # "End Site"
+            elif tok == "{":
+                stack.append(-2 if pending_end else len(names) - 1)
+                i += 1
+            elif tok == "}":
+                if not stack:
+                    raise _fail(where, "unbalanced braces in the hierarchy")
+                stack.pop()
+                pending_end = False
+                i += 1
+            elif tok == "OFFSET":
+                off = [number(i + 1), number(i + 2), number(i + 3)]
+                if pending_end:
+                    end_sites[len(names) - 1] = np.array(off)
+                else:
+                    offsets[-1] = off
+                i += 4
+            elif tok == "CHANNELS":
+                n = int(number(i + 1))
+                chans = tokens[i + 2 : i + 2 + n]
+                bad = [c for c in chans if c not in _POSITION and c not in _ROTATION]
+                if len(chans) != n or bad:
+                    raise _fail(where, f"bad CHANNELS line for joint {names[-1]!r}: {chans}")
+                channels[-1] = chans
+                i += 2 + n
+            else:
+                raise _fail(where, f"unexpected token {tok!r} in the hierarchy")
+    except IndexError:
+        raise _fail(where, "hierarchy ends in the middle of a joint (truncated)") from None
+    if stack:
+        raise _fail(where, "unbalanced braces in the hierarchy (truncated)")
+    if not names:
+        raise _fail(where, "no joints in the hierarchy")
+    # stack entries for joints are their index; End Site blocks push -2 and never parent a joint
+    if any(p == -2 for p in parents):
+        raise _fail(where, "a joint is declared inside an End Site")
+
+    frames, frame_time, values = _parse_motion(motion, where)
+    n_chan = sum(len(c) for c in channels)
+    if values.size < frames * n_chan:
+        got = values.size // n_chan if n_chan else 0
+        raise _fail(where, f"truncated: header says {frames} frames of {n_chan} channels, found {got} whole frames")
+    # values beyond the declared frame count (a trailing partial frame) are ignored
+    data = values[: frames * n_chan].reshape(frames, n_chan) if n_chan else np.zeros((frames, 0))
+    if not np.all(np.isfinite(data)):
+        raise _fail(where, "motion data contains NaN or infinite values")
+
+    J = len(names)
+    offs = np.array(offsets, dtype=np.float64)
+    rotations = np.zeros((frames, J, 4))
+    rotations[..., 0] = 1.0
+    translations = np.broadcast_to(offs, (frames, J, 3)).copy()
+    col = 0
+    for j, chans in enumerate(channels):
+        rot_cols = [col + k for k, c in enumerate(chans) if c in _ROTATION]
+        order = "".join(_ROTATION[c] for c in chans if c in _ROTATION)
+        for k, c in enumerate(chans):
+            if c in _POSITION:
+                translations[:, j, _POSITION[c]] = data[:, col + k]
+        if rot_cols:
+            # fewer than three rotation channels: the missing axes rotate by zero
+            angles = np.zeros((frames, 3))
+            angles[:, : len(rot_cols)] = data[:, rot_cols]
+            order += "".join(a for a in "XYZ" if a not in order)
+            rotations[:, j] = quat_from_euler(angles, order[:3])
+        col += len(chans)
+    return BvhMotion(
+        names=names,
+        parents=np.array(parents, dtype=np.int32),
+        offsets=offs,
+        end_sites=end_sites,
+        channels=channels,
+        frame_time=frame_time,
+        rotations=rotations,
+        translations=translations,
+    )
+
+
+def _parse_motion(motion: str, where: str) -> tuple[int, float, np.ndarray]:
+    lines = motion.lstrip().split("\n", 2)
+    if len(lines) < 2:
+        raise _fail(where, "MOTION section lacks 'Frames:' and 'Frame Time:' lines (truncated)")
+    frames_line, time_line = lines[0].split(), lines[1].split()
+    if len(frames_line) < 2 or frames_line[0] != "Frames:":
+        raise _fail(where, f"expected 'Frames: N' after MOTION, found {lines[0].strip()!r}")
+    if len(time_line) < 3 or time_line[:2] != ["Frame", "Time:"]:
+        raise _fail(where, f"expected 'Frame Time: T' after Frames, found {lines[1].strip()!r}")
+    try:
+        frames = int(frames_line[1])
+        frame_time = float(time_line[2])
+    except ValueError:
+        raise _fail(where, "Frames or Frame Time is not a number") from None
+    if frames < 1:
+        raise _fail(where, f"no frames (Frames: {frames})")
+    if not frame_time > 0:
+        raise _fail(where, f"Frame Time must be positive, got {frame_time}")
+    body = lines[2] if len(lines) > 2 else ""
+    try:
+        values = np.array(body.split(), dtype=np.float64)
+    except ValueError:
+        raise _fail(where, "motion data contains something that is not a number") from None
+    return frames, frame_time, values

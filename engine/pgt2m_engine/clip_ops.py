@@ -1,0 +1,136 @@
+"""Operations on motions as arrays: resample, face -Y and stand on the ground, mirror, blend.
+
+Pure functions over ``rotations (F, 22, 4)`` and ``root_translation (F, 3)``; the clip
+dataclass wraps them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .clip import MotionClip
+from .kinematics import forward_kinematics
+from .rotations import qcontinuous, qmul, qrot, qslerp, yaw_quat
+from .skeleton import FOOT_JOINTS, JOINT_INDEX, MIRROR_INDEX, PARENTS, SOLE_HEIGHT
+
+# Ground = this percentile of the per-frame lowest sole: robust to a few frames of foot noise.
+GROUND_PERCENTILE = 2.0
+
+
+def resample(rotations: np.ndarray, root: np.ndarray, src_fps: float, dst_fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Resample to ``dst_fps``: slerp for rotations, linear for the root. Keeps the duration.
+
+    ``rotations (F, J, 4)``, ``root (F, 3)`` -> ``(G, J, 4)``, ``(G, 3)`` with
+    ``G = floor((F - 1) * dst_fps / src_fps) + 1``.
+    """
+    F = rotations.shape[0]
+    if F == 1 or abs(src_fps - dst_fps) < 1e-9:
+        return rotations.copy(), root.copy()
+    n = int(np.floor((F - 1) * dst_fps / src_fps + 1e-6)) + 1
+    t = np.arange(n) * (src_fps / dst_fps)
+    i0 = np.minimum(np.floor(t).astype(int), F - 2)
+    w = t - i0
+    rot = qcontinuous(rotations, axis=0)
+    out_rot = qslerp(rot[i0], rot[i0 + 1], np.broadcast_to(w[:, None], (n, rotations.shape[1])))
+    out_root = root[i0] + w[:, None] * (root[i0 + 1] - root[i0])
+    return out_rot, out_root
+
+
+def facing_angle(positions: np.ndarray) -> np.ndarray:
+    """Heading of the body in radians, ``(F, 22, 3)`` -> ``(F,)``: the angle of the forward
+    direction in the ground plane (``-pi/2`` means facing -Y)."""
+    left = (
+        positions[:, JOINT_INDEX["left_hip"]] - positions[:, JOINT_INDEX["right_hip"]]
+        + positions[:, JOINT_INDEX["left_shoulder"]] - positions[:, JOINT_INDEX["right_shoulder"]]
+    )
+    # forward = left x up, in the ground plane
+    return np.arctan2(-left[:, 0], left[:, 1])
+
+
+def ground_height(positions: np.ndarray) -> float:
+    """Height of the ground under the soles of a motion ``(F, 22, 3)``."""
+    soles = positions[:, FOOT_JOINTS, 2] - SOLE_HEIGHT
+    return float(np.percentile(soles.min(axis=1), GROUND_PERCENTILE))
+
+
+def face_and_ground(
+    rotations: np.ndarray, root: np.ndarray, rest_offsets: np.ndarray, frame: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Turn and move a motion so that at ``frame`` the body stands at x = y = 0 facing -Y, with
+    the soles on z = 0."""
+    pos, _ = forward_kinematics(rotations[frame : frame + 1], root[frame : frame + 1], rest_offsets, PARENTS)
+    yaw = yaw_quat(-np.pi / 2 - facing_angle(pos)[0])
+    rot = rotations.copy()
+    rot[:, 0] = qmul(yaw, rot[:, 0])
+    new_root = qrot(yaw, root)
+    new_root[:, :2] -= new_root[frame, :2]
+    pos_all, _ = forward_kinematics(rot, new_root, rest_offsets, PARENTS)
+    new_root[:, 2] -= ground_height(pos_all)
+    return rot, new_root
+
+
+def canonicalize(clip: MotionClip) -> MotionClip:
+    """:func:`face_and_ground` on a clip."""
+    rot, root = face_and_ground(clip.rotations, clip.root_translation, clip.rest_offsets)
+    return replace(clip, rotations=rot, root_translation=root)
+
+
+def mirror(clip: MotionClip) -> MotionClip:
+    """Left/right mirror image (x -> -x, left and right joints swapped).
+
+    Reflecting a rotation through the x = 0 plane keeps ``w, x`` and negates ``y, z``; the
+    canonical rest pose is symmetric, so swapped joints keep their offsets' mirror images.
+    """
+    rot = clip.rotations[:, MIRROR_INDEX] * np.array([1.0, 1.0, -1.0, -1.0])
+    root = clip.root_translation * np.array([-1.0, 1.0, 1.0])
+    rest = clip.rest_offsets[MIRROR_INDEX] * np.array([-1.0, 1.0, 1.0])
+    return replace(clip, rotations=rot, root_translation=root, rest_offsets=rest)
+
+
+def chain(clips: list[MotionClip], blend_frames: int) -> tuple[MotionClip, list[tuple[int, int]]]:
+    """Play clips one after another with a blended transition.
+
+    Each next clip is turned and moved so it starts where and how the previous one ends (same
+    heading, same ground position); over ``blend_frames`` the end of one and the start of the
+    next are cross-faded (slerp / lerp with a smoothstep weight). Returns the chained clip and
+    each part's ``[start, stop)`` frame span in it (spans meet at the middle of each blend).
+    """
+    rot = clips[0].rotations
+    root = clips[0].root_translation
+    spans = [(0, clips[0].num_frames)]
+    rest = clips[0].rest_offsets
+    for nxt in clips[1:]:
+        b = int(min(blend_frames, rot.shape[0] - 1, nxt.num_frames - 1))
+        # align the next clip's first frame with the previous clip's frame where the blend starts
+        anchor = rot.shape[0] - max(b, 1)
+        pos_prev, _ = forward_kinematics(rot[anchor : anchor + 1], root[anchor : anchor + 1], rest, PARENTS)
+        pos_next, _ = forward_kinematics(nxt.rotations[:1], nxt.root_translation[:1], rest, PARENTS)
+        yaw = yaw_quat(facing_angle(pos_prev)[0] - facing_angle(pos_next)[0])
+        n_rot = nxt.rotations.copy()
+        n_rot[:, 0] = qmul(yaw, n_rot[:, 0])
+        n_root = qrot(yaw, nxt.root_translation)
+        n_root[:, :2] += root[anchor, :2] - n_root[0, :2]
+        if b > 0:
+            w = np.linspace(0.0, 1.0, b + 2)[1:-1]
+            w = w * w * (3 - 2 * w)
+            a_rot, n_head = rot[-b:], n_rot[:b]
+            # keep the blended section continuous in quaternion sign
+            n_head = np.where(np.sum(a_rot * n_head, axis=-1, keepdims=True) < 0, -n_head, n_head)
+            mid_rot = qslerp(a_rot, n_head, np.broadcast_to(w[:, None], a_rot.shape[:2]))
+            mid_root = root[-b:] * (1 - w[:, None]) + n_root[:b] * w[:, None]
+            start = rot.shape[0] - b
+            rot = np.concatenate([rot[:-b], mid_rot, n_rot[b:]])
+            root = np.concatenate([root[:-b], mid_root, n_root[b:]])
+        else:
+            start = rot.shape[0]
+            rot = np.concatenate([rot, n_rot])
+            root = np.concatenate([root, n_root])
+        prev_start, _ = spans[-1]
+        cut = start + b // 2
+        spans[-1] = (prev_start, cut)
+        spans.append((cut, rot.shape[0]))
+    out = replace(clips[0], rotations=qcontinuous(rot, axis=0), root_translation=root)
+    return out, spans
+

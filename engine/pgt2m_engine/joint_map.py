@@ -1,0 +1,151 @@
+"""Joint maps: how a source skeleton's joints stand in for the 22 canonical joints.
+
+A map is JSON (never pickle): ``{"name", "up_axis", "joints": {smpl_name: spec}}``, where a spec
+is one candidate or a list of candidates tried in order, and a candidate is
+
+- ``"SourceJoint"``: that joint's position;
+- ``{"joint": "SourceJoint", "requires": [names]}``: the same, usable only if all ``requires`` exist;
+- ``{"between": [A, B], "t": 0.25}``: the point ``t`` of the way from A to B (for a source spine
+  with fewer joints than SMPL's);
+- ``{"end_site": "SourceJoint"}``: the End Site of that joint (toes on rigs without toe joints).
+
+Shipped maps live in ``pgt2m_engine/maps/``; a user passes their own file for another rig.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .bvh.reader import BvhMotion
+from .errors import Pgt2mError
+from .kinematics import global_rotations
+from .rotations import qrot
+from .skeleton import JOINT_NAMES
+
+
+class JointMapError(Pgt2mError, ValueError):
+    """A map that is malformed or does not fit the skeleton it is applied to."""
+
+
+@dataclass(frozen=True)
+class JointMap:
+    name: str
+    up_axis: str
+    joints: dict
+    source: str  # where the map came from, for messages
+
+    def resolve(self, motion: BvhMotion) -> list[dict]:
+        """Pick, for each canonical joint, the first candidate the skeleton can satisfy.
+
+        Returns 22 normalised specs ``{"kind": "joint"|"between"|"end_site", ...}``, or raises
+        :class:`JointMapError` naming the joints that cannot be mapped.
+        """
+        names = set(motion.names)
+        out, missing = [], []
+        for smpl in JOINT_NAMES:
+            spec = self.joints.get(smpl)
+            cands = spec if isinstance(spec, list) else [spec]
+            chosen = next((c for c in (_normalise(x, self.source, smpl) for x in cands if x is not None) if _usable(c, names, motion)), None)
+            if chosen is None:
+                missing.append(smpl)
+            out.append(chosen)
+        if missing:
+            raise JointMapError(f"map {self.name!r} cannot place {', '.join(missing)} on this skeleton")
+        return out
+
+    def matches(self, motion: BvhMotion) -> bool:
+        try:
+            self.resolve(motion)
+        except JointMapError:
+            return False
+        return True
+
+
+def _normalise(c: object, source: str, smpl: str) -> dict:
+    if isinstance(c, str):
+        return {"kind": "joint", "joint": c, "requires": []}
+    if isinstance(c, dict):
+        if "joint" in c:
+            return {"kind": "joint", "joint": str(c["joint"]), "requires": [str(r) for r in c.get("requires", [])]}
+        if "between" in c and len(c["between"]) == 2:
+            return {"kind": "between", "a": str(c["between"][0]), "b": str(c["between"][1]), "t": float(c.get("t", 0.5)), "requires": []}
+        if "end_site" in c:
+            return {"kind": "end_site", "joint": str(c["end_site"]), "requires": []}
+    raise JointMapError(f"{source}: entry for {smpl!r} is not a joint name, 'between', 'joint' or 'end_site': {c!r}")
+
+
+def _usable(c: dict, names: set[str], motion: BvhMotion) -> bool:
+    if not all(r in names for r in c["requires"]):
+        return False
+    if c["kind"] == "between":
+        return c["a"] in names and c["b"] in names
+    if c["kind"] == "end_site":
+        return c["joint"] in names and motion.index(c["joint"]) in motion.end_sites
+    return c["joint"] in names
+
+
+def mapped_positions(motion: BvhMotion, specs: list[dict]) -> np.ndarray:
+    """World positions ``(F, 22, 3)`` of the canonical joints, in the source's units and axes."""
+    pos, glob = motion.world_transforms()
+    out = np.empty((pos.shape[0], len(specs), 3))
+    for k, c in enumerate(specs):
+        if c["kind"] == "joint":
+            out[:, k] = pos[:, motion.index(c["joint"])]
+        elif c["kind"] == "between":
+            a, b = pos[:, motion.index(c["a"])], pos[:, motion.index(c["b"])]
+            out[:, k] = a + c["t"] * (b - a)
+        else:
+            j = motion.index(c["joint"])
+            out[:, k] = pos[:, j] + qrot(glob[:, j], np.broadcast_to(motion.end_sites[j], pos[:, j].shape))
+    return out
+
+
+def parse_map(data: dict, source: str) -> JointMap:
+    """Check a decoded map and build a :class:`JointMap`."""
+    if not isinstance(data, dict) or not isinstance(data.get("joints"), dict):
+        raise JointMapError(f"{source}: a joint map needs a 'joints' object")
+    unknown = sorted(set(data["joints"]) - set(JOINT_NAMES))
+    if unknown:
+        raise JointMapError(f"{source}: unknown canonical joint names {unknown}")
+    absent = [n for n in JOINT_NAMES if n not in data["joints"]]
+    if absent:
+        raise JointMapError(f"{source}: no entry for {', '.join(absent)}")
+    up = str(data.get("up_axis", "Y")).upper()
+    if up not in ("Y", "Z"):
+        raise JointMapError(f"{source}: up_axis must be 'Y' or 'Z', got {up!r}")
+    return JointMap(name=str(data.get("name", Path(source).stem)), up_axis=up, joints=data["joints"], source=source)
+
+
+def load_map(path: str | os.PathLike) -> JointMap:
+    """Read a user's joint map from JSON."""
+    where = str(path)
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise JointMapError(f"{where}: cannot read ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise JointMapError(f"{where}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    return parse_map(data, where)
+
+
+def shipped_maps() -> list[JointMap]:
+    """The maps that come with the engine."""
+    folder = resources.files("pgt2m_engine") / "maps"
+    return [parse_map(json.loads(f.read_text(encoding="utf-8")), f"maps/{f.name}") for f in sorted(folder.iterdir(), key=lambda f: f.name) if f.name.endswith(".json")]
+
+
+def find_map(motion: BvhMotion, where: str) -> JointMap:
+    """The shipped map that fits ``motion``'s skeleton, or a :class:`JointMapError` saying what to do."""
+    for m in shipped_maps():
+        if m.matches(motion):
+            return m
+    raise JointMapError(
+        f"{where}: unknown skeleton (root {motion.names[0]!r}, {len(motion.names)} joints); "
+        "pass a joint map with --map MAP.json (see docs/joint-maps.md)"
+    )
