@@ -1,0 +1,51 @@
+"""``pgt2m import`` and ``pgt2m export``: motion files in and out of the clip format."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..bvh.writer import UNIT_SCALE, write_bvh
+from ..clip import load_clip, save_clip
+from ..errors import Pgt2mError
+from ..importers import import_motion
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("import", help="import a BVH or HumanML3D new_joints file as a clip",
+                       description="Retarget a BVH (any skeleton with a joint map) or a HumanML3D new_joints .npy "
+                       "onto the canonical SMPL-22 skeleton at 20 fps and write a clip.")
+    p.add_argument("file", help="input .bvh or .npy")
+    p.add_argument("--out", required=True, help="output clip .npz")
+    p.add_argument("--map", help="joint map JSON for a skeleton the shipped maps do not know")
+    p.add_argument("--text", default="", help="caption stored in the clip")
+    p.set_defaults(func=_import)
+
+    p = sub.add_parser("export", help="export a clip as BVH", description="Write a clip as a BVH file (Y up).")
+    p.add_argument("clip", help="input clip .npz")
+    p.add_argument("--bvh", required=True, help="output .bvh")
+    p.add_argument("--unit", choices=sorted(UNIT_SCALE), default="cm", help="length unit of the BVH (default cm)")
+    p.set_defaults(func=_export)
+
+
+def _import(args: argparse.Namespace) -> int:
+    if Path(args.out).suffix.lower() != ".npz":
+        raise Pgt2mError(f"{args.out}: the output clip must end in .npz")
+    result = import_motion(args.file, args.map, text=args.text)
+    save_clip(result.clip, args.out)
+    c = result.clip
+    print(
+        f"wrote {args.out}: {c.num_frames} frames ({c.seconds:.1f} s at {c.fps:g} fps) from {args.file} "
+        f"[map {result.map_name}, unit ~{result.unit}]; retarget error mean {result.error_mean * 100:.1f} cm, "
+        f"max {result.error_max * 100:.1f} cm"
+    )
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    if Path(args.bvh).suffix.lower() != ".bvh":
+        raise Pgt2mError(f"{args.bvh}: the output must end in .bvh")
+    clip = load_clip(args.clip)
+    write_bvh(clip, args.bvh, unit=args.unit)
+    print(f"wrote {args.bvh}: {clip.num_frames} frames at {clip.fps:g} fps")
+    return 0

@@ -1,0 +1,44 @@
+"""``pgt2m data build``: the training corpus from ../shared/data."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from ..corpus.build import BuildConfig, build_corpus
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    data = sub.add_parser("data", help="build the training corpus", description="Training data commands.")
+    dsub = data.add_subparsers(dest="data_command", metavar="SUBCOMMAND")
+    dsub.required = True
+    p = dsub.add_parser("build", help="import, caption, mirror, chain and split the real data (cached, idempotent)",
+                        description="Turn ../shared/data (or $PGT2M_SHARED_DATA) into the cached training corpus "
+                        "(~/.cache/pgt2m/corpus-v1 or $PGT2M_CACHE) and print its stats.")
+    p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
+    p.add_argument("--out", type=Path, help="corpus folder (default in the cache)")
+    p.add_argument("--seed", type=int, default=0, help="seed for splits, captions and multi-action samples")
+    p.add_argument("--workers", type=int, default=2, help="import processes")
+    p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument("--json", action="store_true", help="print the stats as JSON")
+    p.set_defaults(func=_build)
+
+
+def _build(args: argparse.Namespace) -> int:
+    config = replace(BuildConfig(), seed=args.seed, workers=args.workers)
+    stats = build_corpus(args.out, args.data, config, force=args.force)
+    if args.json:
+        print(json.dumps(stats, indent=2))
+        return 0
+    print(("corpus up to date" if stats["up_to_date"] else f"corpus built in {stats['build_seconds']} s") + ":")
+    print(f"  clips {stats['clips']} of {stats['source_files']} files, {stats['hours']} h; samples {stats['samples']} "
+          f"({stats['mirrored_samples']} mirrored, {stats['multi_action_samples']} multi-action); captions {stats['captions']}")
+    for name, d in sorted(stats["splits"].items()):
+        print(f"  {name:5s}: {d['source_clips']} source clips, {d['hours']} h, {d['samples']} samples ({d['multi_action']} multi-action)")
+    for name, d in sorted(stats["retarget"].items()):
+        print(f"  retarget {name}: {d['clips']} clips, joint error mean {d['error_mean_cm']} cm, max {d['error_max_cm']} cm")
+    for f in stats["failed"]:
+        print(f"  skipped {f}")
+    return 0

@@ -1,0 +1,287 @@
+"""``pgt2m data build``: the real motion data turned into the training corpus.
+
+Every Bandai-Namco and CMU iClone clip is retargeted onto the canonical skeleton at 20 fps and
+captioned in several phrasings. Left/right mirrored copies and multi-action samples (2-3 real
+clips chained with a blended transition, captioned with sequential connectives) are stored as
+references to the imported clips and built on load (:func:`materialize`), which keeps the cache
+small. Splits are by source clip and fixed by a hash of its id, so no clip is in two splits and
+a rebuild gives the same split.
+
+Layout of the corpus folder::
+
+    motions.npz    rotations (N, 22, 4) f32, root (N, 3) f32, offsets (C + 1,) i64, ids (C,)
+    samples.jsonl  one JSON object per training sample (see :func:`build_corpus`)
+    norm.npz       feature mean / std (140,) over the train split
+    stats.json     counts, hours and per-split numbers
+    build.json     the configuration and source signature the build was made from
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path, write_text
+from ..bvh.reader import read_bvh
+from ..clip import GENERATED_FPS, MotionClip
+from ..clip_ops import chain, mirror
+from ..errors import Pgt2mError
+from ..features import FEATURE_DIM, encode
+from ..joint_map import find_map
+from ..progress import progress
+from ..retarget import retarget_bvh
+from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
+from .paths import cache_dir, require_shared_data, unpacked_raw
+
+CORPUS_VERSION = 1
+SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.1), ("test", 0.1))
+
+
+@dataclass(frozen=True)
+class BuildConfig:
+    seed: int = 0
+    captions_per_clip: int = 4
+    multi_per_split_clip: float = 1.5  # multi-action samples per source clip of the split
+    segment_seconds: tuple[float, float] = (2.0, 4.0)  # window taken from each chained clip
+    blend_frames: int = 8  # 0.4 s cross-fade at 20 fps
+    workers: int = 2
+
+
+@dataclass
+class Source:
+    id: str
+    path: str
+    dataset: str
+    subjects: list[str]
+    phrases: list[str]
+    manners: list[str] = field(default_factory=lambda: [""])
+
+
+def split_of(clip_id: str, seed: int) -> str:
+    """Fixed split of a source clip from a hash of its id."""
+    h = int(hashlib.sha1(f"{seed}:{clip_id}".encode()).hexdigest()[:8], 16) / 0xFFFFFFFF
+    acc = 0.0
+    for name, frac in SPLIT_FRACTIONS:
+        acc += frac
+        if h <= acc:
+            return name
+    return SPLIT_FRACTIONS[-1][0]
+
+
+def list_sources(raw: Path, data_dir: Path) -> list[Source]:
+    """Every usable BVH in the unpacked archives with its caption parts."""
+    out: list[Source] = []
+    for ds in sorted((raw / "dataset").glob("Bandai-Namco-Research-Motiondataset-*")):
+        cfg = ds / "cfg"
+        contents = [l.strip().split("_", 1)[1] for l in (cfg / "content_label.txt").read_text().splitlines() if l.strip()]
+        styles = [l.strip().split("_", 1)[1] for l in (cfg / "style_label.txt").read_text().splitlines() if l.strip()]
+        for bvh in sorted((ds / "data").glob("*.bvh")):
+            label = json.loads(bvh.with_suffix(".json").read_text())
+            subjects, phrases, manners = bandai_phrases(contents[label["content"]], styles[label["style"]])
+            out.append(Source(f"bandai/{bvh.stem}", str(bvh), "bandai-namco", subjects, phrases, manners))
+    with open(data_dir / "cmu-trial-descriptions.csv", newline="", encoding="utf-8") as fh:
+        desc = {(int(r["Subject"]), int(r["Trial #"])): r["Motion Description"] for r in csv.DictReader(fh)}
+    for bvh in sorted((raw / "All_BVH" / "subjects").glob("*/*.bvh")):
+        subject, trial = (int(x) for x in bvh.stem.split("_"))
+        phrases = CMU_PHRASES.get(desc.get((subject, trial), ""))
+        if phrases:
+            out.append(Source(f"cmu/{bvh.stem}", str(bvh), "cmu-iclone", ["a person", "someone"], phrases))
+    return out
+
+
+def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | tuple[str, str]:
+    try:
+        motion = read_bvh(src.path)
+        result = retarget_bvh(motion, find_map(motion, src.path))
+    except Pgt2mError as exc:
+        return src.id, str(exc)
+    c = result.clip
+    return src.id, c.rotations.astype(np.float32), c.root_translation.astype(np.float32), result.error_mean, result.error_max
+
+
+def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: BuildConfig = BuildConfig(), force: bool = False) -> dict:
+    """Build (or confirm up to date) the corpus and return its stats.
+
+    Each line of ``samples.jsonl``: ``{"id", "kind": "single"|"multi", "split", "mirror",
+    "segments": [{"clip", "start", "stop"}], "captions": [...], "sub_actions": [{"texts": [...],
+    "span": [start, stop]}], "frames"}``.
+    """
+    data_dir = require_shared_data(data_dir)
+    out = Path(out) if out else cache_dir() / f"corpus-v{CORPUS_VERSION}"
+    signature = {
+        "version": CORPUS_VERSION,
+        "config": asdict(config),
+        "archives": {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))},
+    }
+    stamp = out / "build.json"
+    if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():
+        stats = json.loads((out / "stats.json").read_text())
+        stats["up_to_date"] = True
+        return stats
+    t0 = time.monotonic()
+    raw = unpacked_raw(data_dir)
+    sources = list_sources(raw, data_dir)
+    by_id = {s.id: s for s in sources}
+    rng = np.random.default_rng(config.seed)
+
+    ids, rots, roots, failed, errors = [], [], [], [], []
+    with Pool(config.workers) as pool:
+        for res in progress(pool.imap(_import, sources, chunksize=8), len(sources), "importing clips"):
+            if len(res) == 2:
+                failed.append(res)
+                continue
+            cid, rot, root, emean, emax = res
+            ids.append(cid)
+            rots.append(rot)
+            roots.append(root)
+            errors.append((by_id[cid].dataset, emean, emax))
+    offsets = np.concatenate([[0], np.cumsum([len(r) for r in rots])]).astype(np.int64)
+    clip_frames = {cid: len(r) for cid, r in zip(ids, rots)}
+
+    samples: list[dict] = []
+    for cid in ids:
+        src = by_id[cid]
+        caps = captions_for(src.subjects, src.phrases, src.manners, rng, config.captions_per_clip)
+        for mirrored in (False, True):
+            samples.append({
+                "id": f"{cid}{'#m' if mirrored else ''}", "kind": "single", "split": split_of(cid, config.seed),
+                "mirror": mirrored, "segments": [{"clip": cid, "start": 0, "stop": clip_frames[cid]}],
+                "captions": [mirror_text(c) for c in caps] if mirrored else caps,
+                "sub_actions": [{"texts": [mirror_text(p) for p in src.phrases] if mirrored else src.phrases, "span": [0, clip_frames[cid]]}],
+                "frames": clip_frames[cid],
+            })
+
+    lookup = dict(zip(ids, zip(rots, roots)))
+    per_split: dict[str, list[str]] = {}
+    for cid in ids:
+        per_split.setdefault(split_of(cid, config.seed), []).append(cid)
+    n_multi = 0
+    for split, members in sorted(per_split.items()):
+        for k in range(int(len(members) * config.multi_per_split_clip)):
+            parts = list(rng.choice(members, size=int(rng.integers(2, 4)), replace=False))
+            segs = []
+            for cid in parts:
+                n = clip_frames[cid]
+                want = int(rng.uniform(*config.segment_seconds) * GENERATED_FPS)
+                start = int(rng.integers(0, max(n - want, 0) + 1))
+                segs.append({"clip": cid, "start": start, "stop": min(n, start + want)})
+            spans = _chain_spans(segs, lookup, config.blend_frames)
+            subject = "a person"
+            phrase_choice = [str(rng.choice(by_id[s["clip"]].phrases)) for s in segs]
+            caps = list(dict.fromkeys(chain_caption(subject, phrase_choice, rng) for _ in range(config.captions_per_clip)))
+            mirrored = bool(rng.integers(2))
+            samples.append({
+                "id": f"multi/{split}/{k:05d}", "kind": "multi", "split": split, "mirror": mirrored, "segments": segs,
+                "captions": [mirror_text(c) for c in caps] if mirrored else caps,
+                "sub_actions": [
+                    {"texts": [mirror_text(p) if mirrored else p for p in by_id[s["clip"]].phrases], "span": list(sp)}
+                    for s, sp in zip(segs, spans)
+                ],
+                "frames": spans[-1][1],
+            })
+            n_multi += 1
+
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "motions.npz", suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids))
+    write_text(out / "samples.jsonl", "".join(json.dumps(s) + "\n" for s in samples))
+    corpus = Corpus(out)
+    mean, std = normalisation(corpus, [s for s in samples if s["split"] == "train"])
+    with atomic_path(out / "norm.npz", suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, mean=mean, std=std)
+    stats = _stats(samples, clip_frames, errors, failed, len(sources), time.monotonic() - t0, config.seed)
+    write_text(out / "stats.json", json.dumps(stats, indent=2) + "\n")
+    write_text(stamp, json.dumps(signature, indent=2) + "\n")
+    stats["up_to_date"] = False
+    return stats
+
+
+def _chain_spans(segs: list[dict], lookup: dict, blend: int) -> list[tuple[int, int]]:
+    clips = [MotionClip(lookup[s["clip"]][0][s["start"] : s["stop"]], lookup[s["clip"]][1][s["start"] : s["stop"]], GENERATED_FPS) for s in segs]
+    return chain(clips, blend)[1]
+
+
+def normalisation(corpus: "Corpus", samples: list[dict], max_samples: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+    """Feature mean and std ``(140,)`` over (up to ``max_samples`` of) the given samples.
+
+    Contact flags keep mean 0 / std 1 (they are already 0/1 targets); tiny stds are floored so
+    near-constant features do not blow up.
+    """
+    feats = np.concatenate([encode(corpus.materialize(s)) for s in samples[:max_samples]])
+    mean, std = feats.mean(axis=0), feats.std(axis=0)
+    mean[FEATURE_DIM - 4 :], std[FEATURE_DIM - 4 :] = 0.0, 1.0
+    return mean.astype(np.float32), np.maximum(std, 1e-3).astype(np.float32)
+
+
+def _stats(samples: list[dict], clip_frames: dict, errors: list, failed: list, n_sources: int, seconds: float, seed: int) -> dict:
+    splits: dict[str, dict] = {}
+    for s in samples:
+        d = splits.setdefault(s["split"], {"source_clips": 0, "samples": 0, "multi_action": 0, "hours": 0.0})
+        d["samples"] += 1
+        d["multi_action"] += s["kind"] == "multi"
+        if s["kind"] == "single" and not s["mirror"]:
+            d["source_clips"] += 1
+            d["hours"] += s["frames"] / GENERATED_FPS / 3600
+    per_dataset: dict[str, dict] = {}
+    for ds, emean, emax in errors:
+        d = per_dataset.setdefault(ds, {"clips": 0, "error_mean_cm": 0.0, "error_max_cm": 0.0})
+        d["clips"] += 1
+        d["error_mean_cm"] += emean * 100
+        d["error_max_cm"] = max(d["error_max_cm"], emax * 100)
+    for d in per_dataset.values():
+        d["error_mean_cm"] = round(d["error_mean_cm"] / d["clips"], 2)
+        d["error_max_cm"] = round(d["error_max_cm"], 2)
+    for d in splits.values():
+        d["hours"] = round(d["hours"], 3)
+    return {
+        "source_files": n_sources,
+        "clips": len(clip_frames),
+        "failed": [f"{cid}: {msg}" for cid, msg in failed],
+        "hours": round(sum(clip_frames.values()) / GENERATED_FPS / 3600, 3),
+        "samples": len(samples),
+        "captions": sum(len(s["captions"]) for s in samples),
+        "multi_action_samples": sum(s["kind"] == "multi" for s in samples),
+        "mirrored_samples": sum(s["mirror"] for s in samples),
+        "splits": splits,
+        "retarget": per_dataset,
+        "seed": seed,
+        "build_seconds": round(seconds, 1),
+    }
+
+
+class Corpus:
+    """A built corpus folder: its samples and their motions."""
+
+    def __init__(self, folder: str | os.PathLike | None = None):
+        self.folder = Path(folder) if folder else cache_dir() / f"corpus-v{CORPUS_VERSION}"
+        if not (self.folder / "motions.npz").is_file():
+            raise Pgt2mError(f"{self.folder}: no corpus here; run 'pgt2m data build' first")
+        with np.load(self.folder / "motions.npz", allow_pickle=False) as npz:
+            self._rot, self._root, off = npz["rotations"], npz["root"], npz["offsets"]
+            self._index = {str(cid): (int(off[i]), int(off[i + 1])) for i, cid in enumerate(npz["ids"])}
+        self.samples = [json.loads(l) for l in (self.folder / "samples.jsonl").read_text().splitlines() if l]
+        self.blend_frames = json.loads((self.folder / "build.json").read_text())["config"]["blend_frames"]
+
+    def clip(self, clip_id: str, start: int = 0, stop: int | None = None) -> MotionClip:
+        a, b = self._index[clip_id]
+        stop = b - a if stop is None else stop
+        return MotionClip(self._rot[a + start : a + stop], self._root[a + start : a + stop], GENERATED_FPS)
+
+    def materialize(self, sample: dict) -> MotionClip:
+        """The motion of a sample: its segments chained (multi-action) and mirrored as recorded."""
+        parts = [self.clip(s["clip"], s["start"], s["stop"]) for s in sample["segments"]]
+        clip = parts[0] if len(parts) == 1 else chain(parts, self.blend_frames)[0]
+        clip = mirror(clip) if sample["mirror"] else clip
+        clip.text = sample["captions"][0]
+        clip.sub_actions = [sa["texts"][0] for sa in sample["sub_actions"]]
+        return clip
