@@ -120,19 +120,27 @@ def pose_bounds(positions: np.ndarray) -> np.ndarray:
     return np.stack([lo, hi])
 
 
-def make_camera(bounds: np.ndarray, size: tuple[int, int], view: str = DEFAULT_VIEW, margin: float | None = None) -> Camera:
+def make_camera(bounds: np.ndarray, size: tuple[int, int], view: str = DEFAULT_VIEW, margin: float | None = None,
+                points: np.ndarray | None = None) -> Camera:
     """Camera that fits the world box ``bounds (2, 3)`` into an image of ``size (h, w)``.
 
-    ``margin`` is the free border in pixels (default 6% of the shorter side).
+    ``points (N, 3)``: frame these world points (joints, head centres) instead of the box's
+    corners, padded by a head radius; tighter for a clip that travels across a three-quarter view.
+    ``bounds`` still sets the ground tile. ``margin`` is the free border in pixels (default 6% of
+    the shorter side).
     """
     h, w = int(size[0]), int(size[1])
     if h < 1 or w < 1:
         raise ValueError(f"image size must be positive, got {size}")
     bounds = np.asarray(bounds, dtype=np.float64)
     axes = view_axes(view)
-    corners = np.array([[bounds[i, 0], bounds[j, 1], bounds[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
-    flat = corners @ axes[:2].T
-    lo, hi = flat.min(axis=0), flat.max(axis=0)
+    if points is None:
+        corners = np.array([[bounds[i, 0], bounds[j, 1], bounds[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        flat = corners @ axes[:2].T
+        lo, hi = flat.min(axis=0), flat.max(axis=0)
+    else:
+        flat = np.asarray(points, dtype=np.float64).reshape(-1, 3) @ axes[:2].T
+        lo, hi = flat.min(axis=0) - HEAD_RADIUS, flat.max(axis=0) + HEAD_RADIUS
     m = 0.06 * min(h, w) if margin is None else float(margin)
     extent = np.maximum(hi - lo, 1e-6)
     scale = float(min(max(w - 2 * m, 1.0) / extent[0], max(h - 2 * m, 1.0) / extent[1]))
@@ -153,21 +161,21 @@ class _Canvas:
         return cls(np.broadcast_to(np.array(background, dtype=np.uint8), (size[0], size[1], 4)))
 
     def to_rgba(self) -> np.ndarray:
-        a = self.alpha[..., None]
-        rgb = np.where(a > 0, self.rgb / np.maximum(a, 1e-6), 0.0)
-        out = np.concatenate([rgb, a], axis=-1)
-        return (np.clip(out, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        out = np.empty((self.h, self.w, 4), dtype=np.float32)
+        # Premultiplied colour is 0 wherever alpha is, so the guarded division needs no mask.
+        np.divide(self.rgb, np.maximum(self.alpha, 1e-6)[..., None], out=out[..., :3])
+        out[..., 3] = self.alpha
+        out *= 255.0
+        out += 0.5
+        return np.clip(out, 0.0, 255.0, out=out).astype(np.uint8)
 
     def over(self, y0: int, x0: int, cov: np.ndarray, color: np.ndarray) -> None:
         """Composite ``color`` (``(3,)`` or ``(h, w, 3)``, 0..1) with coverage ``cov (h, w)`` at (y0, x0)."""
         h, w = cov.shape
         rgb = self.rgb[y0 : y0 + h, x0 : x0 + w]
         alpha = self.alpha[y0 : y0 + h, x0 : x0 + w]
-        keep = 1.0 - cov
-        rgb *= keep[..., None]
-        rgb += cov[..., None] * color
-        alpha *= keep
-        alpha += cov
+        rgb += cov[..., None] * (color - rgb)  # = rgb (1 - cov) + color cov, in fewer passes
+        alpha += cov * (1.0 - alpha)
 
 
 def _box(canvas: _Canvas, lo: np.ndarray, hi: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -197,7 +205,7 @@ def _segment_distance(canvas: _Canvas, a: np.ndarray, b: np.ndarray, reach: floa
 
 
 def _capsule(canvas: _Canvas, a: np.ndarray, b: np.ndarray, radius: float, fill: np.ndarray,
-             outline: np.ndarray | None = None, width: float = 0.0, opacity: float = 1.0) -> None:
+             outline: np.ndarray | None = None, width: float = 0.0) -> None:
     """Draw a round-capped segment (a disc when a == b), with an optional outline ring of ``width``."""
     outer = radius + width
     field = _segment_distance(canvas, a, b, outer + 1.0)
@@ -209,28 +217,7 @@ def _capsule(canvas: _Canvas, a: np.ndarray, b: np.ndarray, radius: float, fill:
     if outline is not None and width > 0:
         inner = np.clip(radius + 0.5 - dist, 0.0, 1.0)[..., None]
         color = outline + (fill - outline) * inner
-    canvas.over(y0, x0, cov * opacity if opacity < 1.0 else cov, color)
-
-
-def _polygon(canvas: _Canvas, pts: np.ndarray, fill: np.ndarray, opacity: float = 1.0) -> None:
-    """Fill a convex polygon ``pts (N, 2)`` (pixels), anti-aliased; degenerate ones draw nothing."""
-    x, y = pts[:, 0], pts[:, 1]
-    if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) < 1.0:
-        return  # seen edge-on: the ground's edge lines still show it
-    box = _box(canvas, pts.min(axis=0) - 1, pts.max(axis=0) + 1)
-    if box is None:
-        return
-    y0, y1, x0, x1 = box
-    px = (np.arange(x0, x1, dtype=np.float32) + 0.5)[None, :]
-    py = (np.arange(y0, y1, dtype=np.float32) + 0.5)[:, None]
-    centroid = pts.mean(axis=0)
-    inside = np.full((y1 - y0, x1 - x0), np.inf, dtype=np.float32)
-    for p, q in zip(pts, np.roll(pts, -1, axis=0)):
-        n = np.array([p[1] - q[1], q[0] - p[0]]) / max(np.hypot(*(q - p)), 1e-9)
-        if np.dot(centroid - p, n) < 0:
-            n = -n
-        inside = np.minimum(inside, (px - p[0]) * np.float32(n[0]) + (py - p[1]) * np.float32(n[1]))
-    canvas.over(y0, x0, np.clip(inside + 0.5, 0.0, 1.0) * opacity, fill)
+    canvas.over(y0, x0, cov, color)
 
 
 def _rgb(color: Color) -> np.ndarray:
@@ -238,21 +225,48 @@ def _rgb(color: Color) -> np.ndarray:
 
 
 def _draw_ground(canvas: _Canvas, camera: Camera) -> None:
-    """A floor tile at z = 0 under the framed box, with a grid on world multiples of GRID_STEP."""
+    """A floor tile at z = 0 under the framed box, gridded on world multiples of GRID_STEP.
+
+    One pass over the tile's pixels: the tile is an affine image of the plane, so a pixel's world
+    (x, y), and its pixel distance to the nearest grid line, come from one 2x2 inverse.
+    """
     lo, hi = camera.bounds[0, :2] - GROUND_PAD, camera.bounds[1, :2] + GROUND_PAD
     quad = np.array([[lo[0], lo[1], 0], [hi[0], lo[1], 0], [hi[0], hi[1], 0], [lo[0], hi[1], 0]])
     q = camera.project(quad)[:, :2]
-    _polygon(canvas, q, _rgb(GROUND_COLOR), opacity=0.85)
-    grid = _rgb(GRID_COLOR)
+    edge_r, grid_r = 0.7, 0.45
+    jac = np.stack([(q[1] - q[0]) / (hi[0] - lo[0]), (q[3] - q[0]) / (hi[1] - lo[1])], axis=1)  # pixels per metre
+    if abs(np.linalg.det(jac)) * (hi[0] - lo[0]) * (hi[1] - lo[1]) < 1.0:
+        ends = q[np.argsort(q[:, 0])[[0, -1]]]  # seen edge-on, the tile is a line
+        _capsule(canvas, ends[0], ends[1], edge_r, _rgb(GROUND_EDGE_COLOR))
+        return
+    box = _box(canvas, q.min(axis=0) - 1, q.max(axis=0) + 1)
+    if box is None:
+        return
+    y0, y1, x0, x1 = box
+    px = (np.arange(x0, x1, dtype=np.float32) + np.float32(0.5 - q[0, 0]))[None, :]
+    py = (np.arange(y0, y1, dtype=np.float32) + np.float32(0.5 - q[0, 1]))[:, None]
+    # Signed pixel distance to the outline, positive inside: min over the convex quad's edges.
+    inside = np.full((y1 - y0, x1 - x0), np.inf, dtype=np.float32)
+    rel = q - q[0]
+    centre = rel.mean(axis=0)
+    for p0, p1 in zip(rel, np.roll(rel, -1, axis=0)):
+        n = np.array([p0[1] - p1[1], p1[0] - p0[0]]) / max(np.hypot(*(p1 - p0)), 1e-9)
+        n = n if np.dot(centre - p0, n) >= 0 else -n
+        np.minimum(inside, (px - np.float32(p0[0])) * np.float32(n[0]) + (py - np.float32(p0[1])) * np.float32(n[1]), out=inside)
+    inv = np.linalg.inv(jac)  # metres per pixel
+    step = np.float32(GRID_STEP)
+    grid = np.zeros_like(inside)
     for axis in (0, 1):
-        for v in np.arange(np.ceil(lo[axis] / GRID_STEP), np.floor(hi[axis] / GRID_STEP) + 1) * GRID_STEP:
-            a, b = quad[0].copy(), quad[2].copy()
-            a[axis] = b[axis] = v
-            pa, pb = camera.project(np.stack([a, b]))[:, :2]
-            _capsule(canvas, pa, pb, 0.45, grid)
-    edge = _rgb(GROUND_EDGE_COLOR)
-    for i in range(4):
-        _capsule(canvas, q[i], q[(i + 1) % 4], 0.7, edge)
+        world = px * np.float32(inv[axis, 0]) + py * np.float32(inv[axis, 1]) + np.float32(lo[axis])
+        # World distance to the nearest line over the gradient's length = distance in pixels.
+        off = np.abs(world - step * np.round(world / step)) / np.float32(np.hypot(*inv[axis]))
+        np.maximum(grid, np.clip(grid_r + 0.5 - off, 0.0, 1.0), out=grid)
+    fill = np.clip(inside + 0.5, 0.0, 1.0)
+    edge = np.clip(edge_r + 0.5 - np.abs(inside), 0.0, 1.0)
+    g, gl, ge = _rgb(GROUND_COLOR), _rgb(GRID_COLOR), _rgb(GROUND_EDGE_COLOR)
+    color = g + (gl - g) * grid[..., None]
+    color += (ge - color) * edge[..., None]
+    canvas.over(y0, x0, np.maximum(fill * np.maximum(0.85, grid), edge), color)
 
 
 def _draw_trail(canvas: _Canvas, camera: Camera, points: np.ndarray) -> None:
@@ -349,8 +363,8 @@ def render_pose(
         ``(h, w, 4)`` uint8 RGBA.
     """
     pos = np.asarray(positions, dtype=np.float64)
-    if pos.shape != (NUM_JOINTS, 3):
-        raise ValueError(f"positions must have shape ({NUM_JOINTS}, 3), got {pos.shape}")
+    if pos.shape != (NUM_JOINTS, 3) or not np.isfinite(pos).all():
+        raise ValueError(f"positions must be finite with shape ({NUM_JOINTS}, 3), got {pos.shape}")
     if camera is None:
         if backdrop is not None:
             raise ValueError("a backdrop needs the camera it was drawn with")

@@ -1,0 +1,73 @@
+"""``pgt2m preview``: a clip as a contact sheet (.png) or a looping animation (.gif)."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from ..clip import load_clip
+from ..errors import Pgt2mError
+from ..render.gif import MAX_FPS, write_gif
+from ..render.png import write_png
+from ..render.preview import make_animation, make_contact_sheet
+from ..render.raster import BACKGROUND, DEFAULT_VIEW, VIEWS
+
+SHEET_FRAMES = 24
+MAX_SIDE = 4096
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "preview",
+        help="draw a clip as a contact sheet (.png) or an animated GIF (.gif)",
+        description="Draw a clip with one fixed camera: evenly spaced frames in a grid (.png) or the "
+        "whole motion as a looping animation (.gif). The body's left side is blue, its right side orange.",
+    )
+    p.add_argument("clip", metavar="CLIP.npz", help="motion clip (pgt2m-motion/1)")
+    p.add_argument("--out", required=True, metavar="FILE", help="output: FILE.png (contact sheet) or FILE.gif")
+    p.add_argument("--view", default=DEFAULT_VIEW, help=f"camera: {', '.join(VIEWS)} (default {DEFAULT_VIEW})")
+    p.add_argument("--size", default="160x160", metavar="WxH", help="pixels of one frame (default 160x160)")
+    p.add_argument("--frames", metavar="N", help=f"frames in the sheet (default {SHEET_FRAMES}) or the GIF "
+                   "(default all, at most 25 per second of motion)")
+    p.add_argument("--transparent", action="store_true", help="transparent background")
+    p.set_defaults(func=run)
+
+
+def _size(text: str) -> tuple[int, int]:
+    """``"WxH"`` -> ``(h, w)``."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m or not all(8 <= int(v) <= MAX_SIDE for v in m.groups()):
+        raise Pgt2mError(f"--size {text!r}: expected WxH with each side 8..{MAX_SIDE}, e.g. 160x160")
+    return int(m.group(2)), int(m.group(1))
+
+
+def _count(text: str | None) -> int | None:
+    if text is None:
+        return None
+    if not text.strip().isdigit() or int(text) < 1:
+        raise Pgt2mError(f"--frames {text!r}: expected a positive whole number")
+    return int(text)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    kind = out.suffix.lower()
+    if kind not in (".png", ".gif"):
+        raise Pgt2mError(f"--out {args.out}: unknown extension {out.suffix!r}; use .png (contact sheet) or .gif (animation)")
+    if args.view not in VIEWS:
+        raise Pgt2mError(f"--view {args.view!r}: expected one of {', '.join(VIEWS)}")
+    size, count = _size(args.size), _count(args.frames)
+    clip = load_clip(args.clip)
+    background = None if args.transparent else BACKGROUND
+    try:
+        if kind == ".png":
+            sheet = make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background)
+            write_png(out, sheet)
+        else:
+            frames = make_animation(clip, size=size, view=args.view, frames=count, background=background)
+            write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
+    except OSError as exc:
+        raise Pgt2mError(f"{out}: cannot write ({exc.strerror or exc})") from None
+    print(f"wrote {out}")
+    return 0
