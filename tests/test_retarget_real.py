@@ -46,3 +46,34 @@ def test_walk_goes_forward_and_wave_uses_the_left_hand(raw_bvh):
     lw, rw = wave[:, JOINT_INDEX["left_wrist"], 2], wave[:, JOINT_INDEX["right_wrist"], 2]
     assert lw.max() > wave[:, JOINT_INDEX["head"], 2].max() - 0.1  # the left hand goes up near the head
     assert lw.max() - rw.max() > 0.3
+
+
+CMU_NAMING = __import__("pgt2m_engine.corpus.paths", fromlist=["cache_dir"]).cache_dir() / "testdata" / "cmu-01_01.bvh"
+
+
+@pytest.mark.skipif(not CMU_NAMING.is_file(), reason=f"{CMU_NAMING} not fetched (scripts/fetch-test-data.sh needs apt-get)")
+def test_untuned_cmu_motionbuilder_naming():
+    # CMU 01_01 in cgspeed's naming (Debian assimp-testmodels): a skeleton no map was tuned on,
+    # with zero-offset Neck/LeftShoulder joints and a non-standard unit
+    result = import_motion(CMU_NAMING)
+    assert result.map_name == "cmu-motionbuilder"
+    assert result.error_mean < 0.12 and result.error_max < 0.25
+    assert result.unit.endswith("cm") and 5.0 < float(result.unit.split()[0]) < 6.5  # ~5.67 cm per unit
+    pos = check_canonical_start(result.clip)
+    assert pos[:, 0, 2].max() > pos[0, 0, 2] + 0.15  # the forward jumps leave the ground
+
+
+@pytest.mark.data
+@pytest.mark.skipif(not CMU_NAMING.is_file(), reason=f"{CMU_NAMING} not fetched (scripts/fetch-test-data.sh needs apt-get)")
+def test_one_capture_on_two_skeletons_gives_one_motion(raw_bvh):
+    # CMU 01_01 exists both on the iClone rig (shared data) and in cgspeed's naming: two unrelated
+    # skeletons and maps must land on the same canonical motion
+    from pgt2m_engine.rotations import qrot, yaw_quat
+
+    def body_frame(pos):
+        return qrot(yaw_quat(-np.pi / 2 - facing_angle(pos))[:, None], pos - pos[:, :1])
+
+    a = import_motion(CMU_NAMING).clip.positions()
+    b = import_motion(raw_bvh / CMU_JUMP).clip.positions()
+    assert len(a) == len(b)
+    assert np.linalg.norm(body_frame(a) - body_frame(b), axis=-1).mean() < 0.07  # measured 0.047 m

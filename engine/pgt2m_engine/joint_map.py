@@ -9,6 +9,10 @@ is one candidate or a list of candidates tried in order, and a candidate is
   with fewer joints than SMPL's);
 - ``{"end_site": "SourceJoint"}``: the End Site of that joint (toes on rigs without toe joints).
 
+In a list, a joint with a zero OFFSET (it sits on its parent) is passed over for the next
+candidate, so one map serves rigs that do and do not put their neck and collar joints on the
+chest joint.
+
 Shipped maps live in ``pgt2m_engine/maps/``; a user passes their own file for another rig.
 """
 
@@ -51,7 +55,10 @@ class JointMap:
         for smpl in JOINT_NAMES:
             spec = self.joints.get(smpl)
             cands = spec if isinstance(spec, list) else [spec]
-            chosen = next((c for c in (_normalise(x, self.source, smpl) for x in cands if x is not None) if _usable(c, names, motion)), None)
+            normal = [_normalise(x, self.source, smpl) for x in cands if x is not None]
+            # among alternatives, a joint sitting exactly on its parent (zero OFFSET, as cgspeed's
+            # Neck and LeftShoulder) cannot stand for a distinct joint: prefer the next candidate
+            chosen = next((c for k, c in enumerate(normal) if _usable(c, names, motion) and (k == len(normal) - 1 or not _coincides(c, motion))), None)
             if chosen is None:
                 missing.append(smpl)
             out.append(chosen)
@@ -88,6 +95,13 @@ def _usable(c: dict, names: set[str], motion: BvhMotion) -> bool:
     if c["kind"] == "end_site":
         return c["joint"] in names and motion.index(c["joint"]) in motion.end_sites
     return c["joint"] in names
+
+
+def _coincides(c: dict, motion: BvhMotion) -> bool:
+    if c["kind"] != "joint":
+        return False
+    j = motion.index(c["joint"])
+    return motion.parents[j] >= 0 and float(np.linalg.norm(motion.offsets[j])) < 1e-6
 
 
 def mapped_positions(motion: BvhMotion, specs: list[dict]) -> np.ndarray:

@@ -114,7 +114,10 @@ def rescale_bones(positions: np.ndarray, rest_offsets: np.ndarray = REST_OFFSETS
 
 
 def nearest_unit(metres_per_unit: float) -> str:
-    return min(_UNITS, key=lambda u: abs(np.log(u[1] / metres_per_unit)))[0]
+    """The standard unit within 30 % of ``metres_per_unit``, else e.g. ``"5.67 cm"`` (cgspeed's
+    CMU files use such a unit)."""
+    name, size = min(_UNITS, key=lambda u: abs(np.log(u[1] / metres_per_unit)))
+    return name if abs(np.log(size / metres_per_unit)) < np.log(1.3) else f"{metres_per_unit * 100:.3g} cm"
 
 
 def retarget_positions(

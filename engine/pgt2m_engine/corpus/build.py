@@ -10,6 +10,8 @@ a rebuild gives the same split.
 Layout of the corpus folder::
 
     motions.npz    rotations (N, 22, 4) f32, root (N, 3) f32, offsets (C + 1,) i64, ids (C,)
+    motions.json   what motions.npz was made from, and per-clip retarget errors
+    corpus.json    version and the blend length used to chain multi-action samples
     samples.jsonl  one JSON object per training sample (see :func:`build_corpus`)
     norm.npz       feature mean / std (140,) over the train split
     stats.json     counts, hours and per-split numbers
@@ -116,11 +118,11 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     """
     data_dir = require_shared_data(data_dir)
     out = Path(out) if out else cache_dir() / f"corpus-v{CORPUS_VERSION}"
-    signature = {
+    signature = json.loads(json.dumps({  # through JSON so tuples compare equal to the stored lists
         "version": CORPUS_VERSION,
         "config": asdict(config),
         "archives": {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))},
-    }
+    }))
     stamp = out / "build.json"
     if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():
         stats = json.loads((out / "stats.json").read_text())
@@ -132,18 +134,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     by_id = {s.id: s for s in sources}
     rng = np.random.default_rng(config.seed)
 
-    ids, rots, roots, failed, errors = [], [], [], [], []
-    with Pool(config.workers) as pool:
-        for res in progress(pool.imap(_import, sources, chunksize=8), len(sources), "importing clips"):
-            if len(res) == 2:
-                failed.append(res)
-                continue
-            cid, rot, root, emean, emax = res
-            ids.append(cid)
-            rots.append(rot)
-            roots.append(root)
-            errors.append((by_id[cid].dataset, emean, emax))
-    offsets = np.concatenate([[0], np.cumsum([len(r) for r in rots])]).astype(np.int64)
+    out.mkdir(parents=True, exist_ok=True)
+    ids, rots, roots, failed, errors = _imported_motions(out, sources, signature["archives"], config.workers)
     clip_frames = {cid: len(r) for cid, r in zip(ids, rots)}
 
     samples: list[dict] = []
@@ -189,10 +181,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
             })
             n_multi += 1
 
-    out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "motions.npz", suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids))
+    write_text(out / "corpus.json", json.dumps({"version": CORPUS_VERSION, "blend_frames": config.blend_frames}) + "\n")
     write_text(out / "samples.jsonl", "".join(json.dumps(s) + "\n" for s in samples))
     corpus = Corpus(out)
     mean, std = normalisation(corpus, [s for s in samples if s["split"] == "train"])
@@ -204,6 +193,40 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     write_text(stamp, json.dumps(signature, indent=2) + "\n")
     stats["up_to_date"] = False
     return stats
+
+
+def _imported_motions(out: Path, sources: list[Source], archives: dict, workers: int) -> tuple[list, list, list, list, list]:
+    """Retarget every source clip, or reuse ``motions.npz`` if it was made from the same
+    archives by the same corpus version (the slow step: minutes)."""
+    meta_path = out / "motions.json"
+    key = {"version": CORPUS_VERSION, "archives": archives}
+    if meta_path.is_file() and (out / "motions.npz").is_file():
+        meta = json.loads(meta_path.read_text())
+        if meta["key"] == key:
+            with np.load(out / "motions.npz", allow_pickle=False) as npz:
+                # each npz[key] access decompresses the whole array again: read each once
+                off, rot_all, root_all, ids = npz["offsets"], npz["rotations"], npz["root"], [str(i) for i in npz["ids"]]
+            rots = [rot_all[off[i] : off[i + 1]] for i in range(len(ids))]
+            roots = [root_all[off[i] : off[i + 1]] for i in range(len(ids))]
+            return ids, rots, roots, meta["failed"], [tuple(e) for e in meta["errors"]]
+    by_id = {s.id: s for s in sources}
+    ids, rots, roots, failed, errors = [], [], [], [], []
+    with Pool(workers) as pool:
+        for res in progress(pool.imap(_import, sources, chunksize=8), len(sources), "importing clips"):
+            if len(res) == 2:
+                failed.append(list(res))
+                continue
+            cid, rot, root, emean, emax = res
+            ids.append(cid)
+            rots.append(rot)
+            roots.append(root)
+            errors.append((by_id[cid].dataset, emean, emax))
+    offsets = np.concatenate([[0], np.cumsum([len(r) for r in rots])]).astype(np.int64)
+    with atomic_path(out / "motions.npz", suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids))
+    write_text(meta_path, json.dumps({"key": key, "failed": failed, "errors": errors}) + "\n")
+    return ids, rots, roots, failed, errors
 
 
 def _chain_spans(segs: list[dict], lookup: dict, blend: int) -> list[tuple[int, int]]:
@@ -270,7 +293,7 @@ class Corpus:
             self._rot, self._root, off = npz["rotations"], npz["root"], npz["offsets"]
             self._index = {str(cid): (int(off[i]), int(off[i + 1])) for i, cid in enumerate(npz["ids"])}
         self.samples = [json.loads(l) for l in (self.folder / "samples.jsonl").read_text().splitlines() if l]
-        self.blend_frames = json.loads((self.folder / "build.json").read_text())["config"]["blend_frames"]
+        self.blend_frames = int(json.loads((self.folder / "corpus.json").read_text())["blend_frames"])
 
     def clip(self, clip_id: str, start: int = 0, stop: int | None = None) -> MotionClip:
         a, b = self._index[clip_id]
