@@ -31,6 +31,7 @@ demo: system-deps $(VENV)/.installed-run
 	$(BIN)/pgt2m demo --out $(OUT)
 
 test: system-deps $(VENV)/.installed-test
+	./scripts/fetch-test-data.sh
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -73,16 +73,19 @@ def verify_file(rel: str, root: Path | None = None) -> Path:
 
 @contextlib.contextmanager
 def _manifest_lock(root: Path) -> Iterator[None]:
-    """Serialise read-modify-write of the manifest between processes (POSIX only)."""
+    """Serialise read-modify-write of the manifest between processes (POSIX; locks the folder itself)."""
     try:
         import fcntl
-    except ImportError:  # Windows: only users' machines, which never write the manifest
+    except ImportError:  # Windows: users' machines, which never write the manifest
         yield
         return
     root.mkdir(parents=True, exist_ok=True)
-    with open(root / f".{MANIFEST_NAME}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    fd = os.open(root, os.O_RDONLY)  # the manifest is replaced by rename, so lock something stable
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
         yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def update_manifest(section: str, key: str, entry: dict[str, Any], root: Path | None = None) -> None:
