@@ -170,10 +170,10 @@ def test_missing_or_unlisted_asset_is_refused(tmp_path: Path) -> None:
 def test_manifest_update_keeps_other_entries(tmp_path: Path) -> None:
     root = _copy_assets(tmp_path)
     before = read_manifest(root)
-    update_manifest("files", "pose_memory/memory.npz", {"sha256": "0" * 64, "bytes": 1}, root)
+    update_manifest("files", "some/new.npz", {"sha256": "0" * 64, "bytes": 1}, root)
     after = read_manifest(root)
-    assert after["files"]["pose_memory/memory.npz"] == {"sha256": "0" * 64, "bytes": 1}
-    assert {k: v for k, v in after["files"].items() if k != "pose_memory/memory.npz"} == before["files"]
+    assert after["files"]["some/new.npz"] == {"sha256": "0" * 64, "bytes": 1}
+    assert {k: v for k, v in after["files"].items() if k != "some/new.npz"} == before["files"]
     assert after["encoders"] == before["encoders"]
     verify_file("text_encoder/model.int8.onnx", root)
 

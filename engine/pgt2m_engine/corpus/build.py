@@ -67,6 +67,15 @@ class Source:
     manners: list[str] = field(default_factory=lambda: [""])
 
 
+def _captions_digest() -> str:
+    """Changes when the caption templates change, so the corpus is rebuilt."""
+    from . import captions
+
+    h = hashlib.sha1(Path(captions.__file__).read_bytes())
+    h.update((Path(captions.__file__).parent / "cmu_captions.json").read_bytes())
+    return h.hexdigest()[:12]
+
+
 def split_of(clip_id: str, seed: int) -> str:
     """Fixed split of a source clip from a hash of its id."""
     h = int(hashlib.sha1(f"{seed}:{clip_id}".encode()).hexdigest()[:8], 16) / 0xFFFFFFFF
@@ -122,6 +131,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         "version": CORPUS_VERSION,
         "config": asdict(config),
         "archives": {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))},
+        "captions": _captions_digest(),
     }))
     stamp = out / "build.json"
     if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():

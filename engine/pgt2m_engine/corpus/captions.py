@@ -25,7 +25,7 @@ BANDAI_CONTENT: dict[str, list[str]] = {
     "walk-turn-right": ["walks and turns right", "walks forward, turning to the right", "turns right while walking"],
     "bow": ["bows", "bows politely", "bends forward in a bow"],
     "bye": ["waves goodbye", "waves a hand to say goodbye", "says goodbye with a wave"],
-    "byebye": ["waves goodbye eagerly", "waves bye-bye", "waves a hand back and forth to say bye"],
+    "byebye": ["waves bye-bye", "waves a hand back and forth to say bye", "says bye-bye with a big wave"],
     "guide": ["gestures to show the way", "points the way with a hand", "guides someone with an arm gesture"],
     "respond": ["responds with a gesture", "answers someone with a nod and a gesture", "reacts to someone"],
     "call": ["calls someone over", "beckons someone with a hand", "waves someone over"],

@@ -12,34 +12,13 @@ import numpy as np
 
 from ..clip import MotionClip
 from ..skeleton import JOINT_INDEX
+from .font import draw_text
 from .raster import (BACKGROUND, DEFAULT_VIEW, RGBA, TRANSPARENT, head_centres, make_camera, pose_bounds,
                      render_backdrop, render_pose)
 
 SEPARATOR: RGBA = (190, 194, 202, 255)
 LABEL_COLOR = (60, 64, 72, 255)
 GAP = 2  # pixels between contact-sheet cells
-
-# A 3x5 bitmap font, just enough for "12 0.60s" labels.
-_GLYPHS = {
-    "0": ("111", "101", "101", "101", "111"), "1": ("010", "110", "010", "010", "111"),
-    "2": ("111", "001", "111", "100", "111"), "3": ("111", "001", "111", "001", "111"),
-    "4": ("101", "101", "111", "001", "001"), "5": ("111", "100", "111", "001", "111"),
-    "6": ("111", "100", "111", "101", "111"), "7": ("111", "001", "001", "001", "001"),
-    "8": ("111", "101", "111", "101", "111"), "9": ("111", "101", "111", "001", "111"),
-    ".": ("000", "000", "000", "000", "010"), "s": ("011", "100", "010", "001", "110"),
-    " ": ("000", "000", "000", "000", "000"),
-}
-_GLYPH_MASKS = {ch: np.array([[c == "1" for c in row] for row in rows]) for ch, rows in _GLYPHS.items()}
-
-
-def draw_label(image: np.ndarray, text: str, x: int, y: int, scale: int = 1, color: RGBA = LABEL_COLOR) -> None:
-    """Write ``text`` (digits, '.', 's', ' ') into RGBA ``image (H, W, 4)`` in place, top-left at (x, y)."""
-    mask = np.concatenate([np.pad(_GLYPH_MASKS[ch], ((0, 0), (0, 1))) for ch in text], axis=1)
-    mask = np.kron(mask, np.ones((scale, scale), dtype=bool))
-    h, w = image.shape[:2]
-    mask = mask[: max(h - y, 0), : max(w - x, 0)]
-    image[y : y + mask.shape[0], x : x + mask.shape[1]][mask] = color
-
 
 def frame_indices(num_frames: int, count: int) -> np.ndarray:
     """``min(count, num_frames)`` distinct frame indices ``(n,)`` spread evenly from first to last."""
@@ -56,12 +35,12 @@ def _frames(clip: MotionClip, indices: np.ndarray, size: tuple[int, int], view: 
     points = np.concatenate([pos.reshape(-1, 3), head_centres(pos), path])
     camera = make_camera(pose_bounds(pos), size, view, points=points)
     backdrop = render_backdrop(camera, background=background, trail=path if trail else None)
-    scale = max(1, round(min(size) / 90))
+    scale = max(1, round(min(size) / 200))  # the 5x7 font: 1x below 300 px, 2x to 500
     out = []
     for i in indices:
         img = render_pose(pos[i], camera=camera, backdrop=backdrop)
         if labels:
-            draw_label(img, f"{i} {i / clip.fps:.2f}s", 2 * scale, 2 * scale, scale)
+            draw_text(img, f"{i} {i / clip.fps:.2f}s", 3 * scale, 3 * scale, scale, LABEL_COLOR)
         out.append(img)
     return out
 

@@ -1,0 +1,153 @@
+"""The pose memory file: one versioned ``.npz`` (format ``pgt2m-pose-memory/1``).
+
+Keys are sub-sentence embeddings grouped into k clusters; values are guide poses, ``m_p`` per
+key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
+
+=================  ==================  ===================================================
+``format``         str                 ``pgt2m-pose-memory/1``
+``encoder_id``     str                 the text encoder every embedding here came from
+``config``         str (JSON)          builder settings (k, m_t, m_p, seed, corpus, ...)
+``centres``        f32 (k, d_t)        unit cluster centres
+``key_emb``        f16 (N_t, d_t)      key sub-sentence embeddings
+``key_text``       str (N_t,)          their texts
+``key_cluster``    i32 (N_t,)          cluster of each key
+``poses``          f16 (N_p, 132)      pose values (:mod:`pose`)
+``pose_key``       i32 (N_p,)          key text each pose belongs to
+``pose_source``    str (N_p,)          provenance, e.g. ``bandai/...@frame`` or ``image:...``
+``pose_clip``      str (N_p,)          source clip id (``""`` if none), for training exclusion
+=================  ==================  ===================================================
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..assets import check_encoder_id
+from ..atomic import atomic_path
+from ..errors import Pgt2mError
+from .pose import POSE_DIM
+
+FORMAT_ID = "pgt2m-pose-memory/1"
+
+
+class PoseMemoryError(Pgt2mError, ValueError):
+    """A pose memory (or user overlay) that is malformed or does not fit."""
+
+
+@dataclass
+class PoseMemory:
+    """Pose memory arrays (see the module doc for shapes); cluster -> poses is derived."""
+
+    encoder_id: str
+    centres: np.ndarray
+    key_emb: np.ndarray
+    key_text: np.ndarray
+    key_cluster: np.ndarray
+    poses: np.ndarray
+    pose_key: np.ndarray
+    pose_source: np.ndarray
+    pose_clip: np.ndarray
+    config: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.validate("pose memory")
+        cluster_of_pose = self.key_cluster[self.pose_key]
+        order = np.argsort(cluster_of_pose, kind="stable")
+        counts = np.bincount(cluster_of_pose, minlength=self.k)
+        self._cluster_poses = np.split(order, np.cumsum(counts)[:-1])
+
+    @property
+    def k(self) -> int:
+        return int(self.centres.shape[0])
+
+    def cluster_poses(self, cluster: int) -> np.ndarray:
+        """Indices of all poses of a cluster (the ``m_t x m_p`` pool)."""
+        return self._cluster_poses[cluster]
+
+    def validate(self, where: str) -> None:
+        k, d = self.centres.shape if self.centres.ndim == 2 else (0, 0)
+        checks = [
+            (self.centres.ndim == 2 and k > 0, f"'centres' must be (k, d), got {self.centres.shape}"),
+            (self.key_emb.ndim == 2 and self.key_emb.shape[1] == d, f"'key_emb' must be (N_t, {d}), got {self.key_emb.shape}"),
+            (self.key_text.shape == self.key_emb.shape[:1], "'key_text' must have one text per key"),
+            (self.key_cluster.shape == self.key_emb.shape[:1], "'key_cluster' must have one cluster per key"),
+            (self.poses.ndim == 2 and self.poses.shape[1] == POSE_DIM, f"'poses' must be (N_p, {POSE_DIM}), got {self.poses.shape}"),
+            (self.pose_key.shape == self.poses.shape[:1], "'pose_key' must have one key per pose"),
+            (self.pose_source.shape == self.poses.shape[:1] and self.pose_clip.shape == self.poses.shape[:1], "provenance must have one entry per pose"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise PoseMemoryError(f"{where}: {msg}")
+        if len(self.key_cluster) and (self.key_cluster.min() < 0 or self.key_cluster.max() >= k):
+            raise PoseMemoryError(f"{where}: 'key_cluster' has ids outside 0..{k - 1}")
+        if len(self.pose_key) and (self.pose_key.min() < 0 or self.pose_key.max() >= len(self.key_text)):
+            raise PoseMemoryError(f"{where}: 'pose_key' points outside the keys")
+        empty = np.setdiff1d(np.arange(k), self.key_cluster[self.pose_key])
+        if len(empty):
+            raise PoseMemoryError(f"{where}: {len(empty)} empty cluster(s), e.g. {int(empty[0])}: every cluster needs poses")
+        if not np.all(np.isfinite(self.poses.astype(np.float32))):
+            raise PoseMemoryError(f"{where}: 'poses' contain NaN or infinite values")
+
+
+def save_memory(memory: PoseMemory, path: str | os.PathLike) -> Path:
+    """Write atomically; returns the path."""
+    path = Path(path)
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh,
+                format=np.array(FORMAT_ID),
+                encoder_id=np.array(memory.encoder_id),
+                config=np.array(json.dumps(memory.config)),
+                centres=memory.centres.astype(np.float32),
+                key_emb=memory.key_emb.astype(np.float16),
+                key_text=np.asarray(memory.key_text, dtype=str),
+                key_cluster=memory.key_cluster.astype(np.int32),
+                poses=memory.poses.astype(np.float16),
+                pose_key=memory.pose_key.astype(np.int32),
+                pose_source=np.asarray(memory.pose_source, dtype=str),
+                pose_clip=np.asarray(memory.pose_clip, dtype=str),
+            )
+    return path
+
+
+_KEYS = ("format", "encoder_id", "config", "centres", "key_emb", "key_text", "key_cluster", "poses", "pose_key", "pose_source", "pose_clip")
+
+
+def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseMemory:
+    """Read and check a memory file; refuse one made with another encoder than ``encoder_id``."""
+    where = str(path)
+    if not Path(path).is_file():
+        raise PoseMemoryError(f"{where}: no such pose memory file")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            missing = [k for k in _KEYS if k not in npz.files]
+            if missing:
+                raise PoseMemoryError(f"{where}: not a pose memory (missing {missing})")
+            data = {k: npz[k] for k in _KEYS}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        if isinstance(exc, PoseMemoryError):
+            raise
+        raise PoseMemoryError(f"{where}: corrupted or truncated pose memory ({exc.__class__.__name__}: {exc})") from None
+    if str(data["format"]) != FORMAT_ID:
+        raise PoseMemoryError(f"{where}: format {str(data['format'])!r}, expected {FORMAT_ID!r}")
+    if encoder_id is not None:
+        check_encoder_id(str(data["encoder_id"]), f"pose memory {where}", encoder_id)
+    return PoseMemory(
+        encoder_id=str(data["encoder_id"]),
+        centres=data["centres"].astype(np.float32),
+        key_emb=data["key_emb"],
+        key_text=data["key_text"],
+        key_cluster=data["key_cluster"].astype(np.int64),
+        poses=data["poses"],
+        pose_key=data["pose_key"].astype(np.int64),
+        pose_source=data["pose_source"],
+        pose_clip=data["pose_clip"],
+        config=json.loads(str(data["config"])),
+    )

@@ -1,0 +1,287 @@
+"""The bitmap font (render/font.py) and the captioned pose sheet (render/sheet.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pgt2m_engine.memory.pose import pose_positions
+from pgt2m_engine.render import preview
+from pgt2m_engine.render.font import (ELLIPSIS, GLYPH_HEIGHT, GLYPHS, LINE_HEIGHT, PRINTABLE, draw_text, ellipsize,
+                                      text_height, text_mask, text_width, wrap_text)
+from pgt2m_engine.render.sheet import CAPTION_GAP, CELL_GAP, PAD, PAPER, ROW_GAP, TITLE_GAP, make_pose_sheet
+from pgt2m_engine.rotations import quat_from_axis_angle, qidentity, sixd_from_quat
+from pgt2m_engine.skeleton import JOINT_INDEX
+
+INK = (0, 0, 0, 255)
+
+
+def canvas(h: int = 40, w: int = 200) -> np.ndarray:
+    return np.full((h, w, 4), 255, dtype=np.uint8)
+
+
+def ink(img: np.ndarray) -> np.ndarray:
+    return img[..., 0] < 128
+
+
+def identity_pose() -> np.ndarray:
+    return pose_positions(np.tile(np.array([1, 0, 0, 0, 1, 0], dtype=np.float32), 22))
+
+
+def kick_pose() -> np.ndarray:
+    q = qidentity((22,))
+    q[JOINT_INDEX["right_hip"]] = quat_from_axis_angle(np.array([-np.pi / 2, 0.0, 0.0]))
+    return pose_positions(sixd_from_quat(q).reshape(-1).astype(np.float32))
+
+
+def blue(img: np.ndarray) -> np.ndarray:
+    rgb = img[..., :3].astype(int)
+    return (rgb[..., 2] > rgb[..., 0] + 60) & (img[..., 3] > 0)
+
+
+def orange(img: np.ndarray) -> np.ndarray:
+    rgb = img[..., :3].astype(int)
+    return (rgb[..., 0] > rgb[..., 2] + 60) & (img[..., 3] > 0)
+
+
+# --- font ---------------------------------------------------------------------------------------
+
+def test_printable_ascii_all_have_glyphs():
+    assert PRINTABLE == "".join(chr(c) for c in range(32, 127)) and set(PRINTABLE) <= set(GLYPHS)
+    for ch in PRINTABLE:
+        g = GLYPHS[ch]
+        assert g.dtype == bool and g.shape[0] == GLYPH_HEIGHT and 1 <= g.shape[1] <= 5, repr(ch)
+        assert g.any() == (ch != " "), repr(ch)
+
+
+@pytest.mark.parametrize("ch", list(PRINTABLE))
+def test_draw_text_draws_every_printable_char(ch):
+    img = canvas()
+    draw_text(img, ch, 10, 10, scale=2, color=INK)
+    on = ink(img)
+    assert on.any() == (ch != " ")
+    if ch != " ":
+        rows, cols = np.nonzero(on)
+        assert cols.min() >= 10 and cols.max() < 10 + text_width(ch, 2)
+        assert rows.min() >= 10 and rows.max() < 10 + text_height(1, 2)
+
+
+def test_glyphs_are_distinct():
+    masks = {ch: GLYPHS[ch] for ch in PRINTABLE}
+    keys = {(m.shape, m.tobytes()) for m in masks.values()}
+    assert len(keys) == len(masks)
+
+
+def test_width_arithmetic():
+    assert text_width("") == 0
+    assert text_width("A") == 5 and text_width("AB") == 11 and text_width("A B") == 5 + 1 + 3 + 1 + 5
+    assert text_width("i") == 1 and text_width("il") == 1 + 1 + 2
+    for s in ["Hello, world!", "cos 0.83", '"a person kicks"', PRINTABLE]:
+        assert text_width(s, 3) == 3 * text_width(s)
+        assert text_mask(s).shape == (GLYPH_HEIGHT, text_width(s))
+        assert text_mask(s, 2).shape == (2 * GLYPH_HEIGHT, text_width(s, 2))
+    assert text_width("ab\nlonger line") == text_width("longer line")
+    assert text_height(0) == 0 and text_height(1) == GLYPH_HEIGHT and text_height(3, 2) == 2 * (2 * LINE_HEIGHT + GLYPH_HEIGHT)
+
+
+def test_drawn_extent_matches_width():
+    img = canvas(30, 300)
+    text = "Wide text, with gjpqy!"
+    draw_text(img, text, 7, 5, color=INK)
+    rows, cols = np.nonzero(ink(img))
+    assert cols.min() == 7 and cols.max() == 7 + text_width(text) - 1
+    assert rows.min() == 5 and rows.max() == 5 + GLYPH_HEIGHT - 1  # descenders reach the last row
+
+
+def test_unknown_characters_draw_as_question_mark():
+    assert np.array_equal(text_mask("\u00e9\x01"), text_mask("??"))
+    assert text_width("\u00e9") == text_width("?")
+    assert np.array_equal(text_mask("\t"), text_mask(" "))
+
+
+def test_newline_starts_a_line_below():
+    a, b = canvas(), canvas()
+    draw_text(a, "ab\ncd", 3, 2, color=INK)
+    draw_text(b, "ab", 3, 2, color=INK)
+    draw_text(b, "cd", 3, 2 + LINE_HEIGHT, color=INK)
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("x, y", [(-4, 3), (3, -5), (190, 3), (3, 35), (-1000, -1000), (1000, 1000), (195, 36)])
+def test_clipping_at_borders(x, y):
+    img = canvas()
+    draw_text(img, "Clipped Text?", x, y, scale=1, color=INK)  # must not raise
+    wide = canvas(40 + 2000, 200 + 2000)
+    draw_text(wide, "Clipped Text?", x + 1000, y + 1000, color=INK)
+    assert np.array_equal(img, wide[1000:1040, 1000:1200])  # the visible part is what it would be unclipped
+
+
+def test_huge_scale_and_tiny_image():
+    img = canvas(3, 2)
+    draw_text(img, "M", 0, 0, scale=50, color=INK)
+    assert ink(img).any()
+
+
+def test_translucent_colour_blends():
+    img = canvas()
+    draw_text(img, "#", 0, 0, color=(0, 0, 0, 128))
+    on = img[..., 0] < 255
+    assert on.any() and (img[on][:, 0] > 100).all() and (img[on][:, 0] < 160).all() and (img[..., 3] == 255).all()
+    clear = np.zeros((20, 20, 4), dtype=np.uint8)
+    draw_text(clear, "#", 0, 0, color=(200, 10, 10, 128))
+    px = clear[clear[..., 3] > 0]
+    assert len(px) and (px[:, 3] == 128).all() and (px[:, 0] == 200).all()
+
+
+def test_bold_is_one_pixel_wider():
+    a, b = canvas(), canvas()
+    draw_text(a, "Title", 0, 0, color=INK)
+    draw_text(b, "Title", 0, 0, color=INK, bold=True)
+    assert ink(b).sum() > ink(a).sum() and np.nonzero(ink(b))[1].max() == text_width("Title")
+
+
+def test_draw_text_rejects_non_rgba():
+    with pytest.raises(ValueError):
+        draw_text(np.zeros((10, 10, 3), dtype=np.uint8), "x", 0, 0)
+
+
+def test_ellipsize():
+    assert ellipsize("short", 100) == "short"
+    cut = ellipsize("a person kicks forward with the right leg", 60)
+    assert cut.endswith(ELLIPSIS) and text_width(cut) <= 60
+    assert text_width(ellipsize("a person kicks forward with the right leg", 60) + "x") > 60 - 6  # near the limit
+    assert ellipsize("abc", 2) == ""
+    assert ellipsize("abcdef", 30, scale=2).endswith(ELLIPSIS) and text_width(ellipsize("abcdef", 30, scale=2), 2) <= 30
+
+
+def test_wrap_text():
+    text = 'cluster 17  cos 0.83  "a person kicks forward and then turns around"'
+    lines = wrap_text(text, 120)
+    assert len(lines) > 1 and all(text_width(line) <= 120 for line in lines)
+    assert " ".join(" ".join(lines).split()) == " ".join(text.split())  # words kept, in order
+    assert wrap_text("cluster 17  cos 0.83", 500) == ["cluster 17  cos 0.83"]  # inner double space kept
+    assert wrap_text("", 50) == [] and wrap_text("   ", 50) == []
+    assert wrap_text("one\ntwo", 500) == ["one", "two"]
+
+
+def test_wrap_splits_long_words_and_ellipsizes():
+    lines = wrap_text("supercalifragilisticexpialidocious", 40)
+    assert len(lines) > 1 and all(text_width(line) <= 40 for line in lines) and "".join(lines) == "supercalifragilisticexpialidocious"
+    short = wrap_text("the quick brown fox jumps over the lazy dog", 50, max_lines=2)
+    assert len(short) == 2 and short[-1].endswith(ELLIPSIS) and all(text_width(line) <= 50 for line in short)
+    assert wrap_text("fits", 50, max_lines=1) == ["fits"]
+    assert wrap_text("at 2x", 6, scale=2)  # a glyph wider than the line still goes somewhere
+    assert all(text_width(line, 2) <= 30 for line in wrap_text("scaled text wraps too", 30, scale=2))
+
+
+def test_preview_uses_the_font_for_frame_labels():
+    from pgt2m_engine.clip import MotionClip
+    from pgt2m_engine.skeleton import REST_OFFSETS
+    trans = np.tile(REST_OFFSETS[0], (4, 1))
+    clip = MotionClip(rotations=qidentity((4, 22)), root_translation=trans, fps=20.0)
+    with_labels = preview.make_animation(clip, size=(80, 80), labels=True)
+    without = preview.make_animation(clip, size=(80, 80), labels=False)
+    diff = (with_labels[1] != without[1]).any(axis=-1)
+    rows, cols = np.nonzero(diff)
+    assert diff.any() and rows.max() < 3 + GLYPH_HEIGHT and cols.max() < 3 + text_width("1 0.05s")
+    assert not hasattr(preview, "_GLYPHS")  # one font in the code base
+
+
+# --- pose sheet ---------------------------------------------------------------------------------
+
+def expected_size(rows, cell, title_lines, caption_lines):
+    h, w = cell
+    cols = max(len(c) for _, c in rows)
+    cap = CAPTION_GAP + text_height(caption_lines) if caption_lines else 0
+    row_h = [text_height(t) + TITLE_GAP + h + cap for t in title_lines]
+    return 2 * PAD + sum(row_h) + (len(rows) - 1) * ROW_GAP, 2 * PAD + cols * w + (cols - 1) * CELL_GAP
+
+
+def cell_boxes(rows, cell, title_lines, caption_lines):
+    h, w = cell
+    cap = CAPTION_GAP + text_height(caption_lines) if caption_lines else 0
+    y, out = PAD, []
+    for (_, cells), t in zip(rows, title_lines):
+        top = y + text_height(t) + TITLE_GAP
+        out.append([(top, PAD + c * (w + CELL_GAP)) for c in range(len(cells))])
+        y = top + h + cap + ROW_GAP
+    return out
+
+
+def test_sheet_size_and_every_cell_has_a_figure():
+    rest, kick = identity_pose(), kick_pose()
+    rows = [
+        ('cluster 17  cos 0.83  "a person kicks"', [(kick, "clip 12 f40"), (rest, "rest"), (kick, "kick")]),
+        ("cluster 3  cos 0.61  \"walks\"", [(rest, "walk")]),
+        ("cluster 9  cos 0.40", [(rest, ""), (kick, "user: my pose")]),
+    ]
+    cell = (96, 80)
+    sheet = make_pose_sheet(rows, cell=cell)
+    assert sheet.dtype == np.uint8 and sheet.shape == expected_size(rows, cell, [1, 1, 1], 1) + (4,)
+    h, w = cell
+    for row, boxes in zip(rows, cell_boxes(rows, cell, [1, 1, 1], 1)):
+        for (pos, caption), (y, x) in zip(row[1], boxes):
+            img = sheet[y : y + h, x : x + w]
+            assert blue(img).sum() > 20 and orange(img).sum() > 20
+            band = sheet[y + h + CAPTION_GAP : y + h + CAPTION_GAP + GLYPH_HEIGHT, x : x + w, 0] < 140
+            assert band.any() == bool(caption)
+        title = sheet[y - TITLE_GAP - GLYPH_HEIGHT : y - TITLE_GAP, PAD:-PAD, 0] < 100
+        assert title.any()
+    # The short second row leaves paper where the first row has cells.
+    y, x = cell_boxes(rows, cell, [1, 1, 1], 1)[1][0]
+    assert (sheet[y : y + h, x + w + CELL_GAP :] == PAPER).all()
+
+
+def test_sheet_draws_every_pose_at_one_scale():
+    rest = identity_pose()
+    moved = rest + np.array([3.0, -2.0, 0.0])  # recentred: same picture
+    rows = [("a", [(rest, "x"), (moved, "x")]), ("b", [(kick_pose(), "x"), (rest, "x")])]
+    cell = (100, 100)
+    sheet = make_pose_sheet(rows, cell=cell)
+    (a, b), (_, d) = cell_boxes(rows, cell, [1, 1], 1)
+    crop = lambda yx: sheet[yx[0] : yx[0] + 100, yx[1] : yx[1] + 100]  # noqa: E731
+    assert np.array_equal(crop(a), crop(b)) and np.array_equal(crop(a), crop(d))
+    alone = make_pose_sheet([("a", [(rest, "x")])], cell=cell)
+    # A pose among a wider one is drawn smaller than alone: every cell shares the camera.
+    assert blue(crop(a)).sum() < blue(alone[PAD + GLYPH_HEIGHT + TITLE_GAP :][:100, PAD : PAD + 100]).sum()
+
+
+def test_sheet_wraps_long_titles_and_captions():
+    rest = identity_pose()
+    long = "cluster 1  cos 0.9  " + " ".join(["someone walks forward slowly"] * 20)
+    rows = [(long, [(rest, "a long caption that will need more than two lines to say in a cell")]), ("short", [(rest, "b")])]
+    cell = (64, 64)
+    sheet = make_pose_sheet(rows, cell=cell, title_lines=2, caption_lines=2)
+    assert sheet.shape[:2] == expected_size(rows, cell, [2, 1], 2)
+    one = make_pose_sheet(rows, cell=cell, title_lines=1, caption_lines=1)
+    assert one.shape[:2] == expected_size(rows, cell, [1, 1], 1)
+    none = make_pose_sheet([("t", [(rest, ""), (rest, "")])], cell=cell)
+    assert none.shape[:2] == expected_size([("t", [0, 0])], cell, [1], 0)
+
+
+def test_sheet_scale_and_transparent_cells():
+    rest = identity_pose()
+    rows = [("Title", [(rest, "cap")])]
+    big = make_pose_sheet(rows, cell=(60, 60), scale=2, background=None)
+    h = 2 * PAD + text_height(1, 2) + TITLE_GAP + 60 + CAPTION_GAP + text_height(1, 2)
+    assert big.shape == (h, 2 * PAD + 60, 4)
+    y = PAD + text_height(1, 2) + TITLE_GAP
+    assert (big[y + 5 : y + 55, PAD + 5 : PAD + 55, 3] == 0).any()  # transparent around the figure
+
+
+def test_sheet_rejects_bad_input():
+    with pytest.raises(ValueError):
+        make_pose_sheet([])
+    with pytest.raises(ValueError):
+        make_pose_sheet([("t", [(np.zeros((21, 3)), "x")])])
+    with pytest.raises(ValueError):
+        make_pose_sheet([("t", [(np.full((22, 3), np.nan), "x")])])
+    with pytest.raises(ValueError):
+        make_pose_sheet([("t", [(identity_pose(), "x")])], cell=(0, 10))
+
+
+def test_sheet_of_rows_without_cells():
+    sheet = make_pose_sheet([("nothing here", [])], cell=(50, 100))
+    assert sheet.shape[:2] == (2 * PAD + text_height(1) + TITLE_GAP + 50, 2 * PAD + 100)
+    narrow = make_pose_sheet([("nothing here", [])], cell=(50, 40))  # the title wraps to the sheet's width
+    assert narrow.shape[:2] == (2 * PAD + text_height(2) + TITLE_GAP + 50, 2 * PAD + 40)

@@ -1,0 +1,151 @@
+"""Pose memory: representation, file, retrieval, user overlay (synthetic memories + the shipped one)."""
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pgt2m_engine.memory.overlay import add_user_pose, read_user_poses
+from pgt2m_engine.memory.pose import POSE_DIM, decode_pose, encode_pose, heading_of, pose_positions
+from pgt2m_engine.memory.retrieve import Retriever
+from pgt2m_engine.memory.store import PoseMemory, PoseMemoryError, load_memory, save_memory
+from pgt2m_engine.rotations import qmul, quat_from_axis_angle, yaw_quat
+from pgt2m_engine.skeleton import JOINT_INDEX
+
+ENC = "test-encoder@000000000000"
+rng = np.random.default_rng(0)
+
+
+def unit(x):
+    return (x / np.linalg.norm(x, axis=-1, keepdims=True)).astype(np.float32)
+
+
+def make_memory(k=4, texts_per=3, poses_per=2, d=8):
+    centres = unit(rng.normal(size=(k, d)))
+    key_cluster = np.repeat(np.arange(k), texts_per)
+    key_emb = unit(centres[key_cluster] + 0.05 * rng.normal(size=(len(key_cluster), d)))
+    n_keys = len(key_cluster)
+    pose_key = np.repeat(np.arange(n_keys), poses_per)
+    rots = quat_from_axis_angle(rng.normal(size=(len(pose_key), 22, 3)) * 0.3)
+    return PoseMemory(
+        encoder_id=ENC, centres=centres, key_emb=key_emb, key_text=np.array([f"text {i}" for i in range(n_keys)]),
+        key_cluster=key_cluster, poses=encode_pose(rots), pose_key=pose_key,
+        pose_source=np.array([f"clip{i % 5}@{i}" for i in range(len(pose_key))]),
+        pose_clip=np.array([f"clip{i % 5}" for i in range(len(pose_key))]), config={"k": k},
+    )
+
+
+def test_pose_is_heading_invariant_and_round_trips():
+    rot = quat_from_axis_angle(rng.normal(size=(22, 3)) * 0.4)
+    turned = rot.copy()
+    turned[0] = qmul(yaw_quat(1.3), rot[0])
+    np.testing.assert_allclose(encode_pose(rot), encode_pose(turned), atol=1e-5)
+    back = decode_pose(encode_pose(rot))
+    assert abs(heading_of(back[0]) + np.pi / 2) < 1e-5
+    np.testing.assert_allclose(encode_pose(back), encode_pose(rot), atol=1e-5)
+    pos = pose_positions(encode_pose(rot))
+    assert pos.shape == (22, 3) and pos[:, 2].min() > -0.01
+
+
+def test_file_round_trip_and_errors(tmp_path):
+    mem = make_memory()
+    path = save_memory(mem, tmp_path / "m.npz")
+    back = load_memory(path, encoder_id=ENC)
+    assert back.k == 4 and len(back.poses) == len(mem.poses) and back.poses.dtype == np.float16
+    with pytest.raises(Exception, match="text encoder"):
+        load_memory(path, encoder_id="other@1")
+    data = path.read_bytes()
+    (tmp_path / "t.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(PoseMemoryError, match="corrupted or truncated"):
+        load_memory(tmp_path / "t.npz")
+    with pytest.raises(PoseMemoryError, match="no such"):
+        load_memory(tmp_path / "none.npz")
+
+
+def test_empty_cluster_and_wrong_pose_shape_are_refused():
+    mem = make_memory()
+    with pytest.raises(PoseMemoryError, match="empty cluster"):
+        replace(mem, centres=unit(rng.normal(size=(5, 8))))  # a fifth cluster with no poses
+    with pytest.raises(PoseMemoryError, match="poses"):
+        replace(mem, poses=mem.poses[:, :100])
+
+
+def test_draw_is_seeded_and_stays_in_the_cluster():
+    mem = make_memory()
+    r = Retriever(mem)
+    q = mem.centres[[2, 0, 3]]
+    a = r.draw(q, np.random.default_rng(7))
+    b = r.draw(q, np.random.default_rng(7))
+    assert [g.pose_id for g in a] == [g.pose_id for g in b]
+    assert [g.cluster for g in a] == [2, 0, 3]
+    ids = {g.pose_id for s in range(30) for g in r.draw(q[:1], np.random.default_rng(s))}
+    assert len(ids) > 1 and all(mem.key_cluster[mem.pose_key[i]] == 2 for i in ids)  # random, whole cluster
+    fixed = {r.draw(q[:1], np.random.default_rng(s), fixed=True)[0].pose_id for s in range(5)}
+    assert len(fixed) == 1
+
+
+def test_own_clip_is_excluded_in_training():
+    mem = make_memory()
+    r = Retriever(mem)
+    pool_clips = set(mem.pose_clip[mem.cluster_poses(1)])
+    for s in range(20):
+        g = r.draw(mem.centres[[1]], np.random.default_rng(s), exclude_clips={sorted(pool_clips)[0]})[0]
+        assert mem.pose_clip[g.pose_id] != sorted(pool_clips)[0]
+
+
+def test_candidates_and_user_pick():
+    mem = make_memory()
+    r = Retriever(mem)
+    groups = r.candidates(mem.centres[0], np.random.default_rng(0), top_clusters=3, per_cluster=4)
+    assert [len(g) for g in groups] == [4, 4, 4] and groups[0][0].cluster == 0
+    pick = r.guide(groups[1][2].pose_id)
+    np.testing.assert_array_equal(pick.pose, groups[1][2].pose)
+    assert pick.as_record()["source"] == "memory"
+    with pytest.raises(PoseMemoryError, match="pose id"):
+        r.guide(10_000)
+
+
+def test_user_overlay_joins_the_nearest_cluster_and_damage_is_skipped(tmp_path):
+    mem = make_memory()
+    path = tmp_path / "user.npz"
+    pose = encode_pose(quat_from_axis_angle(np.zeros((22, 3))))
+    idx = add_user_pose(path, "my pose", mem.centres[3], pose, "user", ENC)
+    user = read_user_poses(path, ENC)
+    r = Retriever(mem, user)
+    g = r.guide(len(mem.poses) + idx)
+    assert g.source == "user" and g.cluster == 3 and g.text == "my pose"
+    assert len(r.candidates(mem.centres[3], np.random.default_rng(0), 1, 100)[0]) == len(mem.cluster_poses(3)) + 1
+    path.write_bytes(b"garbage")
+    with pytest.warns(UserWarning, match="skipped"):
+        assert read_user_poses(path, ENC) is None
+    with pytest.raises(PoseMemoryError, match="damaged"):
+        add_user_pose(path, "x", mem.centres[0], pose, "user", ENC)  # never overwrites the user's file
+    assert path.read_bytes() == b"garbage"
+    with pytest.raises(PoseMemoryError, match="132"):
+        add_user_pose(tmp_path / "u2.npz", "x", mem.centres[0], pose[:5], "user", ENC)
+
+
+SHIPPED = __import__("pgt2m_engine.memory.default", fromlist=["x"]).default_memory_path()
+
+
+@pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped pose memory in assets/")
+def test_shipped_memory_retrieves_the_right_action():
+    from pgt2m_engine.memory.default import open_retriever
+    from pgt2m_engine.text.encoder import get_encoder
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = open_retriever(user_path="/nonexistent/user.npz")
+    enc = get_encoder()
+    # "raises the right/left hand": most drawn guides have that wrist above the other one
+    # (measured 35/50 and 50/50: the encoder tells left from right only by ~0.02 cosine)
+    for side, other in (("right", "left"), ("left", "right")):
+        emb = enc.encode([f"a person raises the {side} hand"])
+        up = 0
+        for s in range(50):
+            pos = pose_positions(r.draw(emb, np.random.default_rng(s))[0].pose)
+            up += pos[JOINT_INDEX[f"{side}_wrist"], 2] > pos[JOINT_INDEX[f"{other}_wrist"], 2] + 0.2
+        assert up >= 30
+    g = r.draw(enc.encode(["someone kicks"]), np.random.default_rng(0))[0]
+    assert "kick" in g.text
