@@ -16,6 +16,7 @@ from ..assets import assets_dir, sha256_file, update_manifest
 from ..errors import Pgt2mError
 from ..memory.default import MEMORY_ASSET, default_memory_path, open_retriever
 from ..memory.store import load_memory
+from .memory_images import register_add_images
 
 SHOW_CLUSTERS = 3
 SHOW_PER_CLUSTER = 6
@@ -54,13 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--memory", type=Path, help="memory file (default: the shipped one)")
     p.set_defaults(func=_show)
 
-    try:
-        from .memory_images import register_add_images
-    except ModuleNotFoundError as exc:
-        if exc.name != f"{__package__}.memory_images":
-            raise
-    else:
-        register_add_images(msub)
+    register_add_images(msub)
 
 
 def _build(args: argparse.Namespace) -> int:
