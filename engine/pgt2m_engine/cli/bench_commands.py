@@ -1,4 +1,4 @@
-"""``pgt2m bench memory``: speed and size of the pose memory (targets live here, not in tests)."""
+"""``pgt2m bench memory | generate``: speed and size targets (they live here, not in tests)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ from ..memory.pose import POSE_DIM
 
 BENCH_PROMPT = "a person walks forward, then kicks with the right leg, turns around and waves with the left hand"
 PAPER_K, PAPER_M_T, PAPER_M_P = 2048, 16, 12
+BENCH_SECONDS = 6.0
+GENERATE_PROMPT = "a person walks forward, then waves with the right hand"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,6 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=200)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench_memory)
+    p = bsub.add_parser("generate", help="text-to-motion latency, breakdown, FLOP/s, RSS, cold start, torch eager",
+                        description=f"Warm end-to-end latency for {BENCH_SECONDS:g} s of motion at the default settings "
+                        "(median of --repeats), its breakdown, cold start, peak RSS, the denoiser's FLOP/s against a "
+                        "sgemm rate measured in the same run, and the same denoiser in torch eager (if torch is installed).")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_bench_generate)
 
 
 def _timeit(fn, repeats: int) -> float:
@@ -94,4 +103,85 @@ def _bench_memory(args: argparse.Namespace) -> int:
         r = result[name]
         print(f"  {name:11s} k={r['k']:5d} {r['poses']:8,d} poses  file {r['file_mb']:6.1f} MB  load {r['load_s']:.2f} s  "
               f"retrieve {r['retrieve_ms']:.2f} ms")
+    return 0
+
+
+def sgemm_gflops(n: int = 1024, repeats: int = 10) -> float:
+    """float32 matrix-multiply rate of this machine (numpy's BLAS), GFLOP/s."""
+    a = np.random.default_rng(0).standard_normal((n, n), dtype=np.float32)
+    return 2 * n**3 / _timeit(lambda: a @ a, repeats) / 1e9
+
+
+def denoiser_flops(cfg: dict, frames: int, batch: int = 2) -> float:
+    """Multiply-add FLOPs of one denoiser call (``batch`` = cond + uncond), from the config."""
+    d, ff, layers, n = cfg["d_model"], cfg["ff"], cfg["layers"], frames + 1
+    per_token = 2 * (3 * d * d + d * d + 2 * d * ff) + 2 * 2 * n * d  # projections, FFN, attention
+    io = 2 * frames * (140 * d + d * 140)
+    return batch * (layers * n * per_token + io)
+
+
+def _torch_eager_seconds(model_dir: Path, steps: int, frames: int) -> float | None:
+    """The same denoiser (weights read back from the ONNX file) run in torch eager for ``steps`` calls."""
+    try:
+        import onnx
+        import torch
+        from onnx import numpy_helper
+    except ImportError:
+        return None
+    from ..model.network import ModelConfig, PoseGuidedT2M
+
+    meta = json.loads((model_dir / "model.json").read_text())
+    model = PoseGuidedT2M(ModelConfig(**meta["config"]["model"])).eval()
+    weights = {i.name: torch.from_numpy(numpy_helper.to_array(i).copy()) for i in onnx.load(str(model_dir / "denoiser.onnx")).graph.initializer}
+    state = model.denoiser.state_dict()
+    missing = [k for k in state if k not in weights]
+    if missing:
+        return None
+    model.denoiser.load_state_dict({k: weights[k] for k in state})
+    torch.set_num_threads(2)
+    x = torch.randn(2, frames, 140)
+    args = (torch.tensor([500, 500]), torch.randn(2, 384), torch.randn(2, meta["config"]["model"]["d_model"]), torch.tensor([1.0, 0.0]))
+    with torch.no_grad():
+        model.denoiser(x, *args)
+        t = time.perf_counter()
+        for _ in range(steps):
+            model.denoiser(x, *args)
+    return time.perf_counter() - t
+
+
+def _bench_generate(args: argparse.Namespace) -> int:
+    import resource
+
+    from ..assets import assets_dir
+    from ..generate import DEFAULT_STEPS, Generator, Settings
+
+    t = time.perf_counter()
+    gen = Generator()
+    settings = Settings(seconds=BENCH_SECONDS)
+    gen.generate(GENERATE_PROMPT, settings)
+    cold = time.perf_counter() - t
+    runs = [gen.generate(GENERATE_PROMPT, settings) for _ in range(args.repeats)]
+    total = [sum(r.timings.values()) for r in runs]
+    best = runs[int(np.argsort(total)[len(total) // 2])]
+    frames = int(round(BENCH_SECONDS * 20))
+    flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * DEFAULT_STEPS
+    gemm = sgemm_gflops()
+    eager = _torch_eager_seconds(assets_dir() / "model", DEFAULT_STEPS, frames)
+    result = {
+        "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": BENCH_SECONDS, "steps": DEFAULT_STEPS,
+        "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
+        "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9,
+        "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm,
+        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "cold_start_s": cold,
+        "torch_eager_s": eager, "onnx_speedup_over_torch": eager / best.timings["denoise"] if eager else None,
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{BENCH_SECONDS:g} s of motion, {DEFAULT_STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
+          f"cold start {cold:.2f} s; peak RSS {result['rss_mb']:.0f} MB")
+    print("  " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in best.timings.items()))
+    print(f"  denoiser {result['denoiser_gflops']:.1f} GFLOP/s = {result['denoiser_fraction_of_sgemm']:.0%} of sgemm {gemm:.1f} GFLOP/s")
+    if eager:
+        print(f"  torch eager denoise {eager:.3f} s -> onnxruntime {result['onnx_speedup_over_torch']:.2f}x faster")
     return 0
