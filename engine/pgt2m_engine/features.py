@@ -20,8 +20,8 @@ import numpy as np
 
 from .clip import MotionClip
 from .clip_ops import facing_angle
-from .rotations import qmul, qrot, sixd_from_quat, yaw_quat
-from .skeleton import FOOT_JOINTS, SOLE_HEIGHT
+from .rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
+from .skeleton import FOOT_JOINTS, NUM_JOINTS, SOLE_HEIGHT
 
 FEATURE_DIM = 140
 # a foot joint is in contact when its sole is this close to the ground and moving this slowly
@@ -64,3 +64,20 @@ def encode(clip: MotionClip) -> np.ndarray:
         axis=1,
     )
     return feats.astype(np.float32)
+
+
+def decode(features: np.ndarray, fps: float = 20.0) -> MotionClip:
+    """A clip from feature vectors ``(F, 140)``: heading and ground path integrated from the
+    velocities, starting at the origin facing -Y (conventions.md)."""
+    f = np.asarray(features, dtype=np.float64)
+    F = f.shape[0]
+    heading = -np.pi / 2 + np.concatenate([[0.0], np.cumsum(f[:-1, 3])])
+    to_world = yaw_quat(np.pi / 2 + heading)
+    local_vel = np.stack([f[:, 1], -f[:, 2], np.zeros(F)], axis=-1)
+    vel = qrot(to_world, local_vel)
+    root = np.zeros((F, 3))
+    root[1:, :2] = np.cumsum(vel[:-1, :2], axis=0)
+    root[:, 2] = f[:, 0]
+    rot = quat_from_sixd(f[:, 4:136].reshape(F, NUM_JOINTS, 6))
+    rot[:, 0] = qmul(to_world, rot[:, 0])
+    return MotionClip(rotations=rot, root_translation=root, fps=fps)

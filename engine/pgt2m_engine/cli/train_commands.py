@@ -1,0 +1,55 @@
+"""``pgt2m train --config FILE``: train the denoiser (needs the 'train' extra: torch)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train the pose-guided motion diffusion model",
+                       description="Train on the corpus (pgt2m data build) with the pose memory. Runs under "
+                       "torchrun for several processes (DDP, gloo). Ablations: the paper's Table 5 and the MDM baseline.")
+    p.add_argument("--config", help="TOML config with [model] and [train] tables (see configs/default.toml)")
+    p.add_argument("--resume", action="store_true", help="continue from the run folder's checkpoint")
+    p.add_argument("--out", help="run folder (overrides [train] out)")
+    p.add_argument("--steps", type=int, help="override [train] steps")
+    p.add_argument("--max-minutes", type=float, help="override [train] max_minutes")
+    p.add_argument("--no-pose", action="store_true", help="no guide poses: the plain MDM-style baseline")
+    p.add_argument("--no-split", action="store_true", help="retrieve with the whole text instead of sub-actions")
+    p.add_argument("--no-temporal-encoder", action="store_true", help="guide poses concatenated + linear")
+    p.add_argument("--no-random-selection", action="store_true", help="a fixed pose per cluster")
+    p.set_defaults(func=run)
+    register_export(sub)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from ..model.train import RunConfig, load_config, train, with_ablation
+
+    config = with_ablation(load_config(args.config), no_pose=args.no_pose, no_split=args.no_split,
+                           no_temporal=args.no_temporal_encoder, no_random=args.no_random_selection)
+    overrides = {k: v for k, v in (("out", args.out), ("steps", args.steps), ("max_minutes", args.max_minutes)) if v is not None}
+    config = RunConfig(model=config.model, train=replace(config.train, **overrides))
+    path = train(config, resume=args.resume)
+    print(f"checkpoint: {path}")
+    return 0
+
+
+def register_export(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export-model", help="export a training checkpoint to ONNX in assets/model",
+                       description="Write denoiser.onnx, pose_encoder.onnx and model.json (and manifest entries "
+                       "when writing to assets/model).")
+    p.add_argument("checkpoint", help="checkpoint.pt of a training run")
+    p.add_argument("--out", help="output folder (default assets/model)")
+    p.set_defaults(func=_export)
+
+
+def _export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..model.export import export
+
+    out = export(args.checkpoint, Path(args.out) if args.out else None)
+    print(f"exported to {out}")
+    return 0

@@ -1,0 +1,83 @@
+"""``pgt2m export-model``: a training checkpoint -> ONNX files in ``assets/model/``.
+
+Two graphs, because the pose feature is computed once per generation while the denoiser runs
+every sampling step: ``pose_encoder.onnx`` (guide poses ``(B, 4, 132)`` -> ``f_pose (B, d)``) and
+``denoiser.onnx`` (``x_t (B, N, 140)``, ``t (B,)``, ``f_text (B, 384)``, ``f_pose (B, d)``,
+``keep (B,)`` -> ``x0 (B, N, 140)``). ``model.json`` holds the config, normalisation, ids and
+training facts; every file gets a manifest entry.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..assets import assets_dir, sha256_file, update_manifest
+from ..atomic import atomic_path, write_text
+from ..features import FEATURE_DIM
+from ..memory.pose import POSE_DIM
+from .network import ModelConfig, PoseGuidedT2M
+
+MODEL_DIR = "model"
+OPSET = 17
+LICENCE = ("CC BY-NC 4.0 (trained on the Bandai-Namco Research Motion dataset, CC BY-NC 4.0, Kobayashi et al. 2023, "
+           "arXiv:2306.08861; and CMU Graphics Lab Motion Capture Database clips)")
+
+
+def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    model = PoseGuidedT2M(ModelConfig(**state["config"]["model"]))
+    model.load_state_dict(state["model"])
+    model.eval()
+    return model, state
+
+
+def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt2m-default") -> Path:
+    """Write the ONNX graphs and ``model.json`` to ``out`` (default ``assets/model``)."""
+    model, state = load_checkpoint(checkpoint)
+    cfg = model.cfg
+    root = assets_dir()
+    out = out or root / MODEL_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    b, n = 2, 40
+    den_args = (torch.randn(b, n, FEATURE_DIM), torch.tensor([10, 500]), torch.randn(b, cfg.text_dim),
+                torch.randn(b, cfg.d_model), torch.ones(b))
+    files = {"denoiser.onnx": (model.denoiser, den_args, ["x_t", "t", "f_text", "f_pose", "keep"], ["x0"],
+                               {"x_t": {0: "batch", 1: "frames"}, "t": {0: "batch"}, "f_text": {0: "batch"},
+                                "f_pose": {0: "batch"}, "keep": {0: "batch"}, "x0": {0: "batch", 1: "frames"}})}
+    if model.pose_encoder is not None:
+        files["pose_encoder.onnx"] = (model.pose_encoder, (torch.randn(b, cfg.guide_slots, POSE_DIM),), ["poses"], ["f_pose"],
+                                      {"poses": {0: "batch"}, "f_pose": {0: "batch"}})
+    for name, (module, args, inputs, outputs, axes) in files.items():
+        with atomic_path(out / name, suffix=".onnx") as tmp:
+            torch.onnx.export(module, args, str(tmp), input_names=inputs, output_names=outputs, dynamic_axes=axes,
+                              opset_version=OPSET, dynamo=False)
+    history = state["history"]
+    val = [h["val_loss"] for h in history if "val_loss" in h]
+    meta = {
+        "id": f"{model_id}@step{state['step']}",
+        "config": state["config"],
+        "encoder_id": state["encoder_id"],
+        "memory_sha256": state["memory_sha256"],
+        "steps": state["step"],
+        "val_loss": val[-1] if val else None,
+        "train_minutes": history[-1]["minutes"] if history else None,
+        "norm_mean": np.asarray(state["norm_mean"]).tolist(),
+        "norm_std": np.asarray(state["norm_std"]).tolist(),
+        "fps": 20.0,
+    }
+    write_text(out / "model.json", json.dumps(meta) + "\n")
+    if out.resolve() == (root / MODEL_DIR).resolve():
+        command = "pgt2m " + shlex.join(sys.argv[1:])
+        for name in [*files, "model.json"]:
+            update_manifest("files", f"{MODEL_DIR}/{name}", {
+                "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
+                "source": f"corpus-v1 training split; config {json.dumps(state['config'])}",
+                "steps": state["step"], "val_loss": meta["val_loss"], "licence": LICENCE,
+            })
+    return out
