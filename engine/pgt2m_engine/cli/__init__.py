@@ -10,7 +10,7 @@ from .. import __version__
 from ..errors import Pgt2mError
 
 # Modules under pgt2m_engine.cli that add subcommands; each defines register(subparsers).
-COMMAND_MODULES = ("demo_commands", "clip_commands", "preview_commands", "data_commands", "split_commands", "embed_commands", "memory_commands", "bench_commands", "train_commands")
+COMMAND_MODULES = ("demo_commands", "clip_commands", "preview_commands", "data_commands", "split_commands", "embed_commands", "memory_commands", "bench_commands", "train_commands", "eval_commands", "generate_commands")
 
 
 def build_parser() -> argparse.ArgumentParser:

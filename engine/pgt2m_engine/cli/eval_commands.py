@@ -1,0 +1,64 @@
+"""``pgt2m eval probes | curve``: kinematic probes of the shipped model; the training curve."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    ev = sub.add_parser("eval", help="evaluate the model", description="Evaluation commands.")
+    esub = ev.add_subparsers(dest="eval_command", metavar="SUBCOMMAND")
+    esub.required = True
+    p = esub.add_parser("probes", help="kinematic checks: does the motion do what the prompt says?",
+                        description="Generate probe prompts over the corpus's actions with several seeds and check "
+                        "kinematics (walking moves forward, raised hand above head, kick height, turning, bowing, style "
+                        "speed, two actions in order, ground contact, foot sliding, seed determinism).")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per probe (default 3)")
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--out", type=Path, help="also write the Markdown table here")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_probes)
+    p = esub.add_parser("curve", help="plot a training run's loss curve", description="Draw train and validation "
+                        "loss of a checkpoint's history as a PNG.")
+    p.add_argument("checkpoint", type=Path)
+    p.add_argument("--out", type=Path, required=True)
+    p.set_defaults(func=_curve)
+
+
+def _probes(args: argparse.Namespace) -> int:
+    from ..atomic import write_text
+    from ..evaluation.probes import format_table, run_probes
+    from ..generate import Generator
+
+    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps)
+    table = format_table(results)
+    if args.out:
+        write_text(args.out, table + "\n")
+    if args.json:
+        print(json.dumps([r.__dict__ | {"ok": r.ok} for r in results], indent=2))
+    else:
+        print(table)
+        print(f"{sum(r.ok for r in results)}/{len(results)} probes pass")
+    return 0
+
+
+def _curve(args: argparse.Namespace) -> int:
+    import numpy as np
+    import torch
+
+    from ..render.plot import line_chart
+    from ..render.png import write_png
+
+    state = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+    hist = state["history"]
+    train = [(h["step"], h["loss"]) for h in hist]
+    val = [(h["step"], h["val_loss"]) for h in hist if "val_loss" in h]
+    series = {"train loss (smoothed)": tuple(np.array(v) for v in zip(*train))}
+    if val:
+        series["validation loss"] = tuple(np.array(v) for v in zip(*val))
+    write_png(args.out, line_chart(series, title=f"training: {state['step']} steps, "
+                                   f"{hist[-1]['minutes']:.0f} min on this CPU", xlabel="step"))
+    print(f"wrote {args.out}")
+    return 0

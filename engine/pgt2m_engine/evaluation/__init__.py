@@ -1,0 +1,1 @@
+"""Evaluation: kinematic probes of generated motion."""
