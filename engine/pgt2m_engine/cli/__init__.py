@@ -10,7 +10,10 @@ from .. import __version__
 from ..errors import Pgt2mError
 
 # Modules under pgt2m_engine.cli that add subcommands; each defines register(subparsers).
-COMMAND_MODULES = ("demo_commands", "clip_commands", "preview_commands", "data_commands", "split_commands", "embed_commands", "memory_commands", "bench_commands", "train_commands", "eval_commands", "generate_commands")
+COMMAND_MODULES = (
+    "demo_commands", "generate_commands", "split_commands", "embed_commands", "memory_commands", "clip_commands",
+    "preview_commands", "data_commands", "train_commands", "eval_commands", "bench_commands",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,13 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{name}":
-                continue  # a command group not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
 
 

@@ -91,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     for path, what in ((args.out, "--out"), (args.bvh, "--bvh"), (args.preview, "--preview")):
         if path is not None:
             _folder_exists(path, what)
+    clean_prompt(args.prompt)  # a bad prompt is reported before the model loads
     result = Generator().generate(args.prompt, settings)
     save_clip(result.clip, args.out)
     if args.bvh:

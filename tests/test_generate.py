@@ -1,0 +1,71 @@
+"""Text to motion with the shipped model: CLI contract, bad input, determinism, no torch."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pgt2m_engine.assets import assets_dir
+from pgt2m_engine.cli import main
+from pgt2m_engine.clip import load_clip
+
+HAS_MODEL = (assets_dir() / "model" / "denoiser.onnx").is_file()
+needs_model = pytest.mark.skipif(not HAS_MODEL, reason="no shipped model in assets/model (run pgt2m export-model)")
+
+
+def run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("argv, problem", [
+    (["   ", "--out", "{d}/a.npz"], "empty"),
+    (["a person walks", "--out", "{d}/a.npz", "--seconds", "0.5"], "out of range"),
+    (["a person walks", "--out", "{d}/a.npz", "--seconds", "11"], "out of range"),
+    (["a person walks", "--out", "{d}/a.npz", "--steps", "0"], "steps"),
+    (["a person walks", "--out", "{d}/missing/a.npz"], "does not exist"),
+    (["a person walks", "--out", "{d}/a.txt"], ".npz"),
+    (["a person walks", "--out", "{d}/a.npz", "--pick", "x"], "I:POSE"),
+])
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, problem):
+    code, _, err = run(["generate"] + [a.format(d=tmp_path) for a in argv], capsys)
+    assert code == 2 and problem in err and err.count("\n") == 1
+    assert not list(tmp_path.rglob("*.npz"))
+
+
+@needs_model
+def test_generate_writes_a_valid_clip_with_provenance(tmp_path, capsys):
+    out = tmp_path / "c.npz"
+    code, text, _ = run(["generate", "a person walks forward, then waves with the right hand", "--seconds", "3",
+                         "--seed", "5", "--out", str(out), "--bvh", str(tmp_path / "c.bvh")], capsys)
+    assert code == 0, text
+    clip = load_clip(out)
+    assert clip.num_frames == 60 and clip.fps == 20.0 and clip.seed == 5
+    assert clip.sub_actions == ["a person walks forward", "a person waves with the right hand"]
+    assert len(clip.guides) == 2 and clip.guides[0]["source"] == "memory" and clip.model.startswith("pgt2m-default@")
+    with np.load(out) as npz:
+        assert json.loads(str(npz["guides"]))[1]["cluster"] >= 0
+    assert (tmp_path / "c.bvh").read_text().startswith("HIERARCHY")
+
+
+@needs_model
+def test_same_seed_same_motion_and_batch_order(tmp_path, capsys):
+    prompts = tmp_path / "p.txt"
+    prompts.write_text("a person kicks\n\na person bows\n")
+    code, _, _ = run(["generate", "--prompts", str(prompts), "--out-dir", str(tmp_path / "d"), "--seconds", "2", "--seed", "3"], capsys)
+    assert code == 0
+    a, b = load_clip(tmp_path / "d" / "0000.npz"), load_clip(tmp_path / "d" / "0001.npz")
+    assert (a.text, b.text) == ("a person kicks", "a person bows")
+    run(["generate", "a person kicks", "--seconds", "2", "--seed", "3", "--out", str(tmp_path / "again.npz")], capsys)
+    np.testing.assert_allclose(load_clip(tmp_path / "again.npz").positions(), a.positions(), atol=1e-5)
+
+
+@needs_model
+def test_inference_never_imports_torch():
+    code = ("import sys; from pgt2m_engine.generate import Generator, Settings; "
+            "Generator().generate('a person walks', Settings(seconds=1, steps=2)); "
+            "assert 'torch' not in sys.modules, 'torch imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
