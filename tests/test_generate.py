@@ -64,8 +64,9 @@ def test_same_seed_same_motion_and_batch_order(tmp_path, capsys):
 
 
 @needs_model
-def test_inference_never_imports_torch():
-    code = ("import sys; from pgt2m_engine.generate import Generator, Settings; "
-            "Generator().generate('a person walks', Settings(seconds=1, steps=2)); "
-            "assert 'torch' not in sys.modules, 'torch imported'")
+def test_inference_works_without_torch():
+    # torch made unimportable, as inside Blender (spaCy's thinc would otherwise pick it up)
+    code = ("import sys; sys.modules['torch'] = None; from pgt2m_engine.generate import Generator, Settings; "
+            "clip = Generator().generate('a person walks', Settings(seconds=1, steps=2)).clip; "
+            "assert clip.num_frames == 20")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
