@@ -120,27 +120,21 @@ def denoiser_flops(cfg: dict, frames: int, batch: int = 2) -> float:
     return batch * (layers * n * per_token + io)
 
 
-def _torch_eager_seconds(model_dir: Path, steps: int, frames: int) -> float | None:
-    """The same denoiser (weights read back from the ONNX file) run in torch eager for ``steps`` calls."""
+def _torch_eager_seconds(config: dict, steps: int, frames: int) -> float | None:
+    """The same denoiser architecture and size in torch eager, ``steps`` guided calls (batch 2).
+
+    Weights are freshly initialised: speed does not depend on their values, and the shipped
+    assets hold no torch weights. ``None`` where torch is not installed."""
     try:
-        import onnx
         import torch
-        from onnx import numpy_helper
     except ImportError:
         return None
     from ..model.network import ModelConfig, PoseGuidedT2M
 
-    meta = json.loads((model_dir / "model.json").read_text())
-    model = PoseGuidedT2M(ModelConfig(**meta["config"]["model"])).eval()
-    weights = {i.name: torch.from_numpy(numpy_helper.to_array(i).copy()) for i in onnx.load(str(model_dir / "denoiser.onnx")).graph.initializer}
-    state = model.denoiser.state_dict()
-    missing = [k for k in state if k not in weights]
-    if missing:
-        return None
-    model.denoiser.load_state_dict({k: weights[k] for k in state})
+    model = PoseGuidedT2M(ModelConfig(**config)).eval()
     torch.set_num_threads(2)
     x = torch.randn(2, frames, 140)
-    args = (torch.tensor([500, 500]), torch.randn(2, 384), torch.randn(2, meta["config"]["model"]["d_model"]), torch.tensor([1.0, 0.0]))
+    args = (torch.tensor([500, 500]), torch.randn(2, config["text_dim"]), torch.randn(2, config["d_model"]), torch.tensor([1.0, 0.0]))
     with torch.no_grad():
         model.denoiser(x, *args)
         t = time.perf_counter()
@@ -152,7 +146,6 @@ def _torch_eager_seconds(model_dir: Path, steps: int, frames: int) -> float | No
 def _bench_generate(args: argparse.Namespace) -> int:
     import resource
 
-    from ..assets import assets_dir
     from ..generate import DEFAULT_STEPS, Generator, Settings
 
     t = time.perf_counter()
@@ -166,7 +159,7 @@ def _bench_generate(args: argparse.Namespace) -> int:
     frames = int(round(BENCH_SECONDS * 20))
     flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * DEFAULT_STEPS
     gemm = sgemm_gflops()
-    eager = _torch_eager_seconds(assets_dir() / "model", DEFAULT_STEPS, frames)
+    eager = _torch_eager_seconds(gen.model.meta["config"]["model"], DEFAULT_STEPS, frames)
     result = {
         "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": BENCH_SECONDS, "steps": DEFAULT_STEPS,
         "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
