@@ -21,7 +21,7 @@ $(VENV)/.installed-run: pyproject.toml | $(BIN)/python
 # tests also need torch (CPU build, pinned) for the export/equivalence tests, and pytest
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(PIP) install "torch==2.13.0"
-	$(PIP) install -e ".[text,train,test]"
+	$(PIP) install -e ".[text,train,test,images]"
 	touch $@ $(VENV)/.installed-run
 
 system-deps:

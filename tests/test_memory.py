@@ -57,7 +57,7 @@ def test_file_round_trip_and_errors(tmp_path):
         load_memory(path, encoder_id="other@1")
     data = path.read_bytes()
     (tmp_path / "t.npz").write_bytes(data[: len(data) // 2])
-    with pytest.raises(PoseMemoryError, match="corrupted or truncated"):
+    with pytest.raises(PoseMemoryError, match="corrupted, truncated"):
         load_memory(tmp_path / "t.npz")
     with pytest.raises(PoseMemoryError, match="no such"):
         load_memory(tmp_path / "none.npz")

@@ -35,3 +35,19 @@ def test_add_noise_matches_the_schedule(name):
 def test_bad_step_counts():
     with pytest.raises(ValueError):
         SAMPLERS["ddim"]().set_timesteps(0)
+
+
+@pytest.mark.parametrize("name", list(SAMPLERS))
+def test_one_step_keeps_the_forward_marginal(name):
+    # x_t ~ q(x_t | x0) and an exact x0 prediction: the next sample must follow q(x_prev | x0),
+    # i.e. mean sqrt(abar_prev) x0 and variance 1 - abar_prev (checked by Monte Carlo)
+    rng = np.random.default_rng(1)
+    s = SAMPLERS[name]()
+    s.set_timesteps(10)
+    t, t_prev = int(s.timesteps[3]), int(s.timesteps[4])
+    x0 = np.full((200_000, 1), 0.7)
+    x_t = s.add_noise(x0, rng.standard_normal(x0.shape), np.full(len(x0), t))
+    x_prev = s.step(x0, t, x_t, rng)
+    a_p = s.alphas_cumprod[t_prev]
+    assert abs(x_prev.mean() - np.sqrt(a_p) * 0.7) < 0.01
+    assert abs(x_prev.var() - (1 - a_p)) < 0.01

@@ -22,6 +22,7 @@ from .errors import Pgt2mError
 ASSETS_ENV = "PGT2M_ASSETS"  # overrides the folder, e.g. where the add-on unpacks its assets
 MANIFEST_NAME = "manifest.json"
 SECTIONS = ("files", "encoders")
+MODEL_DIR = "model"  # the exported motion model's folder under assets/
 
 
 def assets_dir() -> Path:

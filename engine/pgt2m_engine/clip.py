@@ -133,10 +133,20 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ClipError(f"{where}: not a readable .npz clip ({exc.__class__.__name__}: {exc})") from None
+        why = "it holds pickled objects, which are refused" if "pickle" in str(exc) else f"{exc.__class__.__name__}: {exc}"
+        raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise ClipError(f"{where}: missing keys {missing}")
+    try:
+        return _clip_from_arrays(data, where)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ClipError):
+            raise
+        raise ClipError(f"{where}: a key has the wrong type ({exc.__class__.__name__}: {exc})") from None
+
+
+def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
     if str(data["format"]) != FORMAT_ID:
         raise ClipError(f"{where}: format is {str(data['format'])!r}, expected {FORMAT_ID!r}")
     if tuple(str(n) for n in data["joint_names"]) != JOINT_NAMES:

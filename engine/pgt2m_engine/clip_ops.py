@@ -71,12 +71,6 @@ def face_and_ground(
     return rot, new_root
 
 
-def canonicalize(clip: MotionClip) -> MotionClip:
-    """:func:`face_and_ground` on a clip."""
-    rot, root = face_and_ground(clip.rotations, clip.root_translation, clip.rest_offsets)
-    return replace(clip, rotations=rot, root_translation=root)
-
-
 def mirror(clip: MotionClip) -> MotionClip:
     """Left/right mirror image (x -> -x, left and right joints swapped).
 

@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .assets import assets_dir, check_encoder_id, verify_file
+from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
 from .cleanup import detect_contacts, fix_feet
 from .clip import GENERATED_FPS, MotionClip
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, decode
-from .memory.default import open_retriever
+from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .guide_slots import interleave_guides
 from .sampling import SAMPLERS
@@ -29,7 +29,6 @@ from .text.split import split_prompt
 MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
 DEFAULT_STEPS = 20
 DEFAULT_GUIDANCE = 2.5
-MODEL_DIR = "model"
 
 
 class GenerationError(Pgt2mError, ValueError):
@@ -120,6 +119,11 @@ class Generator:
         self.model = model or MotionModel()
         self.encoder = encoder or get_encoder()
         check_encoder_id(self.model.meta["encoder_id"], f"model {self.model.id}", self.encoder.encoder_id)
+        if retriever is None:
+            memory_sha = sha256_file(verify_file(MEMORY_ASSET))
+            if memory_sha != self.model.meta["memory_sha256"]:
+                raise GenerationError(f"model {self.model.id} was trained with another pose memory than the shipped "
+                                      f"one ({memory_sha[:12]}); re-export the model or restore the memory")
         self.retriever = retriever or open_retriever()
         split_prompt("a person stands")  # load spaCy now, not inside the first generation
 

@@ -159,13 +159,14 @@ def _bench_generate(args: argparse.Namespace) -> int:
     frames = int(round(BENCH_SECONDS * 20))
     flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * DEFAULT_STEPS
     gemm = sgemm_gflops()
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before torch is imported below
     eager = _torch_eager_seconds(gen.model.meta["config"]["model"], DEFAULT_STEPS, frames)
     result = {
         "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": BENCH_SECONDS, "steps": DEFAULT_STEPS,
         "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
         "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9,
         "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm,
-        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "cold_start_s": cold,
+        "rss_mb": rss_mb, "cold_start_s": cold,
         "torch_eager_s": eager, "onnx_speedup_over_torch": eager / best.timings["denoise"] if eager else None,
     }
     if args.json:

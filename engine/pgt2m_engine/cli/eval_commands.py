@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "kinematics (walking moves forward, raised hand above head, kick height, turning, bowing, style "
                         "speed, two actions in order, ground contact, foot sliding, seed determinism).")
     p.add_argument("--seeds", type=int, default=3, help="seeds per probe (default 3)")
-    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--steps", type=int, default=None, help="sampling steps (default: the engine's)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_probes)
@@ -32,7 +32,9 @@ def _probes(args: argparse.Namespace) -> int:
     from ..evaluation.probes import format_table, run_probes
     from ..generate import Generator
 
-    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps)
+    from ..generate import DEFAULT_STEPS
+
+    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps or DEFAULT_STEPS)
     table = format_table(results)
     if args.out:
         write_text(args.out, table + "\n")
@@ -46,12 +48,12 @@ def _probes(args: argparse.Namespace) -> int:
 
 def _curve(args: argparse.Namespace) -> int:
     import numpy as np
-    import torch
 
+    from ..model.export import read_checkpoint
     from ..render.plot import line_chart
     from ..render.png import write_png
 
-    state = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+    state = read_checkpoint(args.checkpoint)
     hist = state["history"]
     train = [(h["step"], h["loss"]) for h in hist]
     val = [(h["step"], h["val_loss"]) for h in hist if "val_loss" in h]

@@ -12,7 +12,8 @@ from ..generate import DEFAULT_GUIDANCE, DEFAULT_STEPS, MAX_SECONDS, MIN_SECONDS
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="generate motion from a text prompt",
                        description="Generate a motion clip from a prompt with the shipped model. Single form: "
-                       "PROMPT --out FILE.npz; batch form: --prompts FILE.txt --out-dir DIR (DIR/0000.npz, ... in line order).")
+                       "PROMPT --out FILE.npz; batch form: --prompts FILE.txt --out-dir DIR (DIR/0000.npz, ... for the file's "
+                       "non-empty lines, in order).")
     p.add_argument("prompt", nargs="?", help="what the character does, e.g. 'a person walks forward, then waves'")
     p.add_argument("--prompts", type=Path, help="text file, one prompt per line (batch form)")
     p.add_argument("--out", type=Path, help="output clip .npz (single form)")
@@ -55,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from ..render.png import write_png
     from ..render.preview import make_contact_sheet
     from ..text.split import clean_prompt
+    from .split_commands import read_prompt_file
 
     settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick))
@@ -64,18 +66,7 @@ def run(args: argparse.Namespace) -> int:
             raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")
         if not args.out_dir:
             raise Pgt2mError("--prompts needs --out-dir DIR")
-        try:
-            lines = [l.strip() for l in args.prompts.read_text(encoding="utf-8").splitlines()]
-        except (OSError, UnicodeDecodeError) as exc:
-            raise Pgt2mError(f"{args.prompts}: cannot read ({exc})") from None
-        prompts = [l for l in lines if l]
-        if not prompts:
-            raise Pgt2mError(f"{args.prompts}: no prompts in the file")
-        for n, p in enumerate(prompts, 1):  # every prompt checked before anything is written
-            try:
-                clean_prompt(p)
-            except Pgt2mError as exc:
-                raise Pgt2mError(f"{args.prompts}: prompt {n}: {exc}") from None
+        prompts = read_prompt_file(str(args.prompts))  # every line checked before anything is written
         _folder_exists(args.out_dir, "--out-dir")
         args.out_dir.mkdir(exist_ok=True)
         gen = Generator()
@@ -86,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not args.prompt or not args.out:
         raise Pgt2mError("give PROMPT and --out FILE.npz (or --prompts FILE --out-dir DIR)")
-    if args.out.suffix.lower() != ".npz":
-        raise Pgt2mError(f"--out {args.out}: the clip must end in .npz")
+    for path, what, suffix in ((args.out, "--out", ".npz"), (args.bvh, "--bvh", ".bvh"), (args.preview, "--preview", ".png")):
+        if path is not None and path.suffix.lower() != suffix:
+            raise Pgt2mError(f"{what} {path}: must end in {suffix}")
     for path, what in ((args.out, "--out"), (args.bvh, "--bvh"), (args.preview, "--preview")):
         if path is not None:
             _folder_exists(path, what)

@@ -120,17 +120,19 @@ def _show(args: argparse.Namespace) -> int:
     from ..render.png import write_png
     from ..render.sheet import make_pose_sheet
     from ..text.encoder import get_encoder
+    from ..text.split import clean_prompt
 
     if args.out.suffix.lower() != ".png":
         raise Pgt2mError(f"--out {args.out}: the sheet is a .png")
     if args.clusters < 1 or args.per_cluster < 1:
         raise Pgt2mError("--clusters and --per-cluster must be at least 1")
+    clean_prompt(args.text)
     retriever = open_retriever(args.memory)
     emb = get_encoder().encode([args.text])[0]
     groups = retriever.candidates(emb, np.random.default_rng(args.seed), args.clusters, args.per_cluster)
     rows = [
         (f'"{args.text}" -> cluster {g[0].cluster}  cos {g[0].similarity:.2f}',
-         [(pose_positions(c.pose), c.text) for c in g])
+         [(pose_positions(c.pose), f"#{c.pose_id} {c.text}") for c in g])
         for g in groups
     ]
     write_png(args.out, make_pose_sheet(rows))

@@ -60,14 +60,11 @@ def run(args: argparse.Namespace) -> int:
     size, count = _size(args.size), _count(args.frames)
     clip = load_clip(args.clip)
     background = None if args.transparent else BACKGROUND
-    try:
-        if kind == ".png":
-            sheet = make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background)
-            write_png(out, sheet)
-        else:
-            frames = make_animation(clip, size=size, view=args.view, frames=count, background=background)
-            write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
-    except OSError as exc:
-        raise Pgt2mError(f"{out}: cannot write ({exc.strerror or exc})") from None
+    if kind == ".png":
+        sheet = make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background)
+        write_png(out, sheet)
+    else:
+        frames = make_animation(clip, size=size, view=args.view, frames=count, background=background)
+        write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
     print(f"wrote {out}")
     return 0

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
         raise Pgt2mError("nothing to split: give a TEXT or --file FILE")
     if args.text is not None and args.file is not None:
         raise Pgt2mError("give a TEXT or --file FILE, not both")
-    prompts = [args.text] if args.file is None else _read_prompts(args.file)
+    prompts = [args.text] if args.file is None else read_prompt_file(args.file)
     for text, sub_actions in zip(prompts, split_prompts(prompts, backend=args.backend)):
         if args.json:
             print(json.dumps(_as_json(text, sub_actions), ensure_ascii=False))
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_prompts(path: str) -> list[str]:
+def read_prompt_file(path: str) -> list[str]:
     """The non-empty lines of ``path``, each checked as a prompt (errors name the line)."""
     try:
         content = sys.stdin.read() if path == "-" else Path(path).read_text(encoding="utf-8")

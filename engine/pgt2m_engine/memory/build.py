@@ -25,10 +25,10 @@ from .store import PoseMemory
 @dataclass(frozen=True)
 class MemoryConfig:
     """Builder settings. The paper used k=2048, m_t=16, m_p=12 on HumanML3D's ~44k captions.
-    Our training split has 1,724 unique sub-sentences (25 Bandai actions and ~30 CMU ones in
-    many phrasings and 19 styles): k=128 gives clusters of 3-39 texts (median 12) that keep
+    Our training split has 1,654 unique sub-sentences (25 Bandai actions and ~30 CMU ones in
+    many phrasings and 19 styles): k=128 gives clusters of 2-37 texts (median 12) that keep
     an action and mostly a style together; m_t=16 keeps nearly every text of a cluster and
-    m_p=12 as in the paper, 17,664 poses in all."""
+    m_p=12 as in the paper, 17,580 poses in all."""
 
     k: int = 128
     m_t: int = 16

@@ -74,6 +74,8 @@ class Retriever:
     def guide(self, pose_id: int, cluster: int | None = None, similarity: float = 1.0) -> Guide:
         """The guide for a pose id (a user's pick)."""
         n_mem = len(self.memory.poses)
+        if pose_id < 0:
+            raise PoseMemoryError(f"pose id {pose_id} is negative")
         if pose_id < n_mem:
             key = int(self.memory.pose_key[pose_id])
             return Guide(
@@ -85,7 +87,8 @@ class Retriever:
         if self.user is None or not 0 <= i < len(self.user):
             raise PoseMemoryError(f"pose id {pose_id} is not in the memory ({n_mem} poses) or the user's poses")
         return Guide(
-            cluster=int(self._user_cluster[i]) if cluster is None else cluster, pose_id=int(pose_id), source="user",
+            cluster=int(self._user_cluster[i]) if cluster is None else cluster, pose_id=int(pose_id),
+            source="image" if self.user.sources[i].startswith("image:") else "user",
             provenance=self.user.sources[i], text=self.user.texts[i], similarity=similarity, pose=self.user.poses[i],
         )
 

@@ -134,11 +134,23 @@ def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseM
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         if isinstance(exc, PoseMemoryError):
             raise
-        raise PoseMemoryError(f"{where}: corrupted or truncated pose memory ({exc.__class__.__name__}: {exc})") from None
+        raise PoseMemoryError(f"{where}: corrupted, truncated or not a pose memory .npz ({exc.__class__.__name__})") from None
     if str(data["format"]) != FORMAT_ID:
         raise PoseMemoryError(f"{where}: format {str(data['format'])!r}, expected {FORMAT_ID!r}")
     if encoder_id is not None:
         check_encoder_id(str(data["encoder_id"]), f"pose memory {where}", encoder_id)
+    try:
+        config = json.loads(str(data["config"]))
+        if not isinstance(config, dict):
+            raise ValueError("'config' is not a JSON object")
+        return _memory_from_arrays(data, config)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, PoseMemoryError):
+            raise
+        raise PoseMemoryError(f"{where}: a key has the wrong type or value ({exc})") from None
+
+
+def _memory_from_arrays(data: dict[str, np.ndarray], config: dict) -> PoseMemory:
     return PoseMemory(
         encoder_id=str(data["encoder_id"]),
         centres=data["centres"].astype(np.float32),
@@ -149,5 +161,5 @@ def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseM
         pose_key=data["pose_key"].astype(np.int64),
         pose_source=data["pose_source"],
         pose_clip=data["pose_clip"],
-        config=json.loads(str(data["config"])),
+        config=config,
     )

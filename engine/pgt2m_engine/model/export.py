@@ -17,20 +17,34 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..assets import assets_dir, sha256_file, update_manifest
+from ..assets import MODEL_DIR, assets_dir, sha256_file, update_manifest
 from ..atomic import atomic_path, write_text
+from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
 from ..memory.pose import POSE_DIM
 from .network import ModelConfig, PoseGuidedT2M
 
-MODEL_DIR = "model"
 OPSET = 17
 LICENCE = ("CC BY-NC 4.0 (trained on the Bandai-Namco Research Motion dataset, CC BY-NC 4.0, Kobayashi et al. 2023, "
            "arXiv:2306.08861; and CMU Graphics Lab Motion Capture Database clips)")
 
 
+def read_checkpoint(path: str | Path) -> dict:
+    """A training checkpoint's contents, or a one-line error. (Checkpoints are pickles: open
+    only your own.)"""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise Pgt2mError(f"{path}: no such checkpoint") from None
+    except Exception as exc:  # torch raises many kinds for a file that is not a checkpoint
+        raise Pgt2mError(f"{path}: not a training checkpoint ({exc.__class__.__name__})") from None
+    if not isinstance(state, dict) or not {"model", "config", "history", "step"} <= set(state):
+        raise Pgt2mError(f"{path}: not a pgt2m training checkpoint")
+    return state
+
+
 def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    state = read_checkpoint(path)
     model = PoseGuidedT2M(ModelConfig(**state["config"]["model"]))
     model.load_state_dict(state["model"])
     model.eval()

@@ -73,9 +73,14 @@ def load_config(path: str | os.PathLike | None) -> RunConfig:
     parts = {}
     for name, cls in (("model", ModelConfig), ("train", TrainConfig)):
         table = data.get(name, {})
-        unknown = set(table) - {f.name for f in fields(cls)}
+        types = {f.name: type(f.default) for f in fields(cls)}
+        unknown = set(table) - set(types)
         if unknown:
             raise Pgt2mError(f"{path}: unknown [{name}] keys {sorted(unknown)}")
+        for key, value in table.items():
+            want = types[key]
+            if not isinstance(value, want) and not (want is float and isinstance(value, int)) or (want is int and isinstance(value, bool)):
+                raise Pgt2mError(f"{path}: [{name}] {key} = {value!r} should be a {want.__name__}")
         parts[name] = cls(**table)
     return RunConfig(**parts)
 
@@ -115,8 +120,13 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step, history = state["step"], state["history"]
-        rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
+        # the checkpoint holds rank 0's generators; other ranks continue from their own seeds
+        if rank == 0:
+            rng.bit_generator.state = state["rng"]
+            torch.set_rng_state(state["torch_rng"])
+        else:
+            rng = np.random.default_rng(tc.seed + 1000 * rank + step)
+            torch.manual_seed(tc.seed + 1000 * rank + step)
         log(f"resumed from {ckpt_path} at step {step}")
     net = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
     abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32)
@@ -163,6 +173,7 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
                         "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std}, tmp)
 
     start, seen, last = time.monotonic(), 0, time.monotonic()
+    minutes_before = history[-1]["minutes"] if history else 0.0  # training time of earlier runs
     running = None
     model.train()
     while step < tc.steps:
@@ -187,7 +198,7 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
             rate = seen / (now - start)
             sys.stderr.write(f"\rstep {step}/{tc.steps} loss {running:.4f} lr {lr:.2e} {rate:.1f} samples/s ")
             sys.stderr.flush()
-        entry = {"step": step, "loss": running, "minutes": (now - start) / 60}
+        entry = {"step": step, "loss": running, "minutes": minutes_before + (now - start) / 60}
         if step % tc.val_every == 0 or step == tc.steps:
             entry["val_loss"] = validate()
             if rank == 0:
