@@ -18,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Turn ../shared/data (or $PGT2M_SHARED_DATA) into the cached training corpus "
                         "(~/.cache/pgt2m/corpus-v1 or $PGT2M_CACHE) and print its stats.")
     p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
+    p.add_argument("--humanml3d", type=Path, metavar="DIR", help="build from a HumanML3D folder you own instead "
+                   "(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v1")
     p.add_argument("--out", type=Path, help="corpus folder (default in the cache)")
     p.add_argument("--seed", type=int, default=0, help="seed for splits, captions and multi-action samples")
     p.add_argument("--workers", type=int, default=2, help="import processes")
@@ -28,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _build(args: argparse.Namespace) -> int:
     config = replace(BuildConfig(), seed=args.seed, workers=args.workers)
-    stats = build_corpus(args.out, args.data, config, force=args.force)
+    stats = build_corpus(args.out, args.data, config, force=args.force, humanml3d=args.humanml3d)
     if args.json:
         print(json.dumps(stats, indent=2))
         return 0

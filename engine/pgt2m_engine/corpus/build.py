@@ -37,6 +37,7 @@ from ..clip import GENERATED_FPS, MotionClip
 from ..clip_ops import chain, mirror
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM, encode
+from ..humanml3d import import_new_joints, read_split
 from ..joint_map import find_map
 from ..progress import progress
 from ..retarget import retarget_bvh
@@ -59,12 +60,19 @@ class BuildConfig:
 
 @dataclass
 class Source:
+    """A clip to import. Label-captioned sources (Bandai, CMU) get captions composed from
+    ``subjects`` x ``phrases`` x ``manners``, mirrored copies and multi-action chains;
+    human-captioned ones (HumanML3D) bring ``captions`` and their official ``split`` and are
+    already mirrored by the dataset."""
+
     id: str
     path: str
     dataset: str
-    subjects: list[str]
-    phrases: list[str]
+    subjects: list[str] = field(default_factory=list)
+    phrases: list[str] = field(default_factory=list)
     manners: list[str] = field(default_factory=lambda: [""])
+    captions: list[str] = field(default_factory=list)
+    split: str = ""
 
 
 def _captions_digest() -> str:
@@ -108,29 +116,62 @@ def list_sources(raw: Path, data_dir: Path) -> list[Source]:
     return out
 
 
+def list_humanml3d_sources(root: Path) -> list[Source]:
+    """The clips of a HumanML3D folder (``new_joints/``, ``texts/``, split files) that have
+    captions; the official train/val/test split is kept."""
+    root = Path(root)
+    for need in ("new_joints", "texts"):
+        if not (root / need).is_dir():
+            raise Pgt2mError(f"{root}: not a HumanML3D folder (no {need}/)")
+    split = {cid: name for name in ("train", "val", "test") for cid in read_split(root, name)}
+    out = []
+    for npy in sorted((root / "new_joints").glob("*.npy")):
+        text = root / "texts" / f"{npy.stem}.txt"
+        if npy.stem not in split or not text.is_file():
+            continue
+        # each line: caption#tokens#start#end; captions of a sub-range (start/end != 0) are left out
+        caps = [p[0].strip() for p in (l.split("#") for l in text.read_text(encoding="utf-8").splitlines())
+                if p[0].strip() and (len(p) < 4 or (float(p[2] or 0) == 0 and float(p[3] or 0) == 0))]
+        if caps:
+            out.append(Source(f"humanml3d/{npy.stem}", str(npy), "humanml3d", captions=caps, split=split[npy.stem]))
+    if not out:
+        raise Pgt2mError(f"{root}: no HumanML3D clips with captions listed in train/val/test.txt")
+    return out
+
+
 def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | tuple[str, str]:
     try:
-        motion = read_bvh(src.path)
-        result = retarget_bvh(motion, find_map(motion, src.path))
+        if src.path.endswith(".npy"):
+            result = import_new_joints(src.path)
+        else:
+            motion = read_bvh(src.path)
+            result = retarget_bvh(motion, find_map(motion, src.path))
     except Pgt2mError as exc:
         return src.id, str(exc)
     c = result.clip
     return src.id, c.rotations.astype(np.float32), c.root_translation.astype(np.float32), result.error_mean, result.error_max
 
 
-def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: BuildConfig = BuildConfig(), force: bool = False) -> dict:
-    """Build (or confirm up to date) the corpus and return its stats.
+def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: BuildConfig = BuildConfig(),
+                 force: bool = False, humanml3d: Path | None = None) -> dict:
+    """Build (or confirm up to date) the corpus and return its stats: from ../shared/data, or
+    from a HumanML3D folder (``humanml3d``) a user owns, then in its own cache folder.
 
     Each line of ``samples.jsonl``: ``{"id", "kind": "single"|"multi", "split", "mirror",
     "segments": [{"clip", "start", "stop"}], "captions": [...], "sub_actions": [{"texts": [...],
     "span": [start, stop]}], "frames"}``.
     """
-    data_dir = require_shared_data(data_dir)
-    out = Path(out) if out else cache_dir() / f"corpus-v{CORPUS_VERSION}"
+    if humanml3d is None:
+        data_dir = require_shared_data(data_dir)
+        inputs = {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))}
+    else:
+        inputs = {"humanml3d": str(Path(humanml3d).resolve()), "clips": len(list(Path(humanml3d).glob("new_joints/*.npy")))}
+    default_name = f"corpus-v{CORPUS_VERSION}" if humanml3d is None else f"corpus-humanml3d-v{CORPUS_VERSION}"
+    out = Path(out) if out else cache_dir() / default_name
     signature = json.loads(json.dumps({  # through JSON so tuples compare equal to the stored lists
         "version": CORPUS_VERSION,
         "config": asdict(config),
-        "archives": {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))},
+        "archives": inputs,
         "captions": _captions_digest(),
     }))
     stamp = out / "build.json"
@@ -139,8 +180,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         stats["up_to_date"] = True
         return stats
     t0 = time.monotonic()
-    raw = unpacked_raw(data_dir)
-    sources = list_sources(raw, data_dir)
+    sources = list_sources(unpacked_raw(data_dir), data_dir) if humanml3d is None else list_humanml3d_sources(humanml3d)
     by_id = {s.id: s for s in sources}
     rng = np.random.default_rng(config.seed)
 
@@ -151,23 +191,25 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     samples: list[dict] = []
     for cid in ids:
         src = by_id[cid]
-        caps = captions_for(src.subjects, src.phrases, src.manners, rng, config.captions_per_clip)
-        for mirrored in (False, True):
+        caps = src.captions or captions_for(src.subjects, src.phrases, src.manners, rng, config.captions_per_clip)
+        parts = src.phrases or src.captions
+        for mirrored in (False, True) if not src.captions else (False,):
             samples.append({
-                "id": f"{cid}{'#m' if mirrored else ''}", "kind": "single", "split": split_of(cid, config.seed),
+                "id": f"{cid}{'#m' if mirrored else ''}", "kind": "single", "split": src.split or split_of(cid, config.seed),
                 "mirror": mirrored, "segments": [{"clip": cid, "start": 0, "stop": clip_frames[cid]}],
                 "captions": [mirror_text(c) for c in caps] if mirrored else caps,
-                "sub_actions": [{"texts": [mirror_text(p) for p in src.phrases] if mirrored else src.phrases, "span": [0, clip_frames[cid]]}],
+                "sub_actions": [{"texts": [mirror_text(p) for p in parts] if mirrored else parts, "span": [0, clip_frames[cid]]}],
                 "frames": clip_frames[cid],
             })
 
     lookup = dict(zip(ids, zip(rots, roots)))
     per_split: dict[str, list[str]] = {}
     for cid in ids:
-        per_split.setdefault(split_of(cid, config.seed), []).append(cid)
+        if by_id[cid].phrases:  # human captions (HumanML3D) are not chained: they have no verb phrases
+            per_split.setdefault(split_of(cid, config.seed), []).append(cid)
     n_multi = 0
     for split, members in sorted(per_split.items()):
-        for k in range(int(len(members) * config.multi_per_split_clip)):
+        for k in range(int(len(members) * config.multi_per_split_clip) if len(members) >= 3 else 0):
             parts = list(rng.choice(members, size=int(rng.integers(2, 4)), replace=False))
             segs = []
             for cid in parts:
