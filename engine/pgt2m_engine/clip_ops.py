@@ -71,6 +71,13 @@ def face_and_ground(
     return rot, new_root
 
 
+def on_ground(clip: MotionClip) -> MotionClip:
+    """The clip moved up or down so its soles stand on z = 0 (as every corpus clip does)."""
+    root = clip.root_translation.copy()
+    root[:, 2] -= ground_height(clip.positions())
+    return replace(clip, root_translation=root)
+
+
 def mirror(clip: MotionClip) -> MotionClip:
     """Left/right mirror image (x -> -x, left and right joints swapped).
 

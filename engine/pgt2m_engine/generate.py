@@ -17,6 +17,7 @@ import numpy as np
 from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
 from .cleanup import detect_contacts, fix_feet
 from .clip import GENERATED_FPS, MotionClip
+from .clip_ops import on_ground
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, decode
 from .memory.default import MEMORY_ASSET, open_retriever
@@ -161,7 +162,7 @@ class Generator:
 
         t0 = time.perf_counter()
         feats = x[0] * self.model.std + self.model.mean
-        clip = decode(feats, GENERATED_FPS)
+        clip = on_ground(decode(feats, GENERATED_FPS))  # the predicted root height drifts by a few cm
         times["decode"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
