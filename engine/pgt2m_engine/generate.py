@@ -29,7 +29,7 @@ from .text.split import split_prompt
 
 MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
 DEFAULT_STEPS = 20
-DEFAULT_GUIDANCE = 2.5
+DEFAULT_GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
 
 
 class GenerationError(Pgt2mError, ValueError):
