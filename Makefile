@@ -7,7 +7,9 @@ BIN    := $(VENV)/bin
 PIP    := $(BIN)/python -m pip --disable-pip-version-check -q
 OUT    ?= out
 
-.PHONY: demo test system-deps clean
+VENV_BPY := .venv-bpy
+
+.PHONY: demo test system-deps extension clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -24,15 +26,29 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(PIP) install -e ".[text,train,test,images]"
 	touch $@ $(VENV)/.installed-run
 
+# Blender as a Python module for the add-on tests, in its own venv: bpy 4.5 pins numpy < 2,
+# which the constraint keeps spaCy's dependencies from upgrading
+$(VENV_BPY)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV_BPY)
+	$(VENV_BPY)/bin/python -m pip --disable-pip-version-check -q install "bpy==4.5.15"
+	echo "numpy==1.26.4" > $(VENV_BPY)/constraints.txt
+	$(VENV_BPY)/bin/python -m pip --disable-pip-version-check -q install -c $(VENV_BPY)/constraints.txt -e ".[text,test]"
+	touch $@
+
 system-deps:
 	./scripts/install-system-deps.sh
 
 demo: system-deps $(VENV)/.installed-run
 	$(BIN)/pgt2m demo --out $(OUT)
 
-test: system-deps $(VENV)/.installed-test
+test: system-deps $(VENV)/.installed-test $(VENV_BPY)/.installed
 	./scripts/fetch-test-data.sh
 	$(BIN)/python -m pytest -q
+	$(VENV_BPY)/bin/python -m pytest -q tests/test_blender_*.py
+
+# dist/pgt2m-<version>-<platform>.zip: the Blender extension with the engine, assets and wheels
+extension: $(VENV_BPY)/.installed
+	$(VENV_BPY)/bin/python scripts/build_extension.py
 
 clean:
-	rm -rf $(VENV) $(OUT)
+	rm -rf $(VENV) $(VENV_BPY) $(OUT)

@@ -1,0 +1,124 @@
+"""The N-panel (View3D sidebar, tab "PG-T2M"): settings, sub-actions with guide thumbnails, output.
+
+``draw()`` only reads state: thumbnails are drawn by the operators that fetch the poses, and the
+engine is never loaded from here (drawing happens many times a second).
+"""
+
+import bpy
+
+from . import previews, state
+
+CATEGORY = "PG-T2M"
+THUMB_SCALE = 4.0  # template_icon scale: ~80 px wide in the sidebar at default UI scale
+
+
+class PGT2M_UL_sub_actions(bpy.types.UIList):
+    """One row per sub-action: its text, and the picked pose's thumbnail once there is a pick."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
+        text = f"{index + 1}. {item.text}"
+        icon_id = previews.cached_icon(item.pick) if item.pick >= 0 else 0
+        if icon_id:
+            layout.label(text=text, icon_value=icon_id)
+        else:
+            layout.label(text=text, icon="PINNED" if item.pick >= 0 else "DOT")
+
+
+class _SidebarPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+
+
+class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
+    bl_label = "PG-T2M"
+    bl_idname = "PGT2M_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        s = context.scene.pgt2m
+        layout.prop(s, "prompt", text="")
+        col = layout.column(align=True)
+        col.prop(s, "seconds")
+        row = col.row(align=True)
+        row.prop(s, "seed")
+        row.operator("pgt2m.random_seed", text="", icon="FILE_REFRESH")
+        col.prop(s, "guidance")
+        col.prop(s, "steps")
+        layout.operator("pgt2m.split", icon="TEXT")
+        job = state.current_job
+        if job is None:
+            layout.operator("pgt2m.generate", icon="PLAY")
+        else:
+            row = layout.row(align=True)
+            row.progress(factor=job.progress, type="BAR", text=f"Generating {round(100 * job.progress)}%")
+            row.operator("pgt2m.cancel", text="", icon="CANCEL")
+        if s.status:
+            layout.label(text=s.status, icon="INFO")
+
+
+class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
+    bl_label = "Guide Poses"
+    bl_idname = "PGT2M_PT_guides"
+    bl_parent_id = "PGT2M_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        s = context.scene.pgt2m
+        if not s.sub_actions:
+            layout.label(text="Press Split to list the sub-actions")
+            return
+        layout.template_list("PGT2M_UL_sub_actions", "", s, "sub_actions", s, "active_sub_action", rows=3)
+        if s.split_prompt.strip() != s.prompt.strip():
+            layout.label(text="Prompt changed: Split again to use picks", icon="ERROR")
+        layout.prop(s, "use_picks")
+        i = s.active_sub_action
+        if not 0 <= i < len(s.sub_actions):
+            return
+        sub = s.sub_actions[i]
+        grid = layout.grid_flow(columns=3, even_columns=True, even_rows=True, align=True)
+        for j, cand in enumerate(sub.candidates):
+            cell = grid.column(align=True)
+            cell.template_icon(icon_value=previews.cached_icon(cand.pose_id), scale=THUMB_SCALE)
+            picked = cand.pose_id == sub.pick
+            op = cell.operator("pgt2m.pick_pose", text="Picked" if picked else "Pick", depress=picked)
+            op.sub_action, op.candidate = i, j
+        row = layout.row(align=True)
+        for idname, text, icon in (("pgt2m.another_pose", "Another", "FILE_REFRESH"),
+                                   ("pgt2m.other_clusters", "Clusters", "OUTLINER_OB_GROUP_INSTANCE"),
+                                   ("pgt2m.use_current_pose", "Current", "ARMATURE_DATA")):
+            row.operator(idname, text=text, icon=icon).sub_action = i
+        if sub.pick >= 0:
+            op = layout.operator("pgt2m.pick_pose", text=f"Clear pick (pose {sub.pick}, {sub.pick_source})", icon="X")
+            op.sub_action, op.candidate = i, -1
+
+
+class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
+    bl_label = "Bake & Export"
+    bl_idname = "PGT2M_PT_output"
+    bl_parent_id = "PGT2M_PT_main"
+
+    def draw(self, context):
+        layout = self.layout
+        col = layout.column(align=True)
+        col.enabled = state.SESSION.last is not None
+        col.operator("pgt2m.bake", icon="ACTION")
+        col.operator("pgt2m.save_clip", icon="FILE_TICK")
+        row = layout.row(align=True)
+        obj = context.active_object
+        row.enabled = obj is not None and obj.type == "ARMATURE"
+        row.operator("export_anim.bvh", text="BVH", icon="EXPORT")
+        row.operator("export_scene.fbx", text="FBX", icon="EXPORT")
+
+
+CLASSES = (PGT2M_UL_sub_actions, PGT2M_PT_main, PGT2M_PT_guides, PGT2M_PT_output)
+
+
+def register() -> None:
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+
+
+def unregister() -> None:
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,63 @@
+"""Scene settings at ``bpy.context.scene.pgt2m`` (the scripting contract) and the sub-action list."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+from pgt2m_engine.generate import DEFAULT_GUIDANCE, DEFAULT_STEPS, MAX_SECONDS
+
+
+class PGT2M_Candidate(bpy.types.PropertyGroup):
+    """One guide pose offered for a sub-action (shown as a thumbnail)."""
+
+    pose_id: IntProperty(name="Pose", default=-1)
+    cluster: IntProperty(name="Cluster", default=-1)
+    source: StringProperty(name="Source")
+    text: StringProperty(name="Filed under", description="The text the pose was filed under in the memory")
+
+
+class PGT2M_SubAction(bpy.types.PropertyGroup):
+    """A sub-action of the split prompt, its candidate poses and the user's pick."""
+
+    text: StringProperty(name="Sub-action")
+    pick: IntProperty(name="Picked pose", default=-1, description="Pose id of the picked guide, -1: drawn at generation")
+    pick_source: StringProperty(name="Picked from")
+    draw: IntProperty(name="Draw", default=0, min=0, description="How often 'another pose' was pressed")
+    cluster: IntProperty(name="Cluster rank", default=0, min=0, description="Which nearest cluster the candidates come from")
+    candidates: CollectionProperty(type=PGT2M_Candidate)
+
+
+class PGT2M_Settings(bpy.types.PropertyGroup):
+    """What the panel edits; operators read it, so scripts can set it too."""
+
+    prompt: StringProperty(name="Prompt", description="What the person does, e.g. 'a person walks forward, then waves'")
+    # min 0 (not 1): a script setting 0 must get the operator's error report, not a silent clamp.
+    seconds: FloatProperty(name="Seconds", default=6.0, min=0.0, soft_min=1.0, max=MAX_SECONDS, step=50,
+                           unit="TIME_ABSOLUTE", description="Length of the motion")
+    seed: IntProperty(name="Seed", default=0, min=0, description="Same prompt, settings and seed give the same motion")
+    guidance: FloatProperty(name="Guidance", default=DEFAULT_GUIDANCE, min=0.0, soft_max=8.0,
+                            description="How strongly the motion follows the text (classifier-free guidance)")
+    steps: IntProperty(name="Steps", default=DEFAULT_STEPS, min=1, max=1000, soft_max=100,
+                       description="Denoising steps: more is slower and slightly smoother")
+    sub_actions: CollectionProperty(type=PGT2M_SubAction)
+    active_sub_action: IntProperty(name="Active sub-action", default=0)
+    split_prompt: StringProperty(name="Split prompt", description="The prompt the sub-action list was made from")
+    use_picks: BoolProperty(name="Use picked poses", default=True,
+                            description="Guide the generation with the picked poses (else all are drawn from the memory)")
+    status: StringProperty(name="Status")
+
+
+CLASSES = (PGT2M_Candidate, PGT2M_SubAction, PGT2M_Settings)
+
+
+def register() -> None:
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.pgt2m = PointerProperty(type=PGT2M_Settings)
+
+
+def unregister() -> None:
+    del bpy.types.Scene.pgt2m
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,160 @@
+"""Retargeting SMPL-22 motion onto other rigs: bone maps (Rigify deform bones, Mixamo) and the
+rest-pose alignment that lets an A-pose rig receive T-pose motion. Pure numpy.
+
+Each mapped bone gets the world rotation of its SMPL joint, after a fixed per-bone correction
+that turns the rig's rest pose onto the SMPL T-pose: the bone's rest direction (towards the
+bone mapped to the joint's chain child) onto the SMPL bone's, and for the pelvis and chest
+(three children) also the left-right axis, which fixes the heading. Bones between mapped ones
+(twist and extra spine bones) stay at rest; the root's path is scaled by the leg-length ratio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pgt2m_engine.kinematics import global_rotations, rest_positions
+from pgt2m_engine.rotations import qconj, qcontinuous, qmul, qrot, quat_between, quat_from_frames
+from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
+
+# The joint each SMPL bone points at (the one continuing the chain where there are several).
+CHAIN_CHILD = {
+    "pelvis": "spine1", "spine1": "spine2", "spine2": "spine3", "spine3": "neck", "neck": "head",
+    **{f"{s}_{a}": f"{s}_{b}" for s in ("left", "right") for a, b in
+       (("hip", "knee"), ("knee", "ankle"), ("ankle", "foot"), ("collar", "shoulder"), ("shoulder", "elbow"),
+        ("elbow", "wrist"))},
+}
+# Three-child joints: their correction also matches this left-minus-right axis.
+ACROSS = {"pelvis": ("left_hip", "right_hip"), "spine3": ("left_collar", "right_collar")}
+
+
+def _sided(left: dict[str, str], side_names: tuple[str, str], fmt: str) -> dict[str, str]:
+    out = {}
+    for joint, bone in left.items():
+        for side, tag in zip(("left", "right"), side_names):
+            out[f"{side}_{joint}"] = fmt.format(bone=bone, side=tag)
+    return out
+
+
+# Mixamo: '<prefix>Hips' etc.; the prefix (usually 'mixamorig:') is found on the rig.
+MIXAMO = {
+    "pelvis": "Hips", "spine1": "Spine", "spine2": "Spine1", "spine3": "Spine2", "neck": "Neck", "head": "Head",
+    **_sided({"hip": "UpLeg", "knee": "Leg", "ankle": "Foot", "foot": "ToeBase", "collar": "Shoulder",
+              "shoulder": "Arm", "elbow": "ForeArm", "wrist": "Hand"}, ("Left", "Right"), "{side}{bone}"),
+}
+# Rigify's deform bones (metarig names with DEF-); spine.005 (upper neck) stays at rest.
+RIGIFY = {
+    "pelvis": "DEF-spine", "spine1": "DEF-spine.001", "spine2": "DEF-spine.002", "spine3": "DEF-spine.003",
+    "neck": "DEF-spine.004", "head": "DEF-spine.006",
+    **_sided({"hip": "thigh", "knee": "shin", "ankle": "foot", "foot": "toe", "collar": "shoulder",
+              "shoulder": "upper_arm", "elbow": "forearm", "wrist": "hand"}, ("L", "R"), "DEF-{bone}.{side}"),
+}
+
+
+def detect_bone_map(bone_names: list[str]) -> tuple[str, dict[str, str]] | None:
+    """(preset name, SMPL joint -> bone) for a rig these presets fit (all 22 joints), else None."""
+    names = set(bone_names)
+    if all(b in names for b in RIGIFY.values()):
+        return "rigify", dict(RIGIFY)
+    for name in bone_names:
+        if name.endswith("Hips"):
+            prefix = name[: -len("Hips")]
+            candidate = {j: prefix + b for j, b in MIXAMO.items()}
+            if all(b in names for b in candidate.values()):
+                return "mixamo", candidate
+    return None
+
+
+def check_bone_map(bone_map: dict[str, str], bone_names: list[str]) -> str | None:
+    """A one-line problem with a (user-edited) map, or None when it is usable."""
+    unknown = sorted(set(bone_map) - set(JOINT_NAMES))
+    if unknown:
+        return f"bone map names joints that SMPL-22 lacks: {unknown[:3]}"
+    missing = [j for j in JOINT_NAMES if j not in bone_map]
+    if missing:
+        return f"bone map lacks joints {missing[:3]}"
+    absent = sorted({b for b in bone_map.values() if b not in set(bone_names)})
+    if absent:
+        return f"bone map names bones the armature lacks: {absent[:3]}"
+    return None
+
+
+def leg_scale(heads: np.ndarray, index: dict[str, int], smpl_rest: np.ndarray) -> float:
+    """Rig leg length over the clip's (hip-knee-ankle, both legs): scales the root's path so the
+    rig's feet cover the clip's stride without sliding."""
+    def length(pos):
+        return sum(np.linalg.norm(pos(f"{s}_{b}") - pos(f"{s}_{a}")) for s in ("left", "right")
+                   for a, b in (("hip", "knee"), ("knee", "ankle")))
+
+    return float(length(lambda j: heads[index[j]]) / length(lambda j: smpl_rest[JOINT_INDEX[j]]))
+
+
+def retarget(
+    rotations: np.ndarray,
+    translation: np.ndarray,
+    rest_offsets: np.ndarray,
+    bone_parents: np.ndarray,
+    bone_rest: np.ndarray,
+    bone_heads: np.ndarray,
+    joint_bone: dict[str, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose-bone rotations for a rig from SMPL motion.
+
+    Args:
+        rotations: ``(K, 22, 4)`` SMPL local rotations; translation ``(K, 3)`` pelvis positions
+            (both already at the scene's rate); rest_offsets: the clip's skeleton.
+        bone_parents: ``(n,)`` parent index per rig bone, -1 for roots, parents first.
+        bone_rest: ``(n, 4)`` armature-space rest rotations; bone_heads ``(n, 3)`` rest heads.
+        joint_bone: SMPL joint name -> rig bone index (all 22).
+
+    Returns:
+        ``basis (K, n, 4)`` rotation_quaternion values for every bone (identity for unmapped
+        ones), ``root_location (K, 3)`` for the pelvis bone, and ``keyed (n,)`` bool: the mapped
+        bones and the bones between them, whose rest basis the result relies on.
+    """
+    k, n = rotations.shape[0], len(bone_parents)
+    smpl_rest = rest_positions(rest_offsets, PARENTS)
+    glob = global_rotations(rotations, PARENTS)
+    heads = np.asarray(bone_heads, dtype=np.float64)
+    rest = np.asarray(bone_rest, dtype=np.float64)
+
+    correction = {}
+    for j, name in enumerate(JOINT_NAMES):  # parents first, so a leaf can take its parent's
+        b = joint_bone[name]
+        child = CHAIN_CHILD.get(name)
+        if child is None:
+            correction[name] = correction[JOINT_NAMES[PARENTS[j]]]
+            continue
+        d_rig = heads[joint_bone[child]] - heads[b]
+        d_smpl = smpl_rest[JOINT_INDEX[child]] - smpl_rest[j]
+        if name in ACROSS:
+            left, right = ACROSS[name]
+            correction[name] = quat_from_frames(d_rig, heads[joint_bone[left]] - heads[joint_bone[right]],
+                                                d_smpl, smpl_rest[JOINT_INDEX[left]] - smpl_rest[JOINT_INDEX[right]])
+        else:
+            correction[name] = quat_between(d_rig, d_smpl)
+
+    pose = np.empty((k, n, 4))  # armature-space pose rotations
+    mapped = np.zeros(n, bool)
+    for name, b in joint_bone.items():
+        pose[:, b] = qmul(glob[:, JOINT_INDEX[name]], qmul(correction[name], rest[b]))
+        mapped[b] = True
+    basis = np.empty((k, n, 4))
+    for b, p in enumerate(bone_parents):
+        if not mapped[b]:  # follows its parent rigidly
+            pose[:, b] = rest[b] if p < 0 else qmul(pose[:, p], qmul(qconj(rest[p]), rest[b]))
+        parent_frame = np.broadcast_to(rest[b], (k, 4)) if p < 0 else qmul(pose[:, p], qmul(qconj(rest[p]), rest[b]))
+        basis[:, b] = qmul(qconj(parent_frame), pose[:, b])
+    basis = qcontinuous(basis, axis=0)
+
+    keyed = mapped.copy()
+    for b in np.flatnonzero(mapped):
+        p = bone_parents[b]
+        while p >= 0 and not keyed[p]:
+            keyed[p] = True
+            p = bone_parents[p]
+
+    root = joint_bone["pelvis"]
+    scale = leg_scale(heads, {j: joint_bone[j] for j in joint_bone}, smpl_rest)
+    offset = scale * (np.asarray(translation, dtype=np.float64) - smpl_rest[0])
+    root_location = qrot(np.broadcast_to(qconj(rest[root]), (k, 4)), offset)
+    return basis, root_location, keyed

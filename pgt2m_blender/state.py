@@ -1,0 +1,183 @@
+"""The engine side of the add-on, free of bpy: the warm generator, candidate poses, the last
+result, and generation as a cancellable background job with progress.
+
+Operators call into this module; only they touch Blender data, always on the main thread.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pgt2m_engine.errors import Pgt2mError
+from pgt2m_engine.generate import Generator, MotionModel, Result, Settings
+from pgt2m_engine.memory.default import open_retriever
+from pgt2m_engine.memory.overlay import add_user_pose, user_poses_path
+from pgt2m_engine.memory.pose import encode_pose
+from pgt2m_engine.memory.retrieve import Guide
+from pgt2m_engine.text.encoder import TextEncoder
+from pgt2m_engine.text.split import SubAction, split_prompt
+
+CANDIDATES_PER_CLUSTER = 6
+CLUSTER_CHOICES = 4  # "other clusters" cycles through this many nearest clusters
+
+
+class GenerationCancelled(Exception):
+    """Raised inside the worker thread at the next denoising step after Cancel."""
+
+
+def default_threads() -> int:
+    """All cores but one, which Blender's UI and depsgraph keep."""
+    return max(1, (os.cpu_count() or 2) - 1)
+
+
+class Session:
+    """Engine objects shared by all operators, loaded on first use (seconds) and kept warm."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._generator: Generator | None = None
+        self.threads = default_threads()
+        self.last: Result | None = None
+        self.last_settings: dict[str, Any] = {}
+
+    def configure(self, threads: int | None = None) -> None:
+        """New settings (preferences): the generator reloads with them on next use."""
+        with self._lock:
+            self.threads = threads or default_threads()
+            self._generator = None
+
+    def generator(self) -> Generator:
+        """The warm generator (model, encoder, pose memory with the user's overlay).
+
+        A fresh :class:`TextEncoder` rather than the engine's process-wide one, so a changed
+        assets folder takes effect.
+        """
+        with self._lock:
+            if self._generator is None:
+                self._generator = Generator(model=MotionModel(threads=self.threads), encoder=TextEncoder())
+            return self._generator
+
+    def split(self, prompt: str) -> list[SubAction]:
+        """The prompt's sub-actions; raises :class:`Pgt2mError` for an empty or too long prompt."""
+        return split_prompt(prompt)
+
+    def candidates(self, text: str, seed: int, sub_index: int, draw: int, cluster: int) -> list[Guide]:
+        """Guide poses to offer for one sub-action: ``CANDIDATES_PER_CLUSTER`` from its
+        ``cluster``-th nearest cluster. ``draw`` counts "another pose" presses: each gives a
+        new, reproducible sample."""
+        gen = self.generator()
+        emb = gen.encoder.encode([text])[0]
+        rng = np.random.default_rng([seed, sub_index, draw, cluster])
+        groups = gen.retriever.candidates(emb, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER)
+        return groups[min(cluster, len(groups) - 1)]
+
+    def guide(self, pose_id: int) -> Guide:
+        """The guide pose with this id (memory or user overlay)."""
+        return self.generator().retriever.guide(pose_id)
+
+    def add_user_pose(self, text: str, rotations: np.ndarray, source: str) -> int:
+        """File an armature pose ``(22, 4)`` under ``text`` in the user overlay; returns its pose id.
+
+        The retriever is reopened so the new pose can be picked and retrieved at once.
+        """
+        gen = self.generator()
+        emb = gen.encoder.encode([text])[0]
+        index = add_user_pose(user_poses_path(), text, emb, encode_pose(rotations), source, gen.encoder.encoder_id)
+        with self._lock:
+            gen.retriever = open_retriever()
+        return len(gen.retriever.memory.poses) + index
+
+
+class _ObservedModel:
+    """The motion model with a step counter and a cancel check around each denoising call.
+
+    The generator calls ``predict_x0`` once per step, so this is where progress is known and
+    where a Cancel can stop the work without the engine knowing about the add-on.
+    """
+
+    def __init__(self, model: MotionModel, job: "GenerationJob") -> None:
+        self._model = model
+        self._job = job
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._model, name)
+
+    def predict_x0(self, *args: Any, **kwargs: Any) -> np.ndarray:
+        if self._job.cancel_requested:
+            raise GenerationCancelled()
+        out = self._model.predict_x0(*args, **kwargs)
+        self._job.steps_done += 1
+        return out
+
+
+@dataclass
+class JobOutcome:
+    """How a finished job ended: exactly one of ``result`` / ``error`` / ``cancelled``."""
+
+    result: Result | None = None
+    error: str | None = None
+    cancelled: bool = False
+    seconds: float = 0.0
+
+
+class GenerationJob:
+    """One generation, run in the caller's thread (:meth:`run`) or a worker thread (:meth:`start`)."""
+
+    def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "") -> None:
+        self.session = session
+        self.scene_name = scene_name  # whose panel shows it: the add-on writes the status there
+        self.prompt = prompt
+        self.settings = settings
+        self.steps_done = 0
+        self.cancel_requested = False
+        self.outcome: JobOutcome | None = None
+        self._thread: threading.Thread | None = None
+
+    @property
+    def progress(self) -> float:
+        """0..1: loading counts as 0, then each denoising step."""
+        return min(1.0, self.steps_done / max(1, self.settings.steps))
+
+    @property
+    def done(self) -> bool:
+        return self.outcome is not None
+
+    def cancel(self) -> None:
+        """Ask the worker to stop at its next step (the result is discarded)."""
+        self.cancel_requested = True
+
+    def run(self) -> JobOutcome:
+        """Generate now; errors become an outcome with a one-line message, never an exception."""
+        t0 = time.perf_counter()
+        try:
+            base = self.session.generator()
+            gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
+            gen.model = _ObservedModel(base.model, self)
+            outcome = JobOutcome(result=gen.generate(self.prompt, self.settings))
+        except GenerationCancelled:
+            outcome = JobOutcome(cancelled=True)
+        except Exception as exc:  # noqa: BLE001
+            # Everything is reported: an exception escaping a worker thread would vanish and
+            # leave the panel waiting forever. Engine errors (Pgt2mError) carry a user message.
+            text = str(exc).splitlines()[0] if str(exc) else ""
+            outcome = JobOutcome(error=text if isinstance(exc, Pgt2mError) and text else f"{exc.__class__.__name__}: {text}")
+        outcome.seconds = time.perf_counter() - t0
+        self.outcome = outcome
+        return outcome
+
+    def start(self) -> None:
+        """Run in a daemon thread, so quitting Blender never waits for it."""
+        self._thread = threading.Thread(target=self.run, name="pgt2m-generate", daemon=True)
+        self._thread.start()
+
+
+# One session per Blender process; at most one generation at a time (the panel shows its progress).
+SESSION = Session()
+current_job: GenerationJob | None = None

@@ -1,0 +1,186 @@
+"""The scripting contract: scene settings and operators, driven with bpy.ops in background mode.
+
+Uses the shipped model (a few denoising steps keep it fast). Operator error reports reach a
+script as RuntimeError("Error: <report>"): the tests check the one-line report, and that no
+Python traceback (an exception escaping an operator) is in it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from blender_helpers import empty_scene, require_bpy, wavy_clip
+
+bpy = require_bpy()
+
+import pgt2m_blender  # noqa: E402
+from pgt2m_blender import bake, operators, state  # noqa: E402
+from pgt2m_engine.clip import load_clip, save_clip  # noqa: E402
+from pgt2m_engine.generate import Settings  # noqa: E402
+
+PROMPT = "a person walks forward, then waves with the right hand"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def addon():
+    pgt2m_blender.register()
+    yield
+    pgt2m_blender.unregister()
+
+
+@pytest.fixture(autouse=True)
+def scene(tmp_path, monkeypatch):
+    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
+    state.SESSION.last = None
+    sc = empty_scene(bpy, fps=20)
+    s = sc.pgt2m
+    s.prompt, s.seconds, s.seed, s.steps, s.guidance = PROMPT, 2.0, 3, 3, 2.5
+    return sc
+
+
+def _report_of(call) -> str:
+    """Run an operator expected to fail; return its error report."""
+    with pytest.raises(RuntimeError) as info:
+        call()
+    msg = str(info.value)
+    assert "Traceback" not in msg, msg
+    return msg
+
+
+def test_split_lists_sub_actions_with_candidates(scene):
+    assert bpy.ops.pgt2m.split() == {"FINISHED"}
+    subs = scene.pgt2m.sub_actions
+    assert [s.text for s in subs] == ["a person walks forward", "a person waves with the right hand"]
+    assert all(len(s.candidates) == state.CANDIDATES_PER_CLUSTER for s in subs)
+    first = [c.pose_id for c in subs[0].candidates]
+    assert bpy.ops.pgt2m.another_pose(sub_action=0) == {"FINISHED"}
+    assert [c.pose_id for c in subs[0].candidates] != first
+    assert bpy.ops.pgt2m.other_clusters(sub_action=1) == {"FINISHED"}
+    assert subs[1].cluster == 1
+
+
+def test_pick_generate_bake_save(scene, tmp_path):
+    bpy.ops.pgt2m.split()
+    sub = scene.pgt2m.sub_actions[1]
+    assert bpy.ops.pgt2m.pick_pose(sub_action=1, candidate=2) == {"FINISHED"}
+    picked = sub.candidates[2].pose_id
+    assert sub.pick == picked
+
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    clip = state.SESSION.last.clip
+    assert clip.num_frames == 40 and clip.text == PROMPT
+    assert clip.guides[1]["pose"] == picked and clip.guides[1]["picked"]
+    # Same settings, same seed: the same motion (what the stored settings promise).
+    again = state.SESSION.generator().generate(PROMPT, Settings(seconds=2.0, seed=3, steps=3, guidance=2.5, picks={1: picked}))
+    np.testing.assert_allclose(again.clip.rotations, clip.rotations, atol=1e-6)
+
+    assert bpy.ops.pgt2m.bake() == {"FINISHED"}
+    arm = bpy.context.active_object
+    assert bake.is_smpl_armature(arm)
+    action = arm.animation_data.action
+    assert action["pgt2m"]["steps"] == 3 and '"1": %d' % picked in action["pgt2m"]["picks"]
+    expected = clip.positions()
+    for i in (0, 20, 39):
+        scene.frame_set(1 + i)
+        got = bake.world_joint_positions(arm, bpy.context.evaluated_depsgraph_get())
+        assert np.abs(got - expected[i]).max() < 1e-3
+
+    out = tmp_path / "clip.npz"
+    assert bpy.ops.pgt2m.save_clip(filepath=str(out)) == {"FINISHED"}
+    assert load_clip(out).num_frames == clip.num_frames
+    # Baking a clip file onto the same (selected) armature keeps the first action.
+    assert bpy.ops.pgt2m.bake(filepath=str(out)) == {"FINISHED"}
+    assert action.name in bpy.data.actions and arm.animation_data.action != action
+    assert arm.animation_data.nla_tracks[0].strips[0].action == action
+
+
+def test_use_current_pose_saves_a_user_pose(scene, tmp_path):
+    bpy.ops.pgt2m.split()
+    arm = bake.create_smpl_armature(bpy.context)
+    bake.bake_clip(arm, wavy_clip(frames=5), scene)
+    scene.frame_set(3)
+    n_mem = len(state.SESSION.generator().retriever.memory.poses)
+    assert bpy.ops.pgt2m.use_current_pose(sub_action=0) == {"FINISHED"}
+    sub = scene.pgt2m.sub_actions[0]
+    assert sub.pick == n_mem and sub.pick_source == "user"
+    assert (tmp_path / "user_poses.npz").is_file()
+    guide = state.SESSION.guide(sub.pick)
+    assert guide.source == "user" and guide.text == sub.text
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    assert state.SESSION.last.clip.guides[0]["source"] == "user"
+
+
+def test_bad_input_is_reported(scene):
+    s = scene.pgt2m
+    s.prompt = "   "
+    assert "prompt is empty" in _report_of(bpy.ops.pgt2m.split)
+    assert "prompt is empty" in _report_of(bpy.ops.pgt2m.generate)
+    s.prompt = PROMPT
+    s.seconds = 0.0
+    assert "out of range" in _report_of(bpy.ops.pgt2m.generate)
+    s.seconds = 2.0
+    assert "Generate first" in _report_of(bpy.ops.pgt2m.bake)
+    assert "Generate first" in _report_of(lambda: bpy.ops.pgt2m.save_clip(filepath="/tmp/x.npz"))
+    assert "press Split" in _report_of(lambda: bpy.ops.pgt2m.pick_pose(sub_action=0, candidate=0))
+    bpy.ops.pgt2m.split()
+    assert "candidate poses" in _report_of(lambda: bpy.ops.pgt2m.pick_pose(sub_action=0, candidate=99))
+    assert "nothing is active" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    bpy.ops.mesh.primitive_cube_add()
+    assert "not an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    bpy.ops.pgt2m.generate()
+    # A selected mesh (Blender's default Cube) is not a rig: the bake makes a new armature and says so.
+    assert bpy.ops.pgt2m.bake() == {"FINISHED"} and bake.is_smpl_armature(bpy.context.active_object)
+    other = bpy.data.objects.new("rig", bpy.data.armatures.new("rig"))
+    scene.collection.objects.link(other)
+    bpy.context.view_layer.objects.active = other
+    other.select_set(True)
+    assert "neither SMPL-22 bones nor" in _report_of(bpy.ops.pgt2m.bake)
+    assert "neither" not in _report_of(lambda: bpy.ops.pgt2m.bake(filepath="/nonexistent.npz"))
+
+
+def test_background_job_reports_progress_and_cancels(scene):
+    """The UI path: a worker thread, polled by the timer function on the main thread."""
+    gen_settings = Settings(seconds=10.0, steps=400)
+    job = state.GenerationJob(state.SESSION, PROMPT, gen_settings, scene.name)
+    state.current_job = job
+    job.start()
+    deadline = time.monotonic() + 60
+    while job.steps_done < 2 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert 0 < job.progress < 1
+    bpy.ops.pgt2m.cancel()
+    while not job.done and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert job.outcome.cancelled
+    assert operators._poll_job() is None and state.current_job is None
+    assert scene.pgt2m.status == "generation cancelled" and state.SESSION.last is None
+
+    job = state.GenerationJob(state.SESSION, PROMPT, Settings(seconds=1.0, steps=2), scene.name)
+    state.current_job = job
+    job.start()
+    while operators._poll_job() is not None:
+        time.sleep(0.01)
+    assert state.SESSION.last is job.outcome.result and "press Bake" in scene.pgt2m.status
+
+
+def test_undo_removes_the_bake(tmp_path):
+    path = save_clip(wavy_clip(), tmp_path / "clip.npz")
+    bpy.ops.ed.undo_push(message="before bake")
+    # The second positional argument asks bpy.ops to push an undo step, as a button press does.
+    assert bpy.ops.pgt2m.bake("EXEC_DEFAULT", True, filepath=str(path)) == {"FINISHED"}
+    assert len(bpy.data.actions) == 1 and len(bpy.data.armatures) == 1
+    bpy.ops.ed.undo()
+    assert len(bpy.data.actions) == 0 and len(bpy.data.armatures) == 0 and len(bpy.data.objects) == 0
+
+
+def test_baked_armature_exports_bvh_with_blenders_exporter(tmp_path):
+    """The panel's BVH button is Blender's exporter: it must take the baked armature as it is."""
+    path = save_clip(wavy_clip(frames=21), tmp_path / "clip.npz")
+    bpy.ops.pgt2m.bake(filepath=str(path))
+    out = tmp_path / "out.bvh"
+    assert bpy.ops.export_anim.bvh(filepath=str(out)) == {"FINISHED"}
+    text = out.read_text()
+    assert text.count("JOINT") + text.count("ROOT") == 22 and "Frames: 21" in text

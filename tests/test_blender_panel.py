@@ -1,0 +1,143 @@
+"""Panel draw() logic with a recording fake layout (background mode never draws panels)."""
+
+from __future__ import annotations
+
+import os
+from types import SimpleNamespace
+
+import pytest
+
+from blender_helpers import FakeLayout, empty_scene, layout_image, require_bpy
+
+bpy = require_bpy()
+
+import pgt2m_blender  # noqa: E402
+from pgt2m_blender import panel, state  # noqa: E402
+from pgt2m_engine.generate import Settings  # noqa: E402
+
+
+def draw(panel_cls) -> FakeLayout:
+    layout = FakeLayout()
+    panel_cls.draw(SimpleNamespace(layout=layout), bpy.context)
+    return layout
+
+
+@pytest.fixture(scope="module", autouse=True)
+def addon():
+    pgt2m_blender.register()
+    yield
+    pgt2m_blender.unregister()
+
+
+@pytest.fixture(autouse=True)
+def scene(tmp_path, monkeypatch):
+    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
+    state.SESSION.last = None
+    state.current_job = None
+    sc = empty_scene(bpy)
+    sc.pgt2m.prompt = "a person jumps, then sits down"
+    return sc
+
+
+def test_main_panel_settings_and_generate():
+    layout = draw(panel.PGT2M_PT_main)
+    props = [c[1][1] for c in layout.find("prop")]
+    assert props == ["prompt", "seconds", "seed", "guidance", "steps"]
+    ops = [name for name, _ in layout.operators()]
+    assert ops == ["pgt2m.random_seed", "pgt2m.split", "pgt2m.generate"]
+    assert not layout.find("progress")
+
+
+def test_main_panel_shows_progress_and_cancel_while_running(scene):
+    job = state.GenerationJob(state.SESSION, scene.pgt2m.prompt, Settings(steps=10), scene.name)
+    job.steps_done = 4
+    state.current_job = job
+    layout = draw(panel.PGT2M_PT_main)
+    (progress,) = layout.find("progress")
+    assert progress[2]["factor"] == pytest.approx(0.4) and "40%" in progress[2]["text"]
+    assert "pgt2m.cancel" in [n for n, _ in layout.operators()] and "pgt2m.generate" not in [n for n, _ in layout.operators()]
+
+
+def test_guides_panel_before_and_after_split(scene):
+    assert draw(panel.PGT2M_PT_guides).labels() == ["Press Split to list the sub-actions"]
+    bpy.ops.pgt2m.split()
+    bpy.ops.pgt2m.pick_pose(sub_action=0, candidate=1)
+    layout = draw(panel.PGT2M_PT_guides)
+    (tl,) = layout.find("template_list")
+    assert tl[1][0] == "PGT2M_UL_sub_actions" and tl[1][3] == "sub_actions"
+    picks = [(op.sub_action, op.candidate) for name, op in layout.operators() if name == "pgt2m.pick_pose"]
+    assert picks[:6] == [(0, j) for j in range(6)] and picks[6] == (0, -1)  # six thumbnails, then "clear pick"
+    assert len(layout.find("template_icon")) == 6
+    pressed = [c[2].get("depress") for c in layout.find("operator") if c[1][0] == "pgt2m.pick_pose"][:6]
+    assert pressed == [False, True, False, False, False, False]
+    others = {name for name, _ in layout.operators()}
+    assert {"pgt2m.another_pose", "pgt2m.other_clusters", "pgt2m.use_current_pose"} <= others
+    scene.pgt2m.prompt = "a person runs"
+    assert any("Split again" in t for t in draw(panel.PGT2M_PT_guides).labels())
+
+
+def test_sub_action_list_rows(scene):
+    bpy.ops.pgt2m.split()
+    scene.pgt2m.sub_actions[1].pick = 5
+    rows = []
+    for i, item in enumerate(scene.pgt2m.sub_actions):
+        layout = FakeLayout()
+        panel.PGT2M_UL_sub_actions.draw_item(None, bpy.context, layout, scene.pgt2m, item, 0, scene.pgt2m, "active_sub_action", i)
+        rows.append(layout.find("label")[0][2])
+    assert rows[0] == {"text": "1. a person jumps", "icon": "DOT"}
+    assert rows[1]["text"] == "2. a person sits down" and rows[1].get("icon") == "PINNED"  # no icons in background
+
+
+def test_output_panel_enabled_only_with_a_result():
+    layout = draw(panel.PGT2M_PT_output)
+    col = layout.find("column")[0][3]
+    assert not col.enabled and [n for n, _ in col.operators()] == ["pgt2m.bake", "pgt2m.save_clip"]
+    bpy.ops.pgt2m.generate()
+    assert draw(panel.PGT2M_PT_output).find("column")[0][3].enabled
+    assert {"export_anim.bvh", "export_scene.fbx"} <= {n for n, _ in layout.operators()}
+
+
+def test_thumbnails_are_the_rasterised_pose_flipped_for_blender():
+    from pgt2m_blender import previews
+    from pgt2m_engine.memory.pose import pose_positions
+    from pgt2m_engine.render.raster import render_pose
+
+    guide = state.SESSION.guide(0)
+    flat = previews.thumbnail_pixels(guide.pose)
+    size = previews.THUMB_SIZE
+    assert flat.shape == (size * size * 4,) and 0.0 <= flat.min() and flat.max() <= 1.0
+    top_first = render_pose(pose_positions(guide.pose), size=(size, size))
+    # Blender stores images bottom row first.
+    assert (flat.reshape(size, size, 4)[0] * 255).round().astype(int).tolist() == top_first[-1].tolist()
+    previews.pose_icon(0, guide.pose)
+    assert tuple(previews._previews()["pose0"].image_size) == (size, size)
+
+
+def panel_picture(scene) -> "np.ndarray":
+    """The three panels as an image, thumbnails included (what docs/blender-panel.png shows)."""
+    import numpy as np
+
+    from pgt2m_blender import previews
+
+    sub = scene.pgt2m.sub_actions[scene.pgt2m.active_sub_action]
+    icons = []
+    for cand in sub.candidates:
+        px = np.array(previews._previews()[f"pose{cand.pose_id}"].image_pixels_float[:]).reshape(96, 96, 4)
+        icons.append((px[::-1] * 255).round().astype(np.uint8))
+    return layout_image(bpy, [("PG-T2M", draw(panel.PGT2M_PT_main)), ("Guide Poses", draw(panel.PGT2M_PT_guides)),
+                              ("Bake & Export", draw(panel.PGT2M_PT_output))], icons=icons)
+
+
+def test_panel_picture(scene, tmp_path):
+    from pgt2m_engine.render.png import write_png
+
+    s = scene.pgt2m
+    s.prompt, s.seconds = "a person walks forward, then waves with the right hand", 6.0
+    bpy.ops.pgt2m.split()
+    s.active_sub_action = 1
+    bpy.ops.pgt2m.pick_pose(sub_action=1, candidate=2)
+    bpy.ops.pgt2m.generate()
+    img = panel_picture(scene)
+    assert img.shape[1] == 300 and 400 < img.shape[0] < 1200
+    assert len({tuple(p) for p in img[::7, ::7].reshape(-1, 4)}) > 20  # text, widgets and thumbnails drawn
+    write_png(os.environ.get("PGT2M_PANEL_PNG", tmp_path / "panel.png"), img)

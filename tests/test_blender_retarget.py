@@ -1,0 +1,137 @@
+"""Retargeting onto Rigify-like and Mixamo-like armatures built here: bigger than SMPL, arms in an
+A-pose, random bone rolls, extra bones between and below the mapped ones."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from blender_helpers import empty_scene, require_bpy, wavy_clip
+
+bpy = require_bpy()
+
+from mathutils import Vector  # noqa: E402
+
+from pgt2m_engine.kinematics import rest_positions  # noqa: E402
+from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS  # noqa: E402
+
+from pgt2m_blender import bake, retarget  # noqa: E402
+
+SCALE = 1.15
+A_POSE = np.radians(40)
+END_JOINTS = ("left_wrist", "right_wrist", "left_ankle", "right_ankle", "left_foot", "right_foot", "head")
+
+
+def _rig_layout() -> np.ndarray:
+    """SMPL rest joints scaled up, arms lowered by A_POSE about the shoulders."""
+    pos = rest_positions(REST_OFFSETS, PARENTS) * SCALE
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        pivot = pos[JOINT_INDEX[f"{side}_shoulder"]]
+        c, s = np.cos(sign * A_POSE), np.sin(sign * A_POSE)
+        rot_y = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+        for j in (f"{side}_elbow", f"{side}_wrist"):
+            pos[JOINT_INDEX[j]] = pivot + rot_y @ (pos[JOINT_INDEX[j]] - pivot)
+    return pos
+
+
+def _build(name: str, bone_map: dict[str, str], split: dict[str, str], extra_root: str | None,
+           leaves: dict[str, str]) -> bpy.types.Object:
+    """An armature with ``bone_map``'s bones at the rig layout.
+
+    ``split``: joint -> extra bone name that takes the second half of that joint's bone (as
+    Rigify's DEF-thigh.L.001); ``extra_root``: an unmapped root bone above the pelvis bone;
+    ``leaves``: joint -> an unmapped leaf bone below it (finger, head top).
+    """
+    pos = _rig_layout()
+    rng = np.random.default_rng(1)
+    data = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, data)
+    bpy.context.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    eb = data.edit_bones
+    if extra_root:
+        root = eb.new(extra_root)
+        root.head, root.tail = (0, 0, 0), (0, 0.3, 0)
+    last = {}  # joint -> the bone its children attach to
+    for j, joint in enumerate(JOINT_NAMES):
+        child = retarget.CHAIN_CHILD.get(joint)
+        head = pos[j]
+        tail = pos[JOINT_INDEX[child]] if child else head + np.array([0.0, -0.08, 0.05])
+        parent = last.get(JOINT_NAMES[PARENTS[j]]) if PARENTS[j] >= 0 else (eb[extra_root] if extra_root else None)
+        b = eb.new(bone_map[joint])
+        b.head, b.tail, b.parent = Vector(head), Vector(tail if joint not in split else (head + tail) / 2), parent
+        b.roll = float(rng.uniform(-np.pi, np.pi))  # rolls unrelated to SMPL's frames
+        last[joint] = b
+        if joint in split:
+            b2 = eb.new(split[joint])
+            b2.head, b2.tail, b2.parent, b2.use_connect = Vector((head + tail) / 2), Vector(tail), b, True
+            b2.roll = float(rng.uniform(-np.pi, np.pi))
+            last[joint] = b2
+    for joint, leaf in leaves.items():
+        b = eb.new(leaf)
+        h = pos[JOINT_INDEX[joint]]
+        b.head, b.tail, b.parent = Vector(h + (0, 0, 0.1)), Vector(h + (0, 0, 0.2)), last[joint]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return obj
+
+
+def _mixamo() -> bpy.types.Object:
+    m = {j: "mixamorig:" + b for j, b in retarget.MIXAMO.items()}
+    return _build("mixamo", m, {}, None, {"head": "mixamorig:HeadTop_End", "left_wrist": "mixamorig:LeftHandIndex1"})
+
+
+def _rigify() -> bpy.types.Object:
+    return _build("rigify", retarget.RIGIFY, {"neck": "DEF-spine.005", "left_hip": "DEF-thigh.L.001",
+                                              "right_hip": "DEF-thigh.R.001"}, "root", {"left_wrist": "DEF-f_index.01.L"})
+
+
+@pytest.mark.parametrize("make", [_mixamo, _rigify], ids=["mixamo", "rigify"])
+def test_hands_and_feet_follow_the_clip(make):
+    scene = empty_scene(bpy, fps=20)
+    clip = wavy_clip(frames=41)
+    obj = make()
+    result = bake.bake_clip(obj, clip, scene)
+    assert any("retargeted" in n for n in result.notes)
+    bone_map = json.loads(obj["pgt2m"]["bone_map"])
+    assert set(bone_map) == set(JOINT_NAMES)
+    # The rig is SMPL scaled by SCALE, so the leg-length scale maps every joint to SCALE x clip.
+    expected = clip.positions() * SCALE
+    for i in (0, 11, 25, 40):
+        scene.frame_set(1 + i)
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        for joint in END_JOINTS:
+            got = np.array(ev.matrix_world @ ev.pose.bones[bone_map[joint]].head)
+            err = np.linalg.norm(got - expected[i, JOINT_INDEX[joint]])
+            assert err < 2e-3, f"frame {i} {joint}: {err * 1000:.1f} mm off"
+
+
+def test_rest_alignment_keeps_a_pose_rig_in_t_pose_for_identity_motion():
+    """An A-pose rig receiving SMPL's rest pose must stand in a T-pose (arms horizontal)."""
+    scene = empty_scene(bpy, fps=20)
+    clip = wavy_clip(frames=2)
+    clip.rotations[:] = (1.0, 0.0, 0.0, 0.0)
+    obj = _mixamo()
+    bake.bake_clip(obj, clip, scene)
+    scene.frame_set(1)
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    shoulder = np.array(ev.pose.bones["mixamorig:LeftArm"].head)
+    wrist = np.array(ev.pose.bones["mixamorig:LeftHand"].head)
+    assert abs(wrist[2] - shoulder[2]) < 1e-4 and wrist[0] > shoulder[0] + 0.4
+
+
+def test_edited_and_broken_bone_maps():
+    scene = empty_scene(bpy, fps=20)
+    obj = _mixamo()
+    bake.bake_clip(obj, wavy_clip(frames=3), scene)
+    record = obj["pgt2m"]
+    bone_map = json.loads(record["bone_map"])
+    bone_map["left_wrist"] = "mixamorig:Nope"
+    record["bone_map"] = json.dumps(bone_map)
+    with pytest.raises(bake.BakeError, match="lacks: \\['mixamorig:Nope'\\]"):
+        bake.bake_clip(obj, wavy_clip(frames=3), scene)
+    record["bone_map"] = "{not json"
+    with pytest.raises(bake.BakeError, match="not valid JSON"):
+        bake.bake_clip(obj, wavy_clip(frames=3), scene)
