@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod
+from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod, previous_timestep, strided_timesteps
 
 
 class DDIMSampler:
@@ -17,15 +17,13 @@ class DDIMSampler:
         self.set_timesteps(20)
 
     def set_timesteps(self, n: int) -> None:
-        if not 1 <= n <= self.train_timesteps:
-            raise ValueError(f"steps must be 1..{self.train_timesteps}, got {n}")
-        self.timesteps = np.linspace(self.train_timesteps - 1, 0, n).round().astype(np.int64)
+        self.timesteps = strided_timesteps(n, self.train_timesteps)
 
     def step(self, x0_pred: np.ndarray, t: int, x_t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        i = int(np.searchsorted(-self.timesteps, -t))
-        if i + 1 >= len(self.timesteps):
+        prev = previous_timestep(self.timesteps, t)
+        if prev < 0:
             return x0_pred
-        a_t, a_p = self.alphas_cumprod[t], self.alphas_cumprod[self.timesteps[i + 1]]
+        a_t, a_p = self.alphas_cumprod[t], self.alphas_cumprod[prev]
         eps = (x_t - np.sqrt(a_t) * x0_pred) / np.sqrt(1 - a_t)
         sigma = self.eta * np.sqrt((1 - a_p) / (1 - a_t) * (1 - a_t / a_p))
         x = np.sqrt(a_p) * x0_pred + np.sqrt(np.maximum(1 - a_p - sigma**2, 0.0)) * eps

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod
+from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod, previous_timestep, strided_timesteps
 
 
 class DDPMSampler:
@@ -16,17 +16,11 @@ class DDPMSampler:
         self.set_timesteps(train_timesteps)
 
     def set_timesteps(self, n: int) -> None:
-        if not 1 <= n <= self.train_timesteps:
-            raise ValueError(f"steps must be 1..{self.train_timesteps}, got {n}")
-        self.timesteps = np.linspace(self.train_timesteps - 1, 0, n).round().astype(np.int64)
-
-    def _prev(self, t: int) -> int:
-        i = int(np.searchsorted(-self.timesteps, -t))
-        return int(self.timesteps[i + 1]) if i + 1 < len(self.timesteps) else -1
+        self.timesteps = strided_timesteps(n, self.train_timesteps)
 
     def step(self, x0_pred: np.ndarray, t: int, x_t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``x_{t_prev}`` from the model's ``x0_pred`` at step ``t`` (``x0_pred`` itself at the end)."""
-        prev = self._prev(t)
+        prev = previous_timestep(self.timesteps, t)
         if prev < 0:
             return x0_pred
         a_t, a_p = self.alphas_cumprod[t], self.alphas_cumprod[prev]

@@ -20,3 +20,16 @@ def add_noise(alphas_cumprod: np.ndarray, x0: np.ndarray, noise: np.ndarray, t: 
     a = np.asarray(alphas_cumprod[np.asarray(t)], dtype=np.float64)
     a = a.reshape(a.shape + (1,) * (x0.ndim - a.ndim))
     return (np.sqrt(a) * x0 + np.sqrt(1 - a) * noise).astype(x0.dtype)
+
+
+def strided_timesteps(n: int, T: int = TRAIN_TIMESTEPS) -> np.ndarray:
+    """``n`` sampling timesteps ``(n,)`` from T-1 down to 0, evenly strided."""
+    if not 1 <= n <= T:
+        raise ValueError(f"steps must be 1..{T}, got {n}")
+    return np.linspace(T - 1, 0, n).round().astype(np.int64)
+
+
+def previous_timestep(timesteps: np.ndarray, t: int) -> int:
+    """The timestep after ``t`` in the (descending) sampling sequence, or -1 after the last."""
+    i = int(np.searchsorted(-timesteps, -t))
+    return int(timesteps[i + 1]) if i + 1 < len(timesteps) else -1
