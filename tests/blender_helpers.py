@@ -221,3 +221,13 @@ def layout_image(bpy, panels: list[tuple[str, FakeLayout]], width: int = 300,
         y += _ROW + 4
         y += place(layout, 6, y, width - 12) + 8
     return img[:y]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def addon():
+    """The add-on registered for a whole test module (import this name to use it)."""
+    import pgt2m_blender
+
+    pgt2m_blender.register()
+    yield
+    pgt2m_blender.unregister()

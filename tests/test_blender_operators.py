@@ -12,23 +12,15 @@ import time
 import numpy as np
 import pytest
 
-from blender_helpers import empty_scene, require_bpy, wavy_clip
+from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
-import pgt2m_blender  # noqa: E402
 from pgt2m_blender import bake, operators, state  # noqa: E402
 from pgt2m_engine.clip import load_clip, save_clip  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
 PROMPT = "a person walks forward, then waves with the right hand"
-
-
-@pytest.fixture(scope="module", autouse=True)
-def addon():
-    pgt2m_blender.register()
-    yield
-    pgt2m_blender.unregister()
 
 
 @pytest.fixture(autouse=True)

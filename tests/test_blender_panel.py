@@ -7,11 +7,10 @@ from types import SimpleNamespace
 
 import pytest
 
-from blender_helpers import FakeLayout, empty_scene, layout_image, require_bpy
+from blender_helpers import addon, FakeLayout, empty_scene, layout_image, require_bpy  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
-import pgt2m_blender  # noqa: E402
 from pgt2m_blender import panel, state  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
@@ -20,13 +19,6 @@ def draw(panel_cls) -> FakeLayout:
     layout = FakeLayout()
     panel_cls.draw(SimpleNamespace(layout=layout), bpy.context)
     return layout
-
-
-@pytest.fixture(scope="module", autouse=True)
-def addon():
-    pgt2m_blender.register()
-    yield
-    pgt2m_blender.unregister()
 
 
 @pytest.fixture(autouse=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_render import blue, orange
 
 from pgt2m_engine.memory.pose import pose_positions
 from pgt2m_engine.render import preview
@@ -32,16 +33,6 @@ def kick_pose() -> np.ndarray:
     q = qidentity((22,))
     q[JOINT_INDEX["right_hip"]] = quat_from_axis_angle(np.array([-np.pi / 2, 0.0, 0.0]))
     return pose_positions(sixd_from_quat(q).reshape(-1).astype(np.float32))
-
-
-def blue(img: np.ndarray) -> np.ndarray:
-    rgb = img[..., :3].astype(int)
-    return (rgb[..., 2] > rgb[..., 0] + 60) & (img[..., 3] > 0)
-
-
-def orange(img: np.ndarray) -> np.ndarray:
-    rgb = img[..., :3].astype(int)
-    return (rgb[..., 0] > rgb[..., 2] + 60) & (img[..., 3] > 0)
 
 
 # --- font ---------------------------------------------------------------------------------------
