@@ -19,9 +19,10 @@ from mathutils import Vector
 
 from pgt2m_engine.clip import MotionClip
 from pgt2m_engine.kinematics import children_of, rest_positions
+from pgt2m_engine.rotations import quat_from_matrix
 from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 
-from . import actions, retarget
+from . import actions, retarget, smpl_model
 from .resample import resample, smpl_from_pose_matrices, smpl_to_bone_space
 
 ARMATURE_NAME = "PG-T2M SMPL"
@@ -115,6 +116,48 @@ def create_smpl_armature(
     if mannequin:
         _add_mannequin(context, obj, heads, tails)
     return obj
+
+
+def add_body(context: bpy.types.Context, arm: bpy.types.Object, smpl_dir: str = "") -> tuple[str, str]:
+    """Skin a body onto the new SMPL armature ``arm``: the user's SMPL mesh when ``smpl_dir`` holds
+    a model file, else the mannequin. Returns (report level, one-line note saying which and why).
+    """
+    heads = np.array([tuple(arm.data.bones[n].head_local) for n in JOINT_NAMES])
+    tails = np.array([tuple(arm.data.bones[n].tail_local) for n in JOINT_NAMES])
+    if not smpl_dir:
+        _add_mannequin(context, arm, heads, tails)
+        return "INFO", "mannequin body: no SMPL model folder in the add-on's preferences"
+    path = smpl_model.find_model_file(smpl_dir)
+    if path is None:
+        _add_mannequin(context, arm, heads, tails)
+        return "INFO", f"mannequin body: no SMPL_NEUTRAL/MALE/FEMALE .npz or .pkl in {smpl_dir}"
+    try:
+        model = smpl_model.load_model(path)
+    except smpl_model.SmplModelError as exc:
+        _add_mannequin(context, arm, heads, tails)
+        return "WARNING", f"mannequin body: {exc}"
+    _add_smpl_mesh(context, arm, model, smpl_model.fit_vertices(model, heads))
+    return "INFO", f"SMPL body from {path.name}"
+
+
+def _add_smpl_mesh(context: bpy.types.Context, arm: bpy.types.Object, model: "smpl_model.SmplModel",
+                   verts: np.ndarray) -> bpy.types.Object:
+    """The SMPL mesh at ``verts`` (armature space), linear-blend skinned to the 22 bones."""
+    mesh = bpy.data.meshes.new(f"{arm.name} SMPL body")
+    mesh.from_pydata(verts.tolist(), [], model.faces.tolist())
+    mesh.polygons.foreach_set("use_smooth", np.ones(len(mesh.polygons), dtype=bool))
+    mesh.update()
+    body = bpy.data.objects.new(mesh.name, mesh)
+    context.collection.objects.link(body)
+    body.parent = arm
+    weights = smpl_model.body_weights(model)
+    for j, name in enumerate(JOINT_NAMES):
+        vg = body.vertex_groups.new(name=name)
+        for i in np.flatnonzero(weights[:, j] > 1e-4):  # SMPL's weights are sparse: ~4 bones a vertex
+            vg.add([int(i)], float(weights[i, j]), "REPLACE")
+    mod = body.modifiers.new("Armature", "ARMATURE")
+    mod.object = arm
+    return body
 
 
 # Tube radius (metres) at the head and tail of each bone, by name without the side prefix.
@@ -217,6 +260,39 @@ def generation_record(clip: MotionClip, settings: dict[str, Any] | None = None) 
     for key, value in (settings or {}).items():
         record[key] = json.dumps(value) if isinstance(value, (list, dict)) else value
     return record
+
+
+def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
+    """What :func:`generation_record` stored on a baked action, parsed back (None when it has no
+    record): prompt, seconds, seed, guidance/steps/sampler (None when baked from a clip file),
+    sub_actions, picks ``{index: pose id}`` and pick_sources ``{index: source}``.
+
+    Raises :class:`BakeError` for a record that was edited into something unreadable.
+    """
+    record = action.get(PROP_KEY) if action is not None else None
+    if record is None or not hasattr(record, "to_dict") or "prompt" not in record:
+        return None
+    rec = record.to_dict()
+    try:
+        subs = json.loads(rec.get("sub_actions", "[]"))
+        guides = json.loads(rec.get("guides", "[]"))
+        # Picks as generated; a record without them (baked from a clip) has the guides' flags.
+        picks = json.loads(rec["picks"]) if "picks" in rec else {
+            str(i): g["pose"] for i, g in enumerate(guides) if g.get("picked")}
+        picks = {int(k): int(v) for k, v in picks.items()}
+        seconds = float(rec["seconds"]) if "seconds" in rec else float(rec["clip_frames"]) / float(rec["clip_fps"])
+        out = {"prompt": str(rec["prompt"]), "seconds": seconds, "seed": int(rec.get("seed", 0)),
+               "sub_actions": [str(t) for t in subs],
+               "pick_sources": {i: str(guides[i].get("source", "")) if i < len(guides) else "" for i in picks}}
+    except (TypeError, ValueError, KeyError, AttributeError, ZeroDivisionError) as exc:
+        raise BakeError(f"action '{action.name}': its {PROP_KEY} record cannot be read "
+                        f"({exc.__class__.__name__}: {exc})") from None
+    if any(not 0 <= i < len(out["sub_actions"]) for i in picks):
+        raise BakeError(f"action '{action.name}': its picks name sub-actions it does not list")
+    out["picks"] = picks
+    for key in ("guidance", "steps", "sampler"):
+        out[key] = rec.get(key)
+    return out
 
 
 def rig_bone_map(obj: bpy.types.Object | None) -> dict[str, str] | None:
@@ -332,14 +408,27 @@ def bake_clip(
 
 
 def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = None) -> np.ndarray:
-    """The armature's current evaluated pose as SMPL local rotations ``(22, 4)``."""
-    if not is_smpl_armature(obj):
-        raise BakeError("the active object is not an SMPL-22 armature")
+    """The armature's current evaluated pose as SMPL local rotations ``(22, 4)``.
+
+    An SMPL-22 armature is read directly; another rig through its bone map (stored or a
+    detected preset, as the bake uses). Raises :class:`BakeError` for a rig that has neither.
+    """
+    if obj is None or obj.type != "ARMATURE":
+        raise BakeError("the active object is not an armature")
+    try:
+        bone_map = rig_bone_map(obj)
+    except BakeError as exc:
+        raise BakeError(f"cannot read an SMPL pose: {exc}") from None
+    names = list(JOINT_NAMES) if bone_map is None else [bone_map[n] for n in JOINT_NAMES]
     ev = obj.evaluated_get(depsgraph) if depsgraph is not None else obj
-    pose = np.array([np.array(ev.pose.bones[n].matrix.to_3x3()) for n in JOINT_NAMES])
+    pose = np.array([np.array(ev.pose.bones[n].matrix.to_3x3()) for n in names])
     pose /= np.linalg.norm(pose, axis=1, keepdims=True)  # drop any pose scale, keep the rotation
-    rest = np.array([np.array(obj.data.bones[n].matrix_local.to_3x3()) for n in JOINT_NAMES])
-    return smpl_from_pose_matrices(pose, rest, PARENTS)
+    rest = np.array([np.array(obj.data.bones[n].matrix_local.to_3x3()) for n in names])
+    if bone_map is None:
+        return smpl_from_pose_matrices(pose, rest, PARENTS)
+    heads = np.array([tuple(obj.data.bones[n].head_local) for n in names])
+    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), heads,
+                                       {n: j for j, n in enumerate(JOINT_NAMES)}, REST_OFFSETS)
 
 
 def world_joint_positions(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph) -> np.ndarray:

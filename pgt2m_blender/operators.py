@@ -15,7 +15,7 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.text.split import clean_prompt
 
-from . import bake, previews, state
+from . import bake, preferences, previews, state
 
 POLL_SECONDS = 0.2
 
@@ -163,7 +163,7 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
         obj = context.active_object
         if obj is None or obj.type != "ARMATURE":
             what = "nothing is active" if obj is None else f"'{obj.name}' is a {obj.type.lower()}, not an armature"
-            self.report({"ERROR"}, f"select an SMPL-22 armature in the pose to use ({what})")
+            self.report({"ERROR"}, f"select an SMPL-22 armature (or a Rigify, Mixamo or mapped rig) in the pose to use ({what})")
             return {"CANCELLED"}
         try:
             rotations = bake.read_pose(obj, context.evaluated_depsgraph_get())
@@ -332,12 +332,95 @@ class PGT2M_OT_bake(bpy.types.Operator):
             self.report({"WARNING"}, note)
         created = target is None
         if created:
-            target = bake.create_smpl_armature(context, clip.rest_offsets)
+            target = bake.create_smpl_armature(context, clip.rest_offsets, mannequin=False)
+            level, body_note = bake.add_body(context, target, preferences.smpl_dir(context))
+            self.report({level}, body_note)
         result = bake.bake_clip(target, clip, context.scene, settings)
         for note in result.notes:
             self.report({"WARNING"}, note)
         made = f" onto new armature '{target.name}'" if created else f" onto '{target.name}'"
         self.report({"INFO"}, f"baked '{result.action.name}'{made}, frames {result.frame_start}-{result.frame_end}")
+        return {"FINISHED"}
+
+
+def active_rig(context):
+    """The active armature, or the armature a selected skinned mesh (the body) belongs to."""
+    obj = context.active_object
+    if obj is not None and obj.type == "MESH" and obj.parent is not None and obj.parent.type == "ARMATURE":
+        obj = obj.parent
+    return obj if obj is not None and obj.type == "ARMATURE" else None
+
+
+def restore_settings(settings, stored: dict) -> list[str]:
+    """Put a baked action's generation settings back into the scene's, so Generate repeats it.
+
+    Returns notes for what could not be restored. The sub-actions come back as Split made them
+    (``split_prompt`` set, so the picks apply); their candidate lists are refilled by the caller.
+    """
+    notes = []
+    settings.prompt, settings.seconds, settings.seed = stored["prompt"], stored["seconds"], stored["seed"]
+    missing = [k for k in ("guidance", "steps") if stored[k] is None]
+    if stored["guidance"] is not None:
+        settings.guidance = float(stored["guidance"])
+    if stored["steps"] is not None:
+        settings.steps = int(stored["steps"])
+    if missing:
+        notes.append(f"the action does not store {' and '.join(missing)} (baked from a clip file): kept the panel's")
+    if stored["sampler"] not in (None, Settings().sampler):
+        notes.append(f"the action was generated with the {stored['sampler']} sampler; the panel uses {Settings().sampler}")
+    settings.sub_actions.clear()
+    for i, text in enumerate(stored["sub_actions"]):
+        sub = settings.sub_actions.add()
+        sub.text = text
+        sub.pick = stored["picks"].get(i, -1)
+        sub.pick_source = stored["pick_sources"].get(i, "")
+    settings.split_prompt = settings.prompt
+    settings.active_sub_action = 0
+    settings.use_picks = True
+    return notes
+
+
+class PGT2M_OT_load_from_action(bpy.types.Operator):
+    """Restore the prompt, settings, sub-actions and picked poses stored on the armature's baked action"""
+
+    bl_idname = "pgt2m.load_from_action"
+    bl_label = "Load Settings from Action"
+    bl_options = {"REGISTER", "UNDO"}
+
+    action: StringProperty(name="Action", description="A baked action's name (empty: the active armature's action)")
+
+    def execute(self, context):
+        if self.action:
+            action = bpy.data.actions.get(self.action)
+            if action is None:
+                self.report({"ERROR"}, f"no action named '{self.action}'")
+                return {"CANCELLED"}
+        else:
+            rig = active_rig(context)
+            action = rig.animation_data.action if rig is not None and rig.animation_data else None
+            if action is None:
+                self.report({"ERROR"}, "select an armature with a PG-T2M baked action (or name the action)")
+                return {"CANCELLED"}
+        try:
+            stored = bake.stored_generation(action)
+        except bake.BakeError as exc:
+            self.report({"ERROR"}, _one_line(exc))
+            return {"CANCELLED"}
+        if stored is None:
+            self.report({"ERROR"}, f"action '{action.name}' was not baked by PG-T2M: it stores no generation settings")
+            return {"CANCELLED"}
+        settings = _settings(context)
+        notes = restore_settings(settings, stored)
+        try:  # the thumbnails, as after Split; a failure here leaves the restored settings usable
+            for i, sub in enumerate(settings.sub_actions):
+                fill_candidates(settings, i)
+                if sub.pick >= 0:
+                    previews.pose_icon(sub.pick, state.SESSION.guide(sub.pick).pose)
+        except Pgt2mError as exc:
+            notes.append(f"guide poses not shown: {_one_line(exc)}")
+        for note in notes:
+            self.report({"WARNING"}, note)
+        self.report({"INFO"}, f"settings of '{action.name}' loaded: press Generate to repeat it")
         return {"FINISHED"}
 
 
@@ -367,7 +450,7 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 CLASSES = (
     PGT2M_OT_split, PGT2M_OT_another_pose, PGT2M_OT_other_clusters, PGT2M_OT_pick_pose,
     PGT2M_OT_use_current_pose, PGT2M_OT_generate, PGT2M_OT_cancel, PGT2M_OT_random_seed,
-    PGT2M_OT_bake, PGT2M_OT_save_clip,
+    PGT2M_OT_bake, PGT2M_OT_save_clip, PGT2M_OT_load_from_action,
 )
 
 

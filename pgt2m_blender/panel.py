@@ -6,7 +6,7 @@ engine is never loaded from here (drawing happens many times a second).
 
 import bpy
 
-from . import previews, state
+from . import bake, operators, previews, state
 
 CATEGORY = "PG-T2M"
 THUMB_SCALE = 4.0  # template_icon scale: ~80 px wide in the sidebar at default UI scale
@@ -46,6 +46,10 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
         col.prop(s, "guidance")
         col.prop(s, "steps")
         layout.operator("pgt2m.split", icon="TEXT")
+        rig = operators.active_rig(context)
+        action = rig.animation_data.action if rig is not None and rig.animation_data else None
+        if action is not None and action.get(bake.PROP_KEY) is not None:
+            layout.operator("pgt2m.load_from_action", text=f"Load from '{action.name}'", icon="IMPORT")
         job = state.current_job
         if job is None:
             layout.operator("pgt2m.generate", icon="PLAY")

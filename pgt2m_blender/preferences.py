@@ -1,13 +1,17 @@
-"""Add-on preferences: where the assets are, and how many threads the model may use."""
+"""Add-on preferences: where the assets and the user's SMPL model are, how many threads the model
+may use, and the duration new scenes start with."""
 
 import os
 
 import bpy
-from bpy.props import IntProperty, StringProperty
+from bpy.props import FloatProperty, IntProperty, StringProperty
+
+from pgt2m_engine.generate import MAX_SECONDS, MIN_SECONDS
 
 from . import state
 
 _DEFAULT_ASSETS = os.environ.get("PGT2M_ASSETS", "")  # bundled (or the user's override) at start-up
+DEFAULT_SECONDS = 6.0
 
 
 def _apply(prefs, _context=None) -> None:
@@ -20,6 +24,24 @@ def _apply(prefs, _context=None) -> None:
     state.SESSION.configure(threads=prefs.threads or None)
 
 
+def get(context: bpy.types.Context | None = None):
+    """This add-on's preferences, or None where it runs without an add-on entry (``register()``
+    called by a script or test rather than enabled in Blender)."""
+    addon = (context or bpy.context).preferences.addons.get(__package__)
+    return addon.preferences if addon is not None else None
+
+
+def default_seconds(context: bpy.types.Context | None = None) -> float:
+    prefs = get(context)
+    return prefs.default_seconds if prefs is not None else DEFAULT_SECONDS
+
+
+def smpl_dir(context: bpy.types.Context | None = None) -> str:
+    """The SMPL model folder (absolute), or "" when not set."""
+    prefs = get(context)
+    return bpy.path.abspath(prefs.smpl_dir) if prefs is not None and prefs.smpl_dir else ""
+
+
 class PGT2M_Preferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
@@ -28,18 +50,27 @@ class PGT2M_Preferences(bpy.types.AddonPreferences):
         description="A folder with manifest.json, model/, text_encoder/ and pose_memory/ (empty: the bundled assets)")
     threads: IntProperty(name="Threads", default=0, min=0, max=64, update=_apply,
                          description="CPU threads for the motion model (0: all cores but one)")
+    default_seconds: FloatProperty(
+        name="Default duration", default=DEFAULT_SECONDS, min=MIN_SECONDS, max=MAX_SECONDS, step=50,
+        unit="TIME_ABSOLUTE", description="The motion length a scene starts with, until Seconds is set in it")
+    smpl_dir: StringProperty(
+        name="SMPL model folder", subtype="DIR_PATH",
+        description="A folder with your SMPL model (SMPL_NEUTRAL.npz, SMPL_MALE.npz, ... or .pkl): new armatures "
+                    "get the SMPL body mesh instead of the mannequin. The model is not bundled (its licence)")
 
     def draw(self, context):
         layout = self.layout
         layout.prop(self, "assets_dir")
         layout.prop(self, "threads")
+        layout.prop(self, "default_seconds")
+        layout.prop(self, "smpl_dir")
 
 
 def register() -> None:
     bpy.utils.register_class(PGT2M_Preferences)
-    addon = bpy.context.preferences.addons.get(__package__)
-    if addon is not None and addon.preferences is not None:
-        _apply(addon.preferences)
+    prefs = get()
+    if prefs is not None:
+        _apply(prefs)
 
 
 def unregister() -> None:

@@ -7,6 +7,21 @@ from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProper
 
 from pgt2m_engine.generate import DEFAULT_GUIDANCE, DEFAULT_STEPS, MAX_SECONDS
 
+from . import preferences
+
+_SECONDS_KEY = "seconds_set"  # ID property holding Seconds once it was set in this scene
+
+
+def _get_seconds(self) -> float:
+    # Until set, a scene shows (and generates) the preferences' default duration, so new scenes
+    # and files start with it without a handler writing into every scene.
+    value = self.get(_SECONDS_KEY)
+    return float(value) if value is not None else preferences.default_seconds()
+
+
+def _set_seconds(self, value: float) -> None:
+    self[_SECONDS_KEY] = float(value)
+
 
 class PGT2M_Candidate(bpy.types.PropertyGroup):
     """One guide pose offered for a sub-action (shown as a thumbnail)."""
@@ -33,8 +48,9 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
 
     prompt: StringProperty(name="Prompt", description="What the person does, e.g. 'a person walks forward, then waves'")
     # min 0 (not 1): a script setting 0 must get the operator's error report, not a silent clamp.
-    seconds: FloatProperty(name="Seconds", default=6.0, min=0.0, soft_min=1.0, max=MAX_SECONDS, step=50,
-                           unit="TIME_ABSOLUTE", description="Length of the motion")
+    seconds: FloatProperty(name="Seconds", min=0.0, soft_min=1.0, max=MAX_SECONDS, step=50, get=_get_seconds,
+                           set=_set_seconds, unit="TIME_ABSOLUTE",
+                           description="Length of the motion (until set: the Default duration preference)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Same prompt, settings and seed give the same motion")
     guidance: FloatProperty(name="Guidance", default=DEFAULT_GUIDANCE, min=0.0, soft_max=8.0,
                             description="How strongly the motion follows the text (classifier-free guidance)")

@@ -88,6 +88,47 @@ def leg_scale(heads: np.ndarray, index: dict[str, int], smpl_rest: np.ndarray) -
     return float(length(lambda j: heads[index[j]]) / length(lambda j: smpl_rest[JOINT_INDEX[j]]))
 
 
+def rest_corrections(smpl_rest: np.ndarray, heads: np.ndarray, joint_bone: dict[str, int]) -> dict[str, np.ndarray]:
+    """Per SMPL joint, the rotation ``(4,)`` that turns its rig bone's rest direction (and for the
+    pelvis and chest the left-right axis) onto the SMPL T-pose's, from rest joint positions
+    ``smpl_rest (22, 3)`` and rig bone heads ``(n, 3)``."""
+    correction = {}
+    for j, name in enumerate(JOINT_NAMES):  # parents first, so a leaf can take its parent's
+        b = joint_bone[name]
+        child = CHAIN_CHILD.get(name)
+        if child is None:
+            correction[name] = correction[JOINT_NAMES[PARENTS[j]]]
+            continue
+        d_rig = heads[joint_bone[child]] - heads[b]
+        d_smpl = smpl_rest[JOINT_INDEX[child]] - smpl_rest[j]
+        if name in ACROSS:
+            left, right = ACROSS[name]
+            correction[name] = quat_from_frames(d_rig, heads[joint_bone[left]] - heads[joint_bone[right]],
+                                                d_smpl, smpl_rest[JOINT_INDEX[left]] - smpl_rest[JOINT_INDEX[right]])
+        else:
+            correction[name] = quat_between(d_rig, d_smpl)
+    return correction
+
+
+def smpl_from_rig_pose(
+    pose_rot: np.ndarray, bone_rest: np.ndarray, bone_heads: np.ndarray, joint_bone: dict[str, int], rest_offsets: np.ndarray
+) -> np.ndarray:
+    """SMPL local rotations ``(22, 4)`` of a mapped rig's pose: the inverse of :func:`retarget`.
+
+    ``pose_rot (n, 4)``: armature-space pose rotations of the rig's bones, ``bone_rest (n, 4)``
+    their rest rotations. A joint's world rotation is ``P_b R_b^-1 C_j^-1`` (``retarget`` writes
+    ``P_b = G_j C_j R_b``); the local one is its parent's inverse times it.
+    """
+    correction = rest_corrections(rest_positions(rest_offsets, PARENTS), np.asarray(bone_heads, dtype=np.float64), joint_bone)
+    pose, rest = np.asarray(pose_rot, dtype=np.float64), np.asarray(bone_rest, dtype=np.float64)
+    glob = np.array([qmul(qmul(pose[joint_bone[n]], qconj(rest[joint_bone[n]])), qconj(correction[n])) for n in JOINT_NAMES])
+    local = glob.copy()
+    for j, p in enumerate(PARENTS):
+        if p >= 0:
+            local[j] = qmul(qconj(glob[p]), glob[j])
+    return local
+
+
 def retarget(
     rotations: np.ndarray,
     translation: np.ndarray,
@@ -117,21 +158,7 @@ def retarget(
     heads = np.asarray(bone_heads, dtype=np.float64)
     rest = np.asarray(bone_rest, dtype=np.float64)
 
-    correction = {}
-    for j, name in enumerate(JOINT_NAMES):  # parents first, so a leaf can take its parent's
-        b = joint_bone[name]
-        child = CHAIN_CHILD.get(name)
-        if child is None:
-            correction[name] = correction[JOINT_NAMES[PARENTS[j]]]
-            continue
-        d_rig = heads[joint_bone[child]] - heads[b]
-        d_smpl = smpl_rest[JOINT_INDEX[child]] - smpl_rest[j]
-        if name in ACROSS:
-            left, right = ACROSS[name]
-            correction[name] = quat_from_frames(d_rig, heads[joint_bone[left]] - heads[joint_bone[right]],
-                                                d_smpl, smpl_rest[JOINT_INDEX[left]] - smpl_rest[JOINT_INDEX[right]])
-        else:
-            correction[name] = quat_between(d_rig, d_smpl)
+    correction = rest_corrections(smpl_rest, heads, joint_bone)
 
     pose = np.empty((k, n, 4))  # armature-space pose rotations
     mapped = np.zeros(n, bool)

@@ -231,3 +231,41 @@ def addon():
     pgt2m_blender.register()
     yield
     pgt2m_blender.unregister()
+
+
+@pytest.fixture
+def prefs(addon):
+    """The add-on's preferences: ``register()`` alone makes no add-on entry, so add one for the
+    test (as enabling the add-on in Blender does) and remove it after."""
+    import bpy
+
+    import pgt2m_blender
+
+    entry = bpy.context.preferences.addons.new()
+    entry.module = pgt2m_blender.__name__
+    yield entry.preferences
+    bpy.context.preferences.addons.remove(entry)
+
+
+def write_smpl_npz(path, scale: float = 0.9, betas: int = 10, seed: int = 0):
+    """A tiny model file in the SMPL ``.npz`` format smplx reads: three vertices around each of
+    SMPL's 24 joints (Y up, the armature's skeleton scaled by ``scale``), one triangle each, each
+    vertex weighted fully to its joint, the regressor averaging them, random ``shapedirs``.
+
+    Returns the ``J_regressor`` (24, V) to regress joints from fitted vertices.
+    """
+    from pgt2m_blender.bake import rest_layout
+
+    heads, _ = rest_layout()
+    zup = np.concatenate([heads, heads[20:22] + [[0.08, 0, 0], [-0.08, 0, 0]]])  # + the hands
+    joints = scale * np.stack([zup[:, 0], zup[:, 2], -zup[:, 1]], axis=1)  # Z up -> SMPL's Y up
+    around = np.array([[0.02, 0.0, 0.0], [-0.01, 0.02, 0.0], [-0.01, -0.02, 0.01]])
+    verts = (joints[:, None] + around[None]).reshape(-1, 3)
+    n = len(verts)
+    weights = np.repeat(np.eye(24), 3, axis=0)
+    regressor = weights.T / 3.0
+    rng = np.random.default_rng(seed)
+    np.savez(path, v_template=verts, f=np.arange(n).reshape(-1, 3), weights=weights, J_regressor=regressor,
+             kintree_table=np.stack([np.r_[-1, np.arange(23)], np.arange(24)]),
+             shapedirs=rng.normal(scale=0.01, size=(n, 3, betas)), posedirs=np.zeros((n, 3, 207)))
+    return regressor

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -122,6 +122,17 @@ def test_bad_input_is_reported(scene):
     assert "nothing is active" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     bpy.ops.mesh.primitive_cube_add()
     assert "not an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    rig = bpy.data.objects.new("bare", bpy.data.armatures.new("bare"))
+    scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    assert "neither SMPL-22 bones nor" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    assert "PG-T2M baked action" in _report_of(bpy.ops.pgt2m.load_from_action)
+    assert "no action named" in _report_of(lambda: bpy.ops.pgt2m.load_from_action(action="nope"))
+    plain = bpy.data.actions.new("plain")
+    assert "not baked by PG-T2M" in _report_of(lambda: bpy.ops.pgt2m.load_from_action(action="plain"))
+    plain["pgt2m"] = {"prompt": "x", "sub_actions": "[not json"}
+    assert "record cannot be read" in _report_of(lambda: bpy.ops.pgt2m.load_from_action(action="plain"))
+    bpy.context.view_layer.objects.active = bpy.data.objects["Cube"]
     bpy.ops.pgt2m.generate()
     # A selected mesh (Blender's default Cube) is not a rig: the bake makes a new armature and says so.
     assert bpy.ops.pgt2m.bake() == {"FINISHED"} and bake.is_smpl_armature(bpy.context.active_object)
@@ -176,3 +187,56 @@ def test_baked_armature_exports_bvh_with_blenders_exporter(tmp_path):
     assert bpy.ops.export_anim.bvh(filepath=str(out)) == {"FINISHED"}
     text = out.read_text()
     assert text.count("JOINT") + text.count("ROOT") == 22 and "Frames: 21" in text
+
+
+def test_load_from_action_then_generate_repeats_the_bake(scene):
+    bpy.ops.pgt2m.split()
+    assert bpy.ops.pgt2m.pick_pose(sub_action=1, candidate=4) == {"FINISHED"}
+    picked = scene.pgt2m.sub_actions[1].pick
+    bpy.ops.pgt2m.generate()
+    bpy.ops.pgt2m.bake()
+    first = bpy.context.active_object
+    frames = (1, 17, 40)
+    expected = []
+    for f in frames:
+        scene.frame_set(f)
+        expected.append(bake.world_joint_positions(first, bpy.context.evaluated_depsgraph_get()))
+    # Everything changes, then comes back from the action.
+    s = scene.pgt2m
+    s.prompt, s.seconds, s.seed, s.steps, s.guidance = "a person jumps", 4.0, 99, 7, 1.0
+    bpy.ops.pgt2m.split()
+    state.SESSION.last = None
+    assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}
+    assert (s.prompt, s.seconds, s.seed, s.steps, s.guidance) == (PROMPT, 2.0, 3, 3, 2.5)
+    assert [x.text for x in s.sub_actions] == ["a person walks forward", "a person waves with the right hand"]
+    assert [x.pick for x in s.sub_actions] == [-1, picked] and s.sub_actions[1].pick_source == "memory"
+    assert all(len(x.candidates) == state.CANDIDATES_PER_CLUSTER for x in s.sub_actions)
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    first.select_set(False)
+    bpy.context.view_layer.objects.active = None
+    assert bpy.ops.pgt2m.bake() == {"FINISHED"}
+    second = bpy.context.active_object
+    assert second != first
+    for f, want in zip(frames, expected):
+        scene.frame_set(f)
+        got = bake.world_joint_positions(second, bpy.context.evaluated_depsgraph_get())
+        np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_default_duration_preference(prefs, scene):
+    fresh = bpy.data.scenes.new("fresh")
+    assert fresh.pgt2m.seconds == 6.0  # the preference's default
+    prefs.default_seconds = 4.5
+    assert fresh.pgt2m.seconds == 4.5 and scene.pgt2m.seconds == 2.0  # set in the fixture: kept
+    fresh.pgt2m.seconds = 3.0
+    prefs.default_seconds = 8.0
+    assert fresh.pgt2m.seconds == 3.0
+
+
+def test_load_from_an_action_baked_from_a_clip_file(scene, tmp_path):
+    path = save_clip(wavy_clip(frames=41), tmp_path / "clip.npz")
+    bpy.ops.pgt2m.bake(filepath=str(path))
+    s = scene.pgt2m
+    s.steps = 9
+    assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}  # a warning: no steps or guidance stored
+    assert s.prompt == "a person waves both arms" and abs(s.seconds - 2.05) < 1e-6 and s.steps == 9

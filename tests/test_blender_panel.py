@@ -40,6 +40,17 @@ def test_main_panel_settings_and_generate():
     assert not layout.find("progress")
 
 
+def test_main_panel_offers_load_from_a_baked_action(scene):
+    from blender_helpers import wavy_clip
+
+    from pgt2m_blender import bake
+
+    arm = bake.create_smpl_armature(bpy.context, mannequin=False)
+    assert "pgt2m.load_from_action" not in [n for n, _ in draw(panel.PGT2M_PT_main).operators()]
+    bake.bake_clip(arm, wavy_clip(frames=3), scene)
+    assert "pgt2m.load_from_action" in [n for n, _ in draw(panel.PGT2M_PT_main).operators()]
+
+
 def test_main_panel_shows_progress_and_cancel_while_running(scene):
     job = state.GenerationJob(state.SESSION, scene.pgt2m.prompt, Settings(steps=10), scene.name)
     job.steps_done = 4

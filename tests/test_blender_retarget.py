@@ -135,3 +135,24 @@ def test_edited_and_broken_bone_maps():
     record["bone_map"] = "{not json"
     with pytest.raises(bake.BakeError, match="not valid JSON"):
         bake.bake_clip(obj, wavy_clip(frames=3), scene)
+
+
+@pytest.mark.parametrize("make", [_mixamo, _rigify], ids=["mixamo", "rigify"])
+def test_read_pose_through_the_bone_map_inverts_the_bake(make):
+    """'Use current pose' on a mapped rig: its pose read back as SMPL rotations is the clip's."""
+    scene = empty_scene(bpy, fps=20)
+    clip = wavy_clip(frames=9)
+    obj = make()
+    bake.bake_clip(obj, clip, scene)
+    scene.frame_set(6)
+    got = bake.read_pose(obj, bpy.context.evaluated_depsgraph_get())
+    dots = np.abs(np.sum(got * clip.rotations[5], axis=-1))  # q and -q are the same rotation
+    assert dots.min() > 1 - 1e-5, JOINT_NAMES[int(np.argmin(dots))]
+
+
+def test_read_pose_refuses_a_rig_without_a_map():
+    empty_scene(bpy)
+    obj = bpy.data.objects.new("rig", bpy.data.armatures.new("rig"))
+    bpy.context.collection.objects.link(obj)
+    with pytest.raises(bake.BakeError, match="cannot read an SMPL pose: armature 'rig' has neither SMPL-22 bones nor"):
+        bake.read_pose(obj)

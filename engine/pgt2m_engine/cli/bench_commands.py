@@ -1,15 +1,18 @@
-"""``pgt2m bench memory | generate``: speed and size targets (they live here, not in tests)."""
+"""``pgt2m bench memory | text | generate | bake``: speed and size targets (they live here, not in tests)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import Pgt2mError
 from ..memory.pose import POSE_DIM
 
 BENCH_PROMPT = "a person walks forward, then kicks with the right leg, turns around and waves with the left hand"
@@ -17,6 +20,8 @@ PAPER_K, PAPER_M_T, PAPER_M_P = 2048, 16, 12
 BENCH_SECONDS = 6.0
 TEXT_PROMPT = "a person walks forward slowly, then turns around to the left and waves with the right hand while smiling happily"
 GENERATE_PROMPT = "a person walks forward, then waves with the right hand"
+# The checkout this engine runs from (engine/pgt2m_engine/cli/ -> repo): the add-on and .venv-bpy live there.
+REPO = Path(__file__).resolve().parents[3]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +50,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench_generate)
+    p = bsub.add_parser("bake", help="Blender bake: bulk F-curve writes vs keyframe_insert (needs a Python with bpy)",
+                        description="Runs the add-on's bake benchmark (python -m pgt2m_blender.bench: 10 s at 30 fps onto "
+                        "the SMPL armature, bulk keyframe_points.add + foreach_set against one keyframe_insert per key) in "
+                        "a Python that has the bpy module; this engine never imports bpy itself.")
+    p.add_argument("--python", type=Path, default=None,
+                   help="a Python with the bpy module (default: .venv-bpy/bin/python in the checkout, if it exists)")
+    p.add_argument("--seconds", type=float, default=10.0, help="motion length in seconds (default 10)")
+    p.add_argument("--repeat", type=int, default=3, help="runs of each way (the median is reported)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_bench_bake)
 
 
 def _timeit(fn, repeats: int) -> float:
@@ -254,3 +269,40 @@ def _cosine_vs_float(enc, texts: list[str]) -> dict | None:
     ref = ref / np.linalg.norm(ref, axis=1, keepdims=True)
     cos = np.sum(ref * enc.encode(texts), axis=1)
     return {"n": len(texts), "min": float(cos.min()), "mean": float(cos.mean())}
+
+
+def bpy_python(given: Path | None) -> Path:
+    """The interpreter to run the Blender bench in: ``given``, else the checkout's .venv-bpy."""
+    default = REPO / ".venv-bpy" / "bin" / "python"
+    path = given if given is not None else default
+    if not path.is_file():
+        if given is not None:
+            raise Pgt2mError(f"--python {given}: no such file (give a Python that has the bpy module)")
+        raise Pgt2mError(f"no Python with bpy: {default} does not exist; pass --python PATH "
+                         "(e.g. after python3 -m venv .venv-bpy && .venv-bpy/bin/pip install bpy==4.5.15)")
+    return path
+
+
+def _bench_bake(args: argparse.Namespace) -> int:
+    python = bpy_python(args.python)
+    if not (REPO / "pgt2m_blender" / "bench.py").is_file():
+        raise Pgt2mError(f"the add-on's bench is not beside this engine ({REPO / 'pgt2m_blender'}): run from a checkout")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
+    cmd = [str(python), "-m", "pgt2m_blender.bench", "--json", "--repeat", str(args.repeat), "--seconds", str(args.seconds)]
+    proc = subprocess.run(cmd, env=env, cwd=REPO, capture_output=True, text=True)
+    if proc.returncode != 0:
+        lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+        last = lines[-1] if lines else f"exit status {proc.returncode}"
+        if "No module named 'bpy'" in proc.stderr:
+            raise Pgt2mError(f"{python} has no bpy module: pass --python PATH to a Python with bpy installed")
+        raise Pgt2mError(f"the bake bench failed in {python}: {last.removeprefix('bench: error: ')}")
+    # bpy may print its own lines on stdout: the result is the last line.
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"bake {result['seconds']:g} s at {result['fps']} fps ({result['frames']} frames, {result['keys']:,} keys) "
+          f"on Blender {result['blender']} (median of {args.repeat}):")
+    print(f"  bulk keyframe_points.add + foreach_set: {result['bulk_ms']:8.1f} ms")
+    print(f"  keyframe_insert per key:                {result['keyframe_insert_ms']:8.1f} ms  ({result['speedup']}x slower)")
+    return 0
