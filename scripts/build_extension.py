@@ -138,11 +138,16 @@ def build_engine_wheel(dest: Path, version: str) -> Path:
     return path
 
 
+NOT_SHIPPED = ("evaluator/",)  # the metrics' evaluator: for `pgt2m eval table`, never used inside Blender
+
+
 def copy_assets(dest: Path) -> None:
     """The files the asset manifest lists (checked against their sha256), the manifest, licences."""
     src = REPO / "assets"
     manifest = json.loads((src / "manifest.json").read_text())
     for rel, entry in manifest["files"].items():
+        if rel.startswith(NOT_SHIPPED):
+            continue
         f = src / rel
         if not f.is_file() or hashlib.sha256(f.read_bytes()).hexdigest() != entry["sha256"]:
             raise BuildError(f"asset {f} is missing or differs from its sha256 in assets/manifest.json")

@@ -45,6 +45,10 @@ class Settings:
     sampler: str = "ddim"
     cleanup: bool = True
     picks: dict[int, int] = field(default_factory=dict)  # sub-action index -> pose id
+    # ablations of the paper's Table 5 (pgt2m eval table): retrieve with the whole prompt / the
+    # cluster's first pose instead of a random one
+    split_text: bool = True
+    random_selection: bool = True
 
     def check(self) -> None:
         if not MIN_SECONDS <= self.seconds <= MAX_SECONDS:
@@ -141,7 +145,7 @@ class Generator:
 
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
-        guides = self.retriever.draw(emb[1:], rng)
+        guides = self.retriever.draw(emb[1:] if settings.split_text else emb[:1], rng, fixed=not settings.random_selection)
         for i, pose_id in settings.picks.items():
             if not 0 <= i < len(guides):
                 raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(guides)} sub-actions")

@@ -1,4 +1,5 @@
-"""``pgt2m eval probes | curve``: kinematic probes of the shipped model; the training curve."""
+"""``pgt2m eval probes | curve | hml263``: kinematic probes of the shipped model; the training curve;
+HumanML3D feature vectors of clips (for the Guo et al. 2022 evaluator)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("checkpoint", type=Path)
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=_curve)
+    p = esub.add_parser("hml263", help="HumanML3D 263-dim feature vectors of clips (Guo et al. evaluator input)",
+                        description="Compute each clip's HumanML3D new_joint_vecs (T-1, 263) as HumanML3D's "
+                        "motion_representation does, and write OUT/<name>.npy per clip.")
+    p.add_argument("clips", nargs="+", type=Path, metavar="IN.npz")
+    p.add_argument("--out", type=Path, required=True, metavar="FOLDER")
+    p.set_defaults(func=_hml263)
+    from .metric_commands import register_metrics
+
+    register_metrics(esub)
 
 
 def _probes(args: argparse.Namespace) -> int:
@@ -63,4 +73,25 @@ def _curve(args: argparse.Namespace) -> int:
     write_png(args.out, line_chart(series, title=f"training: {state['step']} steps, "
                                    f"{hist[-1]['minutes']:.0f} min on this CPU", xlabel="step"))
     print(f"wrote {args.out}")
+    return 0
+
+
+def _hml263(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..atomic import atomic_path
+    from ..clip import load_clip
+    from ..errors import Pgt2mError
+    from ..evaluation.hml_vectors import hml263_from_clip
+
+    names = [p.stem for p in args.clips]
+    if len(set(names)) < len(names):
+        raise Pgt2mError("two input clips have the same name; their .npy files would overwrite each other")
+    # every clip is computed before anything is written: a bad input leaves no partial output
+    vectors = [hml263_from_clip(load_clip(p)) for p in args.clips]
+    for name, vec in zip(names, vectors):
+        out = args.out / f"{name}.npy"
+        with atomic_path(out) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, vec)
+        print(f"wrote {out} ({vec.shape[0]} x {vec.shape[1]})")
     return 0

@@ -65,3 +65,25 @@ def line_chart(series: dict[str, tuple[np.ndarray, np.ndarray]], size: tuple[int
         draw_text(img, name, x + 20, top + 6, color=(40, 44, 52, 255))
         x += 30 + text_width(name)
     return img
+
+
+def bar_chart(labels: list[str], values: list[float], errors: list[float] | None = None, title: str = "",
+              width: int = 640, row: int = 22) -> np.ndarray:
+    """Horizontal bars ``values`` with optional +-``errors`` whiskers; returns ``(H, W, 4)`` uint8."""
+    left = 12 + max(text_width(label) for label in labels)
+    right, top = 70, 30
+    h = top + row * len(labels) + 12
+    img = np.full((h, width, 4), 255, np.uint8)
+    errs = [0.0 if e is None or not np.isfinite(e) else e for e in (errors or [0.0] * len(values))]
+    hi = max(v + e for v, e in zip(values, errs)) or 1.0
+    scale = (width - left - right) / hi
+    for i, (label, v, e) in enumerate(zip(labels, values, errs)):
+        y = top + i * row
+        draw_text(img, label, left - 6 - text_width(label), y + 5, color=(40, 44, 52, 255))
+        img[y + 3 : y + row - 5, left : left + max(1, int(v * scale))] = SERIES_COLORS[0]
+        if e:
+            _line(img, left + (v - e) * scale, y + row // 2 - 1, left + (v + e) * scale, y + row // 2 - 1, _AXIS, 1)
+        draw_text(img, f"{v:.3g}", left + int((v + e) * scale) + 6, y + 5, color=_AXIS)
+    _line(img, left, top - 2, left, h - 10, _AXIS, 1)
+    draw_text(img, title, 12, 8, color=(40, 44, 52, 255))
+    return img

@@ -1,0 +1,18 @@
+#!/bin/bash
+# The equal-budget models of docs/results.md: ours, the no-pose (MDM-style) baseline and the
+# no-temporal-encoder ablation, 1,000 steps each from scratch with configs/default.toml, exported
+# to ~/.cache/pgt2m/eval/models/<variant> where `pgt2m eval table` finds them. Re-running skips
+# finished runs and resumes a cut one.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cache="${PGT2M_CACHE:-$HOME/.cache/pgt2m}"
+for v in no_pose ours no_temporal; do
+  case $v in no_pose) flag=--no-pose ;; no_temporal) flag=--no-temporal-encoder ;; *) flag= ;; esac
+  run="$cache/runs/abl1000-$v"
+  if [ ! -f "$run/done" ]; then
+    resume=; [ -f "$run/checkpoint.pt" ] && resume=--resume
+    .venv/bin/pgt2m train --config configs/default.toml --steps 1000 --max-minutes 40 --out "$run" $flag $resume
+    touch "$run/done"
+  fi
+  [ -f "$cache/eval/models/$v/model.json" ] || .venv/bin/pgt2m export-model "$run/checkpoint.pt" --out "$cache/eval/models/$v"
+done
