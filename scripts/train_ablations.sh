@@ -6,13 +6,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cache="${PGT2M_CACHE:-$HOME/.cache/pgt2m}"
+STEPS=1000
 for v in no_pose ours no_temporal; do
   case $v in no_pose) flag=--no-pose ;; no_temporal) flag=--no-temporal-encoder ;; *) flag= ;; esac
   run="$cache/runs/abl1000-$v"
-  if [ ! -f "$run/done" ]; then
-    resume=; [ -f "$run/checkpoint.pt" ] && resume=--resume
-    .venv/bin/pgt2m train --config configs/default.toml --steps 1000 --max-minutes 40 --out "$run" $flag $resume
-    touch "$run/done"
+  step=$(.venv/bin/python -c "import sys, torch; print(torch.load(sys.argv[1], weights_only=False)['step'])" \
+         "$run/checkpoint.pt" 2>/dev/null || echo 0)
+  if [ "$step" -lt "$STEPS" ]; then
+    resume=; [ "$step" -gt 0 ] && resume=--resume
+    .venv/bin/pgt2m train --config configs/default.toml --steps "$STEPS" --max-minutes 0 --out "$run" $flag $resume
   fi
   [ -f "$cache/eval/models/$v/model.json" ] || .venv/bin/pgt2m export-model "$run/checkpoint.pt" --out "$cache/eval/models/$v"
 done
