@@ -42,6 +42,7 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
               [r["ci95"]["r_precision"][2] if r["ci95"]["r_precision"] else None for r in main], "R-precision top-3 (higher is better)"))
     write_png(out / "results-fid.png", bar_chart(labels, [r["fid"] for r in main], [r["ci95"]["fid"] for r in main],
                                                  "FID against the test motion (lower is better)"))
+    generated = sum(r.get("generation_seconds") or 0.0 for r in main) * repeats / 60
     notes = out / NOTES
     text = [
         "# Evaluation: the Guo et al. 2022 protocol on our corpus",
@@ -55,7 +56,8 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         f".venv/bin/{command}",
         "```",
         "",
-        f"{repeats} repeats per row (95 % interval: ±1.96 σ/√{repeats}); the table took {minutes:.0f} min on this 2-core CPU.",
+        f"{repeats} repeats per row (95 % interval: ±1.96 σ/√{repeats}). Generating the rows took {generated:.0f} min of wall time",
+        f"on this 2-core CPU (column \"gen. s / run\"; cached since), assembling this table {minutes:.0f} min.",
         f"Each repeat draws one caption per test sample (seeds 1000+r, the same draw for every row) and generates one",
         "motion of the sample's length per caption (seed 100000·r + i). R-precision ranks each text against its batch",
         "of 32; FID is against all the test motions; Diversity uses 300 pairs; MultiModality generates 10 motions for",

@@ -23,8 +23,8 @@ from ..generate import DEFAULT_STEPS, MAX_SECONDS, MIN_SECONDS, Settings
 from . import metrics
 from .evaluator import Evaluator
 
-MM_TEXTS, MM_REPEATS = 32, 10
-SPLIT_ROWS = ("ground_truth", "ours", "baseline_no_pose")  # also scored on single- / multi-action samples  # Guo et al.: 100 texts x 30 motions; fewer here for the CPU budget
+MM_TEXTS, MM_REPEATS = 32, 10  # Guo et al.: 100 texts x 30 motions; fewer here for the CPU budget
+SPLIT_ROWS = ("ground_truth", "ours", "baseline_no_pose", "ours_1000")  # also scored on single- / multi-action samples
 
 
 @dataclass(frozen=True)
