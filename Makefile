@@ -8,6 +8,8 @@ PIP    := $(BIN)/python -m pip --disable-pip-version-check -q
 OUT    ?= out
 
 VENV_BPY := .venv-bpy
+# the oldest supported Blender and the newest, beside 4.5 above: the add-on tests run on all three
+BPY_OTHERS := 4.2.23 5.0.1
 
 .PHONY: demo test system-deps extension clean
 
@@ -35,20 +37,29 @@ $(VENV_BPY)/.installed: pyproject.toml
 	$(VENV_BPY)/bin/python -m pip --disable-pip-version-check -q install -c $(VENV_BPY)/constraints.txt -e ".[text,test]"
 	touch $@
 
+# keep whichever numpy the bpy wheel brought: spaCy's dependencies must not move it
+$(VENV_BPY)-%/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV_BPY)-$*
+	$(VENV_BPY)-$*/bin/python -m pip --disable-pip-version-check -q install "bpy==$*"
+	$(VENV_BPY)-$*/bin/python -c "import numpy; print('numpy==' + numpy.__version__)" > $(VENV_BPY)-$*/constraints.txt
+	$(VENV_BPY)-$*/bin/python -m pip --disable-pip-version-check -q install -c $(VENV_BPY)-$*/constraints.txt -e ".[text,test]"
+	touch $@
+
 system-deps:
 	./scripts/install-system-deps.sh
 
 demo: system-deps $(VENV)/.installed-run
 	$(BIN)/pgt2m demo --out $(OUT)
 
-test: system-deps $(VENV)/.installed-test $(VENV_BPY)/.installed
+test: system-deps $(VENV)/.installed-test $(VENV_BPY)/.installed $(BPY_OTHERS:%=$(VENV_BPY)-%/.installed)
 	./scripts/fetch-test-data.sh
 	$(BIN)/python -m pytest -q
 	$(VENV_BPY)/bin/python -m pytest -q tests/test_blender_*.py
+	for v in $(BPY_OTHERS); do $(VENV_BPY)-$$v/bin/python -m pytest -q tests/test_blender_*.py || exit 1; done
 
 # dist/pgt2m-<version>-<platform>.zip: the Blender extension with the engine, assets and wheels
 extension: $(VENV_BPY)/.installed
 	$(VENV_BPY)/bin/python scripts/build_extension.py
 
 clean:
-	rm -rf $(VENV) $(VENV_BPY) $(OUT)
+	rm -rf $(VENV) $(VENV_BPY) $(BPY_OTHERS:%=$(VENV_BPY)-%) $(OUT)
