@@ -15,14 +15,14 @@ from ..assets import assets_dir, sha256_file, verify_file
 from ..clip import MotionClip
 from ..errors import Pgt2mError
 from ..features import encode
+from ..model.data import normalise
 
 EVALUATOR_DIR = "evaluator"  # under assets/
-CLIP_SIGMA = 12.0  # as the training features (model/data.py)
 
 
 def motion_input(clip_features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
     """``(T, 140)`` raw features -> ``(T, 136)`` evaluator input."""
-    return np.clip((clip_features - mean) / std, -CLIP_SIGMA, CLIP_SIGMA)[:, :-4].astype(np.float32)
+    return normalise(clip_features, mean, std)[:, :-4].astype(np.float32)
 
 
 class Evaluator:

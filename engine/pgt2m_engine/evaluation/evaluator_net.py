@@ -175,8 +175,9 @@ def export_evaluator(motion: MotionEncoder, text: TextEncoder, cfg: EvaluatorCon
     write_text(out / "evaluator.json", json.dumps({"config": asdict(cfg)} | meta, indent=1) + "\n")
 
 
-def pair_set(split: str, log=print) -> tuple[PairSet, dict]:
-    """The corpus split as evaluator pairs, with a record of what it holds."""
+def pair_set(split: str) -> tuple[PairSet, dict, tuple[np.ndarray, np.ndarray]]:
+    """The corpus split as evaluator pairs, a record of what it holds, and the corpus's feature
+    mean and std the motions were normalised with."""
     import hashlib
 
     from ..assets import sha256_file, verify_file
@@ -192,15 +193,13 @@ def pair_set(split: str, log=print) -> tuple[PairSet, dict]:
     clips = sorted({c for s in data.clips for c in s})
     record = {"corpus_build_sha1": hashlib.sha1((corpus.folder / "build.json").read_bytes()).hexdigest(), "split": split,
               "samples": len(data.features), "source_clips": clips}
-    return PairSet([f[:, :-4] for f in data.features], data.captions, data.caption_emb), record | {"_norm": (mean, std)}
+    return PairSet([f[:, :-4] for f in data.features], data.captions, data.caption_emb), record, (mean, std)
 
 
 def build_evaluator(out: Path, cfg: EvaluatorConfig = EvaluatorConfig(), log=print) -> Path:
     """Train on the corpus's train split (model selection on val; test is never seen) and export."""
-    train, seen = pair_set("train")
-    val, val_seen = pair_set("val")
-    mean, std = seen.pop("_norm")
-    val_seen.pop("_norm")
+    train, seen, (mean, std) = pair_set("train")
+    val, val_seen, _ = pair_set("val")
     log(f"evaluator: train {len(train.features)} motions ({len(seen['source_clips'])} clips), val {len(val.features)}")
     motion, text, history = train_evaluator(train, val, cfg, log)
     export_evaluator(motion, text, cfg, {"trained_on": seen, "selected_on": {k: v for k, v in val_seen.items() if k != "source_clips"},

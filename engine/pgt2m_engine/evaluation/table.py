@@ -8,6 +8,7 @@ so an interrupted table resumes and rows can be added later.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -97,6 +98,7 @@ def _mm_samples(test: TestSet, repeat: int, texts: int) -> np.ndarray:
     return np.random.default_rng(2000 + repeat).choice(len(test.features), min(texts, len(test.features)), replace=False)
 
 
+@functools.lru_cache(maxsize=1)  # the repeats of a row share one loaded model
 def _generator(row: Row):
     from ..generate import Generator, MotionModel
     from ..memory.retrieve import Retriever

@@ -28,6 +28,13 @@ from ..guide_slots import interleave_guides
 CLIP_SIGMA = 12.0
 
 
+def normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """``(..., 140)`` raw features -> standardised, clipped at ``CLIP_SIGMA``: a few glitch frames
+    (heading flips of a lying body, retarget spikes) sit hundreds of stds out, and clipping keeps
+    them from dominating the squared loss."""
+    return np.clip((features - mean) / std, -CLIP_SIGMA, CLIP_SIGMA)
+
+
 @dataclass
 class TrainSet:
     """One split, ready for batching. ``features[i] (F_i, 140)`` normalised; ``captions[i]``:
@@ -70,9 +77,7 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
         with atomic_path(cache, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, features=flat, offsets=offsets, meta=np.array(json.dumps(meta)), caption_emb=cap_emb, sub_emb=sub_emb)
-    # a few glitch frames (heading flips of a lying body, retarget spikes) sit hundreds of stds
-    # out; clipping them keeps them from dominating the squared loss
-    flat = np.clip((flat - mean) / std, -CLIP_SIGMA, CLIP_SIGMA)
+    flat = normalise(flat, mean, std)
     return TrainSet(
         features=[flat[offsets[i] : offsets[i + 1]].astype(np.float32) for i in range(len(samples))],
         captions=meta["captions"], caption_emb=cap_emb.astype(np.float32), caption_subs=meta["caption_subs"],
