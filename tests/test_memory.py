@@ -32,7 +32,8 @@ def make_memory(k=4, texts_per=3, poses_per=2, d=8):
         encoder_id=ENC, centres=centres, key_emb=key_emb, key_text=np.array([f"text {i}" for i in range(n_keys)]),
         key_cluster=key_cluster, poses=encode_pose(rots), pose_key=pose_key,
         pose_source=np.array([f"clip{i % 5}@{i}" for i in range(len(pose_key))]),
-        pose_clip=np.array([f"clip{i % 5}" for i in range(len(pose_key))]), config={"k": k},
+        pose_clip=np.array([f"clip{i % 5}" for i in range(len(pose_key))]),
+        pose_phase=np.linspace(0, 1, len(pose_key)), cluster_seconds=np.full(k, 3.0), config={"k": k},
     )
 
 

@@ -1,7 +1,8 @@
 """Text -> motion with the shipped model: numpy + onnxruntime only (no torch), also inside Blender.
 
 prompt -> sub-actions (spaCy) -> embeddings (MiniLM ONNX) -> guide poses (pose memory, or the
-user's picks) -> temporal pose encoder -> denoiser sampled with DDIM and classifier-free guidance
+user's picks) -> each sub-action's frames (duration model, or the user's durations) -> temporal
+pose encoder -> denoiser sampled with DDIM, classifier-free guidance and guide-pose imputation
 -> features decoded to a clip -> foot contact cleanup.
 """
 
@@ -22,14 +23,16 @@ from .errors import Pgt2mError
 from .features import FEATURE_DIM, decode
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
-from .guide_slots import interleave_guides
 from .sampling import SAMPLERS
+from .sampling.guidance import PoseTarget, impute
+from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
 from .text.split import split_prompt
 
 MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
 DEFAULT_STEPS = 20
 DEFAULT_GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
+DEFAULT_POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
 
 
 class GenerationError(Pgt2mError, ValueError):
@@ -45,6 +48,8 @@ class Settings:
     sampler: str = "ddim"
     cleanup: bool = True
     picks: dict[int, int] = field(default_factory=dict)  # sub-action index -> pose id
+    durations: list[float] | None = None  # seconds per sub-action (scaled to fill the clip); None: the duration model
+    pose_strength: float = DEFAULT_POSE_STRENGTH  # pull towards each guide pose at its frame (0 = off)
     # ablations of the paper's Table 5 (pgt2m eval table): retrieve with the whole prompt / the
     # cluster's first pose instead of a random one
     split_text: bool = True
@@ -59,6 +64,8 @@ class Settings:
             raise GenerationError(f"unknown sampler {self.sampler!r}; use one of {', '.join(SAMPLERS)}")
         if not np.isfinite(self.guidance) or self.guidance < 0:
             raise GenerationError(f"guidance must be >= 0, got {self.guidance}")
+        if not np.isfinite(self.pose_strength) or not 0 <= self.pose_strength <= 1:
+            raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
 
 
 @dataclass
@@ -66,6 +73,8 @@ class Result:
     clip: MotionClip
     guides: list[Guide]
     timings: dict[str, float]
+    spans: list[tuple[int, int]]  # frames of each sub-action
+    guide_frames: list[int]  # the frame each guide pose was placed at
 
 
 class MotionModel:
@@ -98,23 +107,26 @@ class MotionModel:
         self.pose_encoder = (ort.InferenceSession(str(paths["pose_encoder.onnx"]), opts, providers=["CPUExecutionProvider"])
                              if self.use_pose and paths["pose_encoder.onnx"].exists() else None)
 
-    def pose_feature(self, poses: np.ndarray) -> np.ndarray:
-        """``poses (B, S, 132)`` -> ``(B, d)``; zeros for a model without pose guidance."""
+    def pose_feature(self, poses: np.ndarray, slot_mask: np.ndarray) -> np.ndarray:
+        """``poses (B, S, 132)``, ``slot_mask (B, S)`` -> ``(B, S, d)``; zeros for a model without
+        pose guidance."""
         if self.pose_encoder is None:
-            return np.zeros((poses.shape[0], self.d_model), np.float32)
-        return self.pose_encoder.run(None, {"poses": poses.astype(np.float32)})[0]
+            return np.zeros(poses.shape[:2] + (self.d_model,), np.float32)
+        return self.pose_encoder.run(None, {"poses": poses.astype(np.float32), "slot_mask": slot_mask.astype(np.float32)})[0]
 
-    def predict_x0(self, x_t: np.ndarray, t: int, f_text: np.ndarray, f_pose: np.ndarray, guidance: float) -> np.ndarray:
-        """Guided x0 prediction for ``x_t (1, N, 140)``: conditional and unconditional in one batch."""
-        feeds = {
-            "x_t": np.repeat(x_t, 2, axis=0).astype(np.float32),
-            "t": np.full(2, t, np.int64),
-            "f_text": np.repeat(f_text, 2, axis=0).astype(np.float32),
-            "f_pose": np.repeat(f_pose, 2, axis=0).astype(np.float32),
-            "keep": np.array([1.0, 0.0], np.float32),
-        }
-        cond, uncond = self.denoiser.run(None, feeds)[0]
-        return (uncond + guidance * (cond - uncond))[None]
+    def predict_x0(self, x_t: np.ndarray, t: int, cond: dict[str, np.ndarray], guidance: float) -> np.ndarray:
+        """Guided x0 prediction for ``x_t (1, N, 140)``: conditional and unconditional in one
+        batch. ``cond``: ``f_text (1, E)``, ``sub_text (1, S, E)``, ``f_pose (1, S, d)``,
+        ``frame_sub (1, N, S)``."""
+        feeds = {name: np.repeat(value, 2, axis=0).astype(np.float32) for name, value in cond.items()}
+        feeds |= {"x_t": np.repeat(x_t, 2, axis=0).astype(np.float32), "t": np.full(2, t, np.int64),
+                  "keep": np.array([1.0, 0.0], np.float32)}
+        cond_x0, uncond_x0 = self.denoiser.run(None, feeds)[0]
+        return (uncond_x0 + guidance * (cond_x0 - uncond_x0))[None]
+
+    def normalise_pose(self, pose: np.ndarray) -> np.ndarray:
+        """A guide pose ``(132,)`` in the standardised units of the rotation features."""
+        return (pose - self.mean[4:136]) / self.std[4:136]
 
 
 class Generator:
@@ -137,6 +149,8 @@ class Generator:
         times: dict[str, float] = {}
         t0 = time.perf_counter()
         subs = split_prompt(prompt)
+        if len(subs) > self.model.slots:
+            raise GenerationError(f"the prompt has {len(subs)} sub-actions; the model takes at most {self.model.slots}")
         times["split"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -146,21 +160,39 @@ class Generator:
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
         guides = self.retriever.draw(emb[1:] if settings.split_text else emb[:1], rng, fixed=not settings.random_selection)
+        if not settings.split_text:  # the no-split ablation: one sub-action, the whole prompt
+            subs, emb = subs[:1], np.concatenate([emb[:1], emb[:1]])
         for i, pose_id in settings.picks.items():
             if not 0 <= i < len(guides):
                 raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(guides)} sub-actions")
             guides[i] = self.retriever.guide(pose_id)
-        poses = np.stack([guides[k].pose for k in interleave_guides(len(guides), self.model.slots)])[None]
         times["retrieve"] = time.perf_counter() - t0
 
+        n = int(round(settings.seconds * GENERATED_FPS))
+        durations = settings.durations or [float(self.retriever.memory.cluster_seconds[g.cluster]) for g in guides]
+        if len(durations) != len(subs):
+            raise GenerationError(f"{len(durations)} durations for {len(subs)} sub-actions ({'; '.join(s.text for s in subs)})")
+        try:
+            spans = layout_spans(durations, [s.simultaneous_with if settings.split_text else None for s in subs], n)
+        except SpanError as exc:
+            raise GenerationError(str(exc)) from None
+        k, slots = len(subs), self.model.slots
+        sub_text = np.zeros((1, slots, emb.shape[1]), np.float32)
+        sub_text[0, :k] = emb[1 : k + 1]
+        poses = np.zeros((1, slots, guides[0].pose.shape[0]), np.float32)
+        poses[0, :k] = [g.pose for g in guides]
+        slot_mask = (np.arange(slots) < k)[None].astype(np.float32)
+        guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
+        targets = [PoseTarget(f, self.model.normalise_pose(g.pose)) for g, f in zip(guides, guide_frames)]
+
         t0 = time.perf_counter()
-        f_pose = self.model.pose_feature(poses)
+        cond = {"f_text": emb[:1], "sub_text": sub_text, "f_pose": self.model.pose_feature(poses, slot_mask),
+                "frame_sub": frame_weights(spans, n, slots)[None]}
         sampler = SAMPLERS[settings.sampler]()
         sampler.set_timesteps(settings.steps)
-        n = int(round(settings.seconds * GENERATED_FPS))
         x = rng.standard_normal((1, n, FEATURE_DIM)).astype(np.float32)
         for t in sampler.timesteps:
-            x0 = self.model.predict_x0(x, int(t), emb[:1], f_pose, settings.guidance)
+            x0 = impute(self.model.predict_x0(x, int(t), cond, settings.guidance), targets, settings.pose_strength)
             x = sampler.step(x0, int(t), x, rng)
         times["denoise"] = time.perf_counter() - t0
 
@@ -175,7 +207,8 @@ class Generator:
         times["cleanup"] = time.perf_counter() - t0
         clip.text = prompt
         clip.sub_actions = [s.text for s in subs]
-        clip.guides = [g.as_record() | {"picked": i in settings.picks} for i, g in enumerate(guides)]
+        clip.guides = [g.as_record() | {"picked": i in settings.picks, "frames": list(span), "guide_frame": f}
+                       for i, (g, span, f) in enumerate(zip(guides, spans, guide_frames))]
         clip.seed = settings.seed
         clip.model = self.model.id
-        return Result(clip, guides, times)
+        return Result(clip, guides, times, spans, guide_frames)

@@ -1,4 +1,4 @@
-"""``pgt2m bench memory | text | generate | bake``: speed and size targets (they live here, not in tests)."""
+"""``pgt2m bench memory | text | generate | bake | train``: speed and size targets (they live here, not in tests)."""
 
 from __future__ import annotations
 
@@ -60,6 +60,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeat", type=int, default=3, help="runs of each way (the median is reported)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench_bake)
+    p = bsub.add_parser("train", help="training throughput (samples/s) in float32 and bfloat16 autocast (needs torch)",
+                        description="Forward, backward and fused AdamW steps of the default config (configs/default.toml) "
+                        "on batches of its training shape (batch x max_frames, every sub-action slot used), once in float32 "
+                        "and once under bfloat16 autocast, on the threads the config names. Batches are synthetic: this "
+                        "measures the model step; the data pipeline runs beside it in training.")
+    p.add_argument("--config", type=Path, default=REPO / "configs" / "default.toml", help="training config (default configs/default.toml)")
+    p.add_argument("--steps", type=int, default=10, help="timed steps per precision, after 3 warm-up steps (default 10)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_bench_train)
 
 
 def _timeit(fn, repeats: int) -> float:
@@ -83,7 +92,8 @@ def _synthetic_memory(d: int):
         key_text=np.array([f"sub-sentence {i}" for i in range(n_t)]), key_cluster=key_cluster,
         poses=rng.normal(size=(n_t * PAPER_M_P, POSE_DIM)).astype(np.float16),
         pose_key=np.repeat(np.arange(n_t), PAPER_M_P), pose_source=np.full(n_t * PAPER_M_P, "synthetic"),
-        pose_clip=np.full(n_t * PAPER_M_P, ""), config={"k": PAPER_K},
+        pose_clip=np.full(n_t * PAPER_M_P, ""), pose_phase=np.full(n_t * PAPER_M_P, 0.5),
+        cluster_seconds=np.full(PAPER_K, 3.0), config={"k": PAPER_K},
     )
 
 
@@ -158,7 +168,11 @@ def _torch_eager_seconds(config: dict, steps: int, frames: int) -> float | None:
     model = PoseGuidedT2M(ModelConfig(**config)).eval()
     torch.set_num_threads(2)
     x = torch.randn(2, frames, 140)
-    args = (torch.tensor([500, 500]), torch.randn(2, config["text_dim"]), torch.randn(2, config["d_model"]), torch.tensor([1.0, 0.0]))
+    s = config["guide_slots"]
+    frame_sub = torch.zeros(2, frames, s)
+    frame_sub[:, :, 0] = 1.0
+    args = (torch.tensor([500, 500]), torch.randn(2, config["text_dim"]), torch.randn(2, s, config["text_dim"]),
+            torch.randn(2, s, config["d_model"]), frame_sub, torch.tensor([1.0, 0.0]))
     with torch.no_grad():
         model.denoiser(x, *args)
         t = time.perf_counter()
@@ -202,6 +216,61 @@ def _bench_generate(args: argparse.Namespace) -> int:
     print(f"  denoiser {result['denoiser_gflops']:.1f} GFLOP/s = {result['denoiser_fraction_of_sgemm']:.0%} of sgemm {gemm:.1f} GFLOP/s")
     if eager:
         print(f"  torch eager denoise {eager:.3f} s -> onnxruntime {result['onnx_speedup_over_torch']:.2f}x faster")
+    return 0
+
+
+def _bench_train(args: argparse.Namespace) -> int:
+    try:
+        import torch
+    except ImportError:
+        raise Pgt2mError("bench train needs torch: pip install torch==2.13.0 (the 'train' extra)") from None
+    from ..model.data import Batch
+    from ..model.network import PoseGuidedT2M
+    from ..model.train import EMA, diffusion_loss, has_amx, load_config
+    from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
+
+    cfg = load_config(args.config)
+    mc, tc = cfg.model, cfg.train
+    torch.set_num_threads(tc.threads)
+    rng = np.random.default_rng(0)
+    b, n, s = tc.batch, tc.max_frames, mc.guide_slots
+    frame_sub = np.zeros((b, n, s), np.float32)
+    for k, chunk in enumerate(np.array_split(np.arange(n), s)):
+        frame_sub[:, chunk, k] = 1.0
+    batch = Batch(x0=rng.standard_normal((b, n, 140), dtype=np.float32), pad=np.zeros((b, n), bool),
+                  text=rng.standard_normal((b, mc.text_dim), dtype=np.float32),
+                  sub_text=rng.standard_normal((b, s, mc.text_dim), dtype=np.float32),
+                  poses=rng.standard_normal((b, s, POSE_DIM), dtype=np.float32), frame_sub=frame_sub)
+    abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32)
+
+    def rate(bf16: bool) -> float:
+        torch.manual_seed(0)
+        model = PoseGuidedT2M(mc).train()
+        opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, fused=True)
+        ema = EMA(model, tc.ema)
+        times = []
+        for i in range(3 + args.steps):
+            t0 = time.perf_counter()
+            t = torch.randint(0, TRAIN_TIMESTEPS, (b,))
+            loss = diffusion_loss(model, batch, t, torch.randn(b, n, 140), torch.ones(b), abar, tc.velocity_weight, bf16)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            opt.step()
+            ema.update(model)
+            times.append(time.perf_counter() - t0)
+        return b / float(np.median(times[3:]))
+
+    fp32, bf16 = rate(False), rate(True)
+    result = {"config": str(args.config), "batch": b, "frames": n, "threads": tc.threads, "amx": has_amx(),
+              "parameters_m": sum(p.numel() for p in PoseGuidedT2M(mc).parameters()) / 1e6,
+              "train_fp32_samples_s": fp32, "train_bf16_samples_s": bf16, "bf16_speedup": bf16 / fp32}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"training step, {result['parameters_m']:.2f} M parameters, batch {b} x {n} frames, {tc.threads} threads "
+          f"(AMX {'yes' if result['amx'] else 'no'}): float32 {fp32:.1f} samples/s, bfloat16 autocast {bf16:.1f} samples/s "
+          f"({bf16 / fp32:.2f}x)")
     return 0
 
 

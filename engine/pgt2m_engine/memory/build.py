@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..clip import GENERATED_FPS
 from ..corpus.build import Corpus
 from ..progress import progress
 from ..text.encoder import TextEncoder
@@ -70,7 +71,7 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
     centres = km.cluster_centers_ / np.linalg.norm(km.cluster_centers_, axis=1, keepdims=True)
     labels = km.labels_
     source = source or DatasetKeyframes(corpus)
-    key_idx, poses, pose_key, prov, clips = [], [], [], [], []
+    key_idx, poses, pose_key, prov, clips, phases = [], [], [], [], [], []
     for c in progress(range(k), k, "drawing poses"):
         members = np.flatnonzero(labels == c)
         chosen = rng.choice(members, size=min(config.m_t, len(members)), replace=False)
@@ -84,6 +85,7 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
                 pose_key.append(len(key_idx) - 1)
                 prov.append(v.provenance)
                 clips.append(v.clip)
+                phases.append(v.phase)
     key_idx = np.array(key_idx)
     memory = PoseMemory(
         encoder_id=encoder.encoder_id,
@@ -95,6 +97,8 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
         pose_key=np.array(pose_key, dtype=np.int64),
         pose_source=np.array(prov),
         pose_clip=np.array(clips),
+        pose_phase=np.array(phases, dtype=np.float32),
+        cluster_seconds=cluster_seconds(labels, [occ[t] for t in texts], k),
         config={**asdict(config), "k": k, "corpus": str(corpus.folder), "pose_source": type(source).__name__},
     )
     sizes = np.bincount(labels, minlength=k)
@@ -108,3 +112,12 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
         "build_seconds": round(time.monotonic() - t0, 1),
     }
     return memory, stats
+
+
+def cluster_seconds(labels: np.ndarray, occurrences: list[list[Occurrence]], k: int, fps: float = GENERATED_FPS) -> np.ndarray:
+    """The duration model: median length (s) ``(k,)`` of the sub-action spans each cluster's texts
+    were said over. A whole single-action clip counts once per text, as a chained segment does."""
+    lengths: list[list[float]] = [[] for _ in range(k)]
+    for c, occ in zip(labels, occurrences):
+        lengths[c].extend((o.stop - o.start) / fps for o in occ)
+    return np.array([np.median(x) for x in lengths], dtype=np.float32)

@@ -92,6 +92,10 @@ class Retriever:
             provenance=self.user.sources[i], text=self.user.texts[i], similarity=similarity, pose=self.user.poses[i],
         )
 
+    def phase(self, pose_id: int) -> float:
+        """Where in its sub-action a pose was taken (0..1); a user's pose sits at the middle."""
+        return float(self.memory.pose_phase[pose_id]) if pose_id < len(self.memory.poses) else 0.5
+
     def draw(
         self, embeddings: np.ndarray, rng: np.random.Generator, exclude_clips: set[str] | None = None, fixed: bool = False
     ) -> list[Guide]:

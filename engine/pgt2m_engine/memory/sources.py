@@ -14,8 +14,11 @@ from typing import Protocol
 
 import numpy as np
 
+from ..clip_ops import mirror
 from ..corpus.build import Corpus
-from .pose import encode_pose
+from ..kinematics import forward_kinematics
+from ..skeleton import PARENTS, REST_OFFSETS
+from .pose import encode_pose, face_forward
 
 
 @dataclass(frozen=True)
@@ -32,6 +35,7 @@ class PoseValue:
     pose: np.ndarray  # (132,)
     provenance: str  # e.g. "bandai/dataset-1_kick_normal_001#m@57"
     clip: str  # the source clip id, "" if none
+    phase: float = 0.5  # where in its sub-action's span the pose was taken (0 start .. 1 end)
 
 
 class PoseSource(Protocol):
@@ -40,36 +44,65 @@ class PoseSource(Protocol):
 
 
 class DatasetKeyframes:
-    """Poses sampled from the frames a text describes (only its own sub-action's span in
-    multi-action samples), skipping the outer 15 % of the span where the previous or next
-    action blends in."""
+    """Characteristic poses of the frames a text describes (only its own sub-action's span in
+    multi-action samples, skipping the outer 15 % where the previous or next action blends in).
+
+    A random frame of a clip is often its neutral standing start, which tells the model nothing
+    about "bows" or "raises the right hand". So each frame is scored by how far its body pose
+    (heading-free joint positions, root fixed) is from the neutral pose the source clip starts
+    in, and poses are drawn from the ``TOP`` most distant share of the span: the deep bow, the
+    raised arm, the stride of a walk.
+    """
 
     MARGIN = 0.15
+    TOP = 0.25
 
     def __init__(self, corpus: Corpus):
         self.corpus = corpus
-        self._cache: dict[int, np.ndarray] = {}
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
-    def _rotations(self, sample: int) -> np.ndarray:
+    def _sample(self, sample: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rotations ``(F, 22, 4)`` of a sample and each frame's distance ``(F,)`` (m) from its
+        segment's neutral start."""
         if sample not in self._cache:
             if len(self._cache) > 512:
                 self._cache.clear()
-            self._cache[sample] = self.corpus.materialize(self.corpus.samples[sample]).rotations
+            s = self.corpus.samples[sample]
+            rot = self.corpus.materialize(s).rotations
+            dist = np.zeros(len(rot))
+            for seg, sa in zip(s["segments"], s["sub_actions"]):
+                a, b = (sa["span"] if len(s["segments"]) > 1 else (0, len(rot)))
+                start = self.corpus.clip(seg["clip"], 0, 1)
+                neutral = (mirror(start) if s["mirror"] else start).rotations
+                dist[a:b] = np.linalg.norm(body_shape(rot[a:b]) - body_shape(neutral), axis=-1).mean(axis=-1)
+            self._cache[sample] = (rot, dist)
         return self._cache[sample]
 
     def poses_for(self, text: str, occurrences: list[Occurrence], count: int, rng: np.random.Generator) -> list[PoseValue]:
         out = []
         for _ in range(count):
             occ = occurrences[int(rng.integers(len(occurrences)))]
+            rot, dist = self._sample(occ.sample)
             margin = int((occ.stop - occ.start) * self.MARGIN)
             lo, hi = occ.start + margin, max(occ.start + margin + 1, occ.stop - margin)
-            frame = int(rng.integers(lo, hi))
+            frames = np.arange(lo, hi)
+            top = frames[dist[lo:hi] >= np.quantile(dist[lo:hi], 1 - self.TOP)]
+            frame = int(rng.choice(top))
             sample = self.corpus.samples[occ.sample]
             seg = _segment_at(sample, frame)
             clip_frame = seg["start"] + frame - _span_start(sample, seg)
             tag = "#m" if sample["mirror"] else ""
-            out.append(PoseValue(encode_pose(self._rotations(occ.sample)[frame]), f"{seg['clip']}{tag}@{clip_frame}", seg["clip"]))
+            phase = (frame - occ.start) / max(occ.stop - occ.start - 1, 1)
+            out.append(PoseValue(encode_pose(rot[frame]), f"{seg['clip']}{tag}@{clip_frame}", seg["clip"], phase))
         return out
+
+
+def body_shape(rotations: np.ndarray) -> np.ndarray:
+    """Joint positions ``(F, 22, 3)`` of local rotations ``(F, 22, 4)`` with the heading removed
+    and the pelvis fixed: the body's pose alone, comparable across frames and clips."""
+    rot = face_forward(rotations)
+    pos, _ = forward_kinematics(rot, np.zeros((len(rot), 3)), REST_OFFSETS, PARENTS)
+    return pos
 
 
 def _segment_at(sample: dict, frame: int) -> dict:

@@ -1,4 +1,4 @@
-"""The pose memory file: one versioned ``.npz`` (format ``pgt2m-pose-memory/1``).
+"""The pose memory file: one versioned ``.npz`` (format ``pgt2m-pose-memory/2``).
 
 Keys are sub-sentence embeddings grouped into k clusters; values are guide poses, ``m_p`` per
 key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
@@ -15,7 +15,12 @@ key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
 ``pose_key``       i32 (N_p,)          key text each pose belongs to
 ``pose_source``    str (N_p,)          provenance, e.g. ``bandai/...@frame`` or ``image:...``
 ``pose_clip``      str (N_p,)          source clip id (``""`` if none), for training exclusion
+``pose_phase``     f16 (N_p,)          where in its sub-action the pose was taken (0..1)
+``cluster_seconds`` f32 (k,)           typical duration of a cluster's sub-actions (s)
 =================  ==================  ===================================================
+
+``pose_phase`` places a guide pose inside its sub-action's frames at generation, and
+``cluster_seconds`` is the duration model that divides a clip among its sub-actions.
 """
 
 from __future__ import annotations
@@ -33,7 +38,8 @@ from ..atomic import atomic_path
 from ..errors import Pgt2mError
 from .pose import POSE_DIM
 
-FORMAT_ID = "pgt2m-pose-memory/1"
+FORMAT_ID = "pgt2m-pose-memory/2"
+OLD_FORMAT_ID = "pgt2m-pose-memory/1"
 
 
 class PoseMemoryError(Pgt2mError, ValueError):
@@ -53,6 +59,8 @@ class PoseMemory:
     pose_key: np.ndarray
     pose_source: np.ndarray
     pose_clip: np.ndarray
+    pose_phase: np.ndarray
+    cluster_seconds: np.ndarray
     config: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -80,6 +88,8 @@ class PoseMemory:
             (self.poses.ndim == 2 and self.poses.shape[1] == POSE_DIM, f"'poses' must be (N_p, {POSE_DIM}), got {self.poses.shape}"),
             (self.pose_key.shape == self.poses.shape[:1], "'pose_key' must have one key per pose"),
             (self.pose_source.shape == self.poses.shape[:1] and self.pose_clip.shape == self.poses.shape[:1], "provenance must have one entry per pose"),
+            (self.pose_phase.shape == self.poses.shape[:1], "'pose_phase' must have one entry per pose"),
+            (self.cluster_seconds.shape == (k,), f"'cluster_seconds' must be ({k},), got {self.cluster_seconds.shape}"),
         ]
         for ok, msg in checks:
             if not ok:
@@ -93,6 +103,12 @@ class PoseMemory:
             raise PoseMemoryError(f"{where}: {len(empty)} empty cluster(s), e.g. {int(empty[0])}: every cluster needs poses")
         if not np.all(np.isfinite(self.poses.astype(np.float32))):
             raise PoseMemoryError(f"{where}: 'poses' contain NaN or infinite values")
+        phase = self.pose_phase.astype(np.float32)
+        if not np.all((phase >= 0) & (phase <= 1)):
+            raise PoseMemoryError(f"{where}: 'pose_phase' must lie in 0..1")
+        secs = self.cluster_seconds.astype(np.float32)
+        if not np.all(np.isfinite(secs) & (secs > 0)):
+            raise PoseMemoryError(f"{where}: 'cluster_seconds' must be positive")
 
 
 def save_memory(memory: PoseMemory, path: str | os.PathLike) -> Path:
@@ -113,11 +129,14 @@ def save_memory(memory: PoseMemory, path: str | os.PathLike) -> Path:
                 pose_key=memory.pose_key.astype(np.int32),
                 pose_source=np.asarray(memory.pose_source, dtype=str),
                 pose_clip=np.asarray(memory.pose_clip, dtype=str),
+                pose_phase=memory.pose_phase.astype(np.float16),
+                cluster_seconds=memory.cluster_seconds.astype(np.float32),
             )
     return path
 
 
-_KEYS = ("format", "encoder_id", "config", "centres", "key_emb", "key_text", "key_cluster", "poses", "pose_key", "pose_source", "pose_clip")
+_KEYS = ("format", "encoder_id", "config", "centres", "key_emb", "key_text", "key_cluster", "poses", "pose_key", "pose_source", "pose_clip",
+         "pose_phase", "cluster_seconds")
 
 
 def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseMemory:
@@ -128,6 +147,9 @@ def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseM
     try:
         with np.load(path, allow_pickle=False) as npz:
             missing = [k for k in _KEYS if k not in npz.files]
+            if missing and "format" in npz.files and str(npz["format"]) == OLD_FORMAT_ID:
+                raise PoseMemoryError(f"{where}: an old pose memory ({OLD_FORMAT_ID}: no pose phases or durations); "
+                                      "rebuild it with 'pgt2m memory build'")
             if missing:
                 raise PoseMemoryError(f"{where}: not a pose memory (missing {missing})")
             data = {k: npz[k] for k in _KEYS}
@@ -161,5 +183,7 @@ def _memory_from_arrays(data: dict[str, np.ndarray], config: dict) -> PoseMemory
         pose_key=data["pose_key"].astype(np.int64),
         pose_source=data["pose_source"],
         pose_clip=data["pose_clip"],
+        pose_phase=data["pose_phase"],
+        cluster_seconds=data["cluster_seconds"].astype(np.float32),
         config=config,
     )

@@ -22,10 +22,11 @@ from ..memory.retrieve import Retriever
 from ..progress import progress
 from ..text.encoder import TextEncoder
 from ..text.split import split_prompts
-from ..guide_slots import interleave_guides
+from ..spans import frame_weights, layout_spans
 
 
 CLIP_SIGMA = 12.0
+PREPARE_VERSION = b"2"  # bump when the cached arrays change
 
 
 def normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
@@ -38,20 +39,24 @@ def normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.nda
 @dataclass
 class TrainSet:
     """One split, ready for batching. ``features[i] (F_i, 140)`` normalised; ``captions[i]``:
-    caption ids of sample ``i``; ``caption_subs[c]``: sub-sentence ids of caption ``c``."""
+    caption ids of sample ``i``; ``caption_subs[c]``: sub-sentence ids of caption ``c`` and
+    ``caption_during[c]`` for each the sub-sentence it happens during (or None);
+    ``spans[i]``: the frame spans of sample ``i``'s recorded sub-actions."""
 
     features: list[np.ndarray]
     captions: list[list[int]]
     caption_emb: np.ndarray
     caption_subs: list[list[int]]
+    caption_during: list[list[int | None]]
     sub_emb: np.ndarray
     clips: list[set[str]]
+    spans: list[list[tuple[int, int]]]
 
 
 def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, mean: np.ndarray, std: np.ndarray) -> TrainSet:
     """Build (or load from the cache) the :class:`TrainSet` of ``split``."""
     build = (corpus.folder / "build.json").read_bytes()
-    key = hashlib.sha1(build + encoder.encoder_id.encode() + memory_sha.encode() + split.encode()).hexdigest()[:12]
+    key = hashlib.sha1(build + encoder.encoder_id.encode() + memory_sha.encode() + split.encode() + PREPARE_VERSION).hexdigest()[:12]
     cache = corpus.folder / f"train-{split}-{key}.npz"
     samples = [s for s in corpus.samples if s["split"] == split]
     if cache.is_file():
@@ -73,6 +78,7 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
         meta = {
             "captions": [[tid[c] for c in s["captions"]] for s in samples],
             "caption_subs": [[sid[x.text] for x in parts] for parts in subs],
+            "caption_during": [[x.simultaneous_with for x in parts] for parts in subs],
         }
         with atomic_path(cache, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
@@ -81,7 +87,9 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
     return TrainSet(
         features=[flat[offsets[i] : offsets[i + 1]].astype(np.float32) for i in range(len(samples))],
         captions=meta["captions"], caption_emb=cap_emb.astype(np.float32), caption_subs=meta["caption_subs"],
-        sub_emb=sub_emb.astype(np.float32), clips=[{seg["clip"] for seg in s["segments"]} for s in samples],
+        caption_during=meta["caption_during"], sub_emb=sub_emb.astype(np.float32),
+        clips=[{seg["clip"] for seg in s["segments"]} for s in samples],
+        spans=[[tuple(sa["span"]) for sa in s["sub_actions"]] for s in samples],
     )
 
 
@@ -92,36 +100,74 @@ def _embed(encoder: TextEncoder, texts: list[str], label: str) -> np.ndarray:
 
 @dataclass
 class Batch:
-    """``x0 (B, N, 140)``, ``pad (B, N)`` True on padding, ``text (B, 384)``, ``poses (B, S, 132)``."""
+    """``x0 (B, N, 140)``, ``pad (B, N)`` True on padding, ``text (B, 384)`` the caption,
+    ``sub_text (B, S, 384)`` and ``poses (B, S, 132)`` per sub-action, ``frame_sub (B, N, S)``
+    each frame's weights over the sub-actions."""
 
     x0: np.ndarray
     pad: np.ndarray
     text: np.ndarray
+    sub_text: np.ndarray
     poses: np.ndarray
+    frame_sub: np.ndarray
+
+
+def caption_spans(recorded: list[tuple[int, int]], during: list[int | None], n_frames: int) -> list[tuple[int, int]]:
+    """Frame spans of a caption's sub-sentences. The sequential ones take the sample's recorded
+    sub-action spans in order when their counts agree; a single-action sample's sub-sentences all
+    describe the whole clip; otherwise (a chained phrase that itself splits in two) the recorded
+    span boundaries cannot be matched, and the frames are shared out evenly in order."""
+    n_seq = sum(j is None for j in during)
+    if len(recorded) == 1:
+        return [recorded[0]] * len(during)
+    if n_seq == len(recorded):
+        seq = iter(recorded)
+        spans = [next(seq) if j is None else None for j in during]
+        return [s if s is not None else spans[_governor(during, i)] for i, s in enumerate(spans)]
+    return layout_spans([1.0] * len(during), during, n_frames)
+
+
+def _governor(during: list[int | None], i: int) -> int:
+    j = during[i]
+    while during[j] is not None:
+        j = during[j]
+    return j
 
 
 def make_batch(
     data: TrainSet, idx: np.ndarray, rng: np.random.Generator, retriever: Retriever | None, *, max_frames: int,
     slots: int, split_text: bool = True, random_selection: bool = True, exclude_own: bool = True,
 ) -> Batch:
-    """Crop, pad and condition samples ``idx``; ``retriever`` None gives zero guides (no-pose)."""
-    crops = []
+    """Crop, pad and condition samples ``idx``; ``retriever`` None gives zero guides (no-pose).
+    ``split_text`` False conditions every frame on the whole caption (the no-split ablation)."""
+    b_n = len(idx)
+    starts = []
     for i in idx:
-        f = data.features[i]
-        start = int(rng.integers(0, len(f) - max_frames + 1)) if len(f) > max_frames else 0
-        crops.append(f[start : start + max_frames])
-    n = max(len(c) for c in crops)
-    x0 = np.zeros((len(idx), n, crops[0].shape[1]), np.float32)
-    pad = np.ones((len(idx), n), bool)
-    for b, c in enumerate(crops):
-        x0[b, : len(c)] = c
-        pad[b, : len(c)] = False
+        n = len(data.features[i])
+        starts.append(int(rng.integers(0, n - max_frames + 1)) if n > max_frames else 0)
+    n = max(min(len(data.features[i]), max_frames) for i in idx)
+    x0 = np.zeros((b_n, n, data.features[idx[0]].shape[1]), np.float32)
+    pad = np.ones((b_n, n), bool)
+    sub_text = np.zeros((b_n, slots, data.caption_emb.shape[1]), np.float32)
+    poses = np.zeros((b_n, slots, 132), np.float32)
+    frame_sub = np.zeros((b_n, n, slots), np.float32)
     caps = [data.captions[i][int(rng.integers(len(data.captions[i])))] for i in idx]
     text = data.caption_emb[caps]
-    poses = np.zeros((len(idx), slots, 132), np.float32)
-    if retriever is not None:
-        for b, (i, c) in enumerate(zip(idx, caps)):
-            queries = data.sub_emb[data.caption_subs[c]] if split_text and data.caption_subs[c] else text[b : b + 1]
-            guides = retriever.draw(queries, rng, exclude_clips=data.clips[i] if exclude_own else None, fixed=not random_selection)
-            poses[b] = [guides[k].pose for k in interleave_guides(len(guides), slots)]
-    return Batch(x0, pad, text, poses)
+    for b, (i, c, start) in enumerate(zip(idx, caps, starts)):
+        f = data.features[i]
+        crop = f[start : start + max_frames]
+        x0[b, : len(crop)] = crop
+        pad[b, : len(crop)] = False
+        subs, during = data.caption_subs[c], data.caption_during[c]
+        if split_text and subs:
+            queries = data.sub_emb[subs]
+            spans = caption_spans(data.spans[i], during, len(f))
+        else:
+            queries, spans = text[b : b + 1], [(0, len(f))]
+        k = min(len(queries), slots)
+        sub_text[b, :k] = queries[:k]
+        frame_sub[b, : len(crop)] = frame_weights([(a - start, z - start) for a, z in spans], len(crop), slots)
+        if retriever is not None:
+            guides = retriever.draw(queries[:k], rng, exclude_clips=data.clips[i] if exclude_own else None, fixed=not random_selection)
+            poses[b, :k] = [g.pose for g in guides]
+    return Batch(x0, pad, text, sub_text, poses, frame_sub)

@@ -1,10 +1,12 @@
 """``pgt2m export-model``: a training checkpoint -> ONNX files in ``assets/model/``.
 
 Two graphs, because the pose feature is computed once per generation while the denoiser runs
-every sampling step: ``pose_encoder.onnx`` (guide poses ``(B, 4, 132)`` -> ``f_pose (B, d)``) and
-``denoiser.onnx`` (``x_t (B, N, 140)``, ``t (B,)``, ``f_text (B, 384)``, ``f_pose (B, d)``,
-``keep (B,)`` -> ``x0 (B, N, 140)``). ``model.json`` holds the config, normalisation, ids and
-training facts; every file gets a manifest entry.
+every sampling step: ``pose_encoder.onnx`` (guide poses ``(B, S, 132)``, ``slot_mask (B, S)`` ->
+``f_pose (B, S, d)``) and ``denoiser.onnx`` (``x_t (B, N, 140)``, ``t (B,)``, ``f_text (B, 384)``,
+``sub_text (B, S, 384)``, ``f_pose (B, S, d)``, ``frame_sub (B, N, S)``, ``keep (B,)`` ->
+``x0 (B, N, 140)``). The weights exported are the exponential moving average when the checkpoint
+has one. ``model.json`` holds the config, normalisation, ids and training facts; every file gets
+a manifest entry.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ def read_checkpoint(path: str | Path) -> dict:
 def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
     state = read_checkpoint(path)
     model = PoseGuidedT2M(ModelConfig(**state["config"]["model"]))
-    model.load_state_dict(state["model"])
+    model.load_state_dict(state.get("ema") or state["model"])
     model.eval()
     return model, state
 
@@ -58,15 +60,19 @@ def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt
     root = assets_dir()
     out = out or root / MODEL_DIR
     out.mkdir(parents=True, exist_ok=True)
-    b, n = 2, 40
+    b, n, s = 2, 40, cfg.guide_slots
+    frame_sub = torch.zeros(b, n, s)
+    frame_sub[:, :20, 0], frame_sub[:, 20:, 1] = 1.0, 1.0
     den_args = (torch.randn(b, n, FEATURE_DIM), torch.tensor([10, 500]), torch.randn(b, cfg.text_dim),
-                torch.randn(b, cfg.d_model), torch.ones(b))
-    files = {"denoiser.onnx": (model.denoiser, den_args, ["x_t", "t", "f_text", "f_pose", "keep"], ["x0"],
+                torch.randn(b, s, cfg.text_dim), torch.randn(b, s, cfg.d_model), frame_sub, torch.ones(b))
+    files = {"denoiser.onnx": (model.denoiser, den_args, ["x_t", "t", "f_text", "sub_text", "f_pose", "frame_sub", "keep"], ["x0"],
                                {"x_t": {0: "batch", 1: "frames"}, "t": {0: "batch"}, "f_text": {0: "batch"},
-                                "f_pose": {0: "batch"}, "keep": {0: "batch"}, "x0": {0: "batch", 1: "frames"}})}
+                                "sub_text": {0: "batch"}, "f_pose": {0: "batch"}, "frame_sub": {0: "batch", 1: "frames"},
+                                "keep": {0: "batch"}, "x0": {0: "batch", 1: "frames"}})}
     if model.pose_encoder is not None:
-        files["pose_encoder.onnx"] = (model.pose_encoder, (torch.randn(b, cfg.guide_slots, POSE_DIM),), ["poses"], ["f_pose"],
-                                      {"poses": {0: "batch"}, "f_pose": {0: "batch"}})
+        slot_mask = torch.tensor([[1.0, 1.0] + [0.0] * (s - 2)] * b)
+        files["pose_encoder.onnx"] = (model.pose_encoder, (torch.randn(b, s, POSE_DIM), slot_mask), ["poses", "slot_mask"],
+                                      ["f_pose"], {"poses": {0: "batch"}, "slot_mask": {0: "batch"}, "f_pose": {0: "batch"}})
     for name, (module, args, inputs, outputs, axes) in files.items():
         with atomic_path(out / name, suffix=".onnx") as tmp:
             torch.onnx.export(module, args, str(tmp), input_names=inputs, output_names=outputs, dynamic_axes=axes,

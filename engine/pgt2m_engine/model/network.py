@@ -1,13 +1,17 @@
 """The pose-guided denoiser (torch; training and export only).
 
 MDM-style (paper sec. 3.2): a transformer encoder over the motion frames predicts x0 from x_t.
-The condition is one extra token: timestep embedding + hybrid feature ``f_text + f_pose``
-(sec. 3.4, eq. 6), where ``f_pose`` comes from a small temporal transformer over the ``N_s``
-guide poses, repeated interleaved (AB -> AABB) and with positional embedding (eq. 5).
-Classifier-free guidance: the hybrid feature is zeroed for dropped conditions.
+The condition is the paper's hybrid feature ``f_text + f_pose`` (sec. 3.4, eq. 6), made per
+sub-action and given to the frames that sub-action owns: a small temporal transformer over the
+sub-actions' guide poses in order (eq. 5) gives one token per sub-action, the sub-action's text
+embedding is added to it, and every frame token receives the (weighted) hybrid feature of its
+sub-action(s). One extra token carries the timestep and the whole prompt. The paper pools the
+guide poses into one token, so the model cannot tell which action comes when; per-frame
+conditions let "walks, then waves" put the wave in the second half. Classifier-free guidance:
+every condition is zeroed for dropped samples.
 
-Shapes: ``B`` batch, ``N`` frames, ``D`` features (140), ``S`` = ``N_s`` guide slots (4),
-``P`` pose dims (132), ``E`` text embedding dims (384), ``d`` model width.
+Shapes: ``B`` batch, ``N`` frames, ``D`` features (140), ``S`` sub-action slots, ``P`` pose
+dims (132), ``E`` text embedding dims (384), ``d`` model width.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ class ModelConfig:
     dropout: float = 0.1
     max_frames: int = 200  # 10 s at 20 fps, the longest generation
     text_dim: int = 384
-    guide_slots: int = 4  # N_s
+    guide_slots: int = 6  # S: sub-actions per clip
     pose_layers: int = 2
     use_pose: bool = True  # False: the plain MDM baseline
     temporal_encoder: bool = True  # False: guide poses concatenated + linear (paper Table 5)
@@ -73,33 +77,37 @@ def sinusoid(n: int, d: int) -> torch.Tensor:
 
 
 class PoseEncoder(nn.Module):
-    """Guide poses ``(B, S, P)`` -> ``f_pose (B, d)``."""
+    """Guide poses of the sub-actions in order ``(B, S, P)`` -> one token each ``(B, S, d)``;
+    ``slot_mask (B, S)`` is 1 on used slots, 0 on empty ones (which no frame reads)."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         d = cfg.d_model
         self.temporal = cfg.temporal_encoder
+        self.inp = nn.Linear(POSE_DIM, d)
         if self.temporal:
-            self.inp = nn.Linear(POSE_DIM, d)
             self.register_buffer("pe", sinusoid(cfg.guide_slots, d), persistent=False)
             self.blocks = nn.ModuleList(Block(d, cfg.heads, cfg.ff, cfg.dropout) for _ in range(cfg.pose_layers))
-            self.out = nn.Linear(d, d)
-        else:
-            self.flat = nn.Sequential(nn.Linear(cfg.guide_slots * POSE_DIM, d), nn.SiLU(), nn.Linear(d, d))
+        self.out = nn.Sequential(nn.SiLU(), nn.Linear(d, d))
 
-    def forward(self, poses: torch.Tensor) -> torch.Tensor:
-        if not self.temporal:
-            return self.flat(poses.flatten(1))
-        h = self.inp(poses) + self.pe
-        for block in self.blocks:
-            h = block(h)
-        return self.out(h.mean(dim=1))
+    def forward(self, poses: torch.Tensor, slot_mask: torch.Tensor) -> torch.Tensor:
+        h = self.inp(poses)
+        if self.temporal:
+            h = h + self.pe[: poses.shape[1]]
+            # the first slot is always attended, so no row of the attention is all -inf
+            empty = (slot_mask < 0.5) & (torch.arange(poses.shape[1]) > 0)
+            mask = torch.zeros(slot_mask.shape, dtype=h.dtype).masked_fill(empty, float("-inf"))[:, None, None, :]
+            for block in self.blocks:
+                h = block(h, mask)
+        return self.out(h)
 
 
 class Denoiser(nn.Module):
-    """``x0_pred = F(x_t, t, f_text, f_pose)``; ``x_t (B, N, D)``, ``t (B,)``, ``f_text (B, E)``,
-    ``f_pose (B, d)``, ``keep (B,)`` 1 to condition, 0 for the unconditional (CFG) branch,
-    ``pad (B, N)`` True on padding frames."""
+    """``x0_pred = F(x_t, t, f_text, sub_text, f_pose, frame_sub)``: ``x_t (B, N, D)``, ``t (B,)``,
+    ``f_text (B, E)`` the whole prompt, ``sub_text (B, S, E)`` and ``f_pose (B, S, d)`` per
+    sub-action, ``frame_sub (B, N, S)`` each frame's weights over sub-actions (rows sum to 1),
+    ``keep (B,)`` 1 to condition, 0 for the unconditional (CFG) branch, ``pad (B, N)`` True on
+    padding frames."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -115,13 +123,14 @@ class Denoiser(nn.Module):
         self.out = nn.Linear(d, FEATURE_DIM)
 
     def forward(
-        self, x_t: torch.Tensor, t: torch.Tensor, f_text: torch.Tensor, f_pose: torch.Tensor, keep: torch.Tensor,
-        pad: torch.Tensor | None = None,
+        self, x_t: torch.Tensor, t: torch.Tensor, f_text: torch.Tensor, sub_text: torch.Tensor, f_pose: torch.Tensor,
+        frame_sub: torch.Tensor, keep: torch.Tensor, pad: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        hybrid = self.text(f_text) + f_pose  # eq. 6
-        cond = self.time(self.t_table[t]) + hybrid * keep[:, None]
+        hybrid = self.text(sub_text) + f_pose  # eq. 6, one per sub-action (B, S, d)
+        frames = self.inp(x_t) + torch.bmm(frame_sub, hybrid) * keep[:, None, None]
+        cond = self.time(self.t_table[t]) + self.text(f_text) * keep[:, None]
         n = x_t.shape[1]
-        h = torch.cat([cond[:, None], self.inp(x_t)], dim=1) + self.pe[: n + 1]
+        h = torch.cat([cond[:, None], frames], dim=1) + self.pe[: n + 1]
         mask = None
         if pad is not None:
             pad = torch.cat([torch.zeros_like(pad[:, :1]), pad], dim=1)
@@ -132,7 +141,7 @@ class Denoiser(nn.Module):
 
 
 class PoseGuidedT2M(nn.Module):
-    """Denoiser plus pose encoder; ``forward`` is the training path."""
+    """Denoiser plus pose encoder; ``forward`` is the training path (``poses (B, S, P)``)."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -140,11 +149,11 @@ class PoseGuidedT2M(nn.Module):
         self.denoiser = Denoiser(cfg)
         self.pose_encoder = PoseEncoder(cfg) if cfg.use_pose else None
 
-    def pose_feature(self, poses: torch.Tensor) -> torch.Tensor:
+    def pose_feature(self, poses: torch.Tensor, slot_mask: torch.Tensor) -> torch.Tensor:
         if self.pose_encoder is None:
-            return torch.zeros(poses.shape[0], self.cfg.d_model, device=poses.device)
-        return self.pose_encoder(poses)
+            return torch.zeros(poses.shape[0], poses.shape[1], self.cfg.d_model, device=poses.device)
+        return self.pose_encoder(poses, slot_mask)
 
-    def forward(self, x_t, t, f_text, poses, keep, pad=None):
-        return self.denoiser(x_t, t, f_text, self.pose_feature(poses), keep, pad)
-
+    def forward(self, x_t, t, f_text, sub_text, poses, frame_sub, keep, pad=None):
+        slot_mask = (frame_sub.sum(dim=1) > 0).to(poses.dtype)  # slots some frame reads
+        return self.denoiser(x_t, t, f_text, sub_text, self.pose_feature(poses, slot_mask), frame_sub, keep, pad)

@@ -1,10 +1,12 @@
 """``pgt2m train --config FILE``: train the pose-guided denoiser on the corpus.
 
 x0-prediction diffusion loss (paper eq. 3) plus a velocity term against jitter, classifier-free
-condition dropout, AdamW with warm-up. Checkpoints are written atomically every
+condition dropout, AdamW with warm-up and cosine decay, an exponential moving average of the
+weights (what gets exported), and bfloat16 autocast where the CPU has AMX (float32 master
+weights; ``precision = "fp32"`` turns it off). Checkpoints are written atomically every
 ``checkpoint_every`` steps and at the end (or when ``max_minutes`` runs out); ``--resume``
-continues from the last one with optimiser and generator states. Under ``torchrun`` it trains
-data-parallel (DDP, gloo backend on CPU); rank 0 writes checkpoints and logs.
+continues from the last one with optimiser, EMA and generator states. Under ``torchrun`` it
+trains data-parallel (DDP, gloo backend on CPU); rank 0 writes checkpoints and logs.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from ..memory.default import MEMORY_ASSET, load_default_memory
 from ..memory.retrieve import Retriever
 from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
 from ..text.encoder import TextEncoder
-from .data import make_batch, prepare
+from .data import Batch, TrainSet, make_batch, prepare
 from .network import ModelConfig, PoseGuidedT2M
 
 
@@ -44,6 +46,8 @@ class TrainConfig:
     max_frames: int = 160  # training crop, 8 s
     cond_drop: float = 0.1  # classifier-free guidance dropout
     velocity_weight: float = 1.0
+    ema: float = 0.999  # EMA decay of the exported weights; 0 = export the raw weights
+    precision: str = "auto"  # "bf16" (autocast), "fp32", or "auto": bf16 where the CPU has AMX
     seed: int = 0
     threads: int = 2
     val_every: int = 500
@@ -92,10 +96,70 @@ def _ddp() -> tuple[int, int]:
     return 0, 1
 
 
+def has_amx() -> bool:
+    """Whether this CPU has AMX bfloat16 tiles (Linux ``/proc/cpuinfo``); elsewhere False."""
+    try:
+        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+def use_bf16(precision: str) -> bool:
+    if precision not in ("auto", "bf16", "fp32"):
+        raise Pgt2mError(f"[train] precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
+    return precision == "bf16" or (precision == "auto" and has_amx())
+
+
+def learning_rate(step: int, tc: TrainConfig) -> float:
+    """Linear warm-up over ``warmup`` steps, then cosine decay to 10 % of ``lr`` at ``steps``."""
+    warm = min(1.0, (step + 1) / tc.warmup)
+    return tc.lr * warm * (0.5 * (1 + math.cos(math.pi * min(step / tc.steps, 1.0))) * 0.9 + 0.1)
+
+
+def diffusion_loss(net: torch.nn.Module, batch: Batch, t: torch.Tensor, noise: torch.Tensor, keep: torch.Tensor,
+                   abar: torch.Tensor, velocity_weight: float, bf16: bool = False) -> torch.Tensor:
+    """x0 MSE over the valid frames (eq. 3) plus ``velocity_weight`` x the MSE of frame-to-frame
+    differences (MDM's velocity term). ``t (B,)``, ``noise`` shaped like ``batch.x0``."""
+    x0 = torch.from_numpy(batch.x0)
+    pad = torch.from_numpy(batch.pad)
+    a = abar[t][:, None, None]
+    x_t = a.sqrt() * x0 + (1 - a).sqrt() * noise
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        pred = net(x_t, t, torch.from_numpy(batch.text), torch.from_numpy(batch.sub_text), torch.from_numpy(batch.poses),
+                   torch.from_numpy(batch.frame_sub), keep, pad)
+    pred = pred.float()
+    valid = (~pad).float()[..., None]
+    mse = ((pred - x0) ** 2 * valid).sum() / (valid.sum() * x0.shape[-1])
+    dv = valid[:, 1:] * valid[:, :-1]
+    vel = (((pred[:, 1:] - pred[:, :-1]) - (x0[:, 1:] - x0[:, :-1])) ** 2 * dv).sum() / (dv.sum() * x0.shape[-1] + 1e-9)
+    return mse + velocity_weight * vel
+
+
+class EMA:
+    """Exponential moving average of a model's parameters (buffers are copied): the weights a
+    diffusion model samples best with. The decay warms up as ``min(decay, (1 + n) / (10 + n))``
+    so early averages are not dominated by the random initialisation."""
+
+    def __init__(self, model: torch.nn.Module, decay: float, updates: int = 0):
+        self.decay, self.updates = decay, updates
+        self.state = {k: v.detach().clone().float() for k, v in model.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        self.updates += 1
+        d = min(self.decay, (1 + self.updates) / (10 + self.updates))
+        for k, v in model.state_dict().items():
+            if v.dtype.is_floating_point:
+                self.state[k].mul_(d).add_(v.detach().float(), alpha=1 - d)
+            else:
+                self.state[k].copy_(v)
+
+
 def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     """Train; returns the checkpoint path."""
     rank, world = _ddp()
     tc, mc = config.train, config.model
+    bf16 = use_bf16(tc.precision)
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed + rank)
     rng = np.random.default_rng(tc.seed + 1000 * rank)
@@ -113,13 +177,16 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     retriever = Retriever(load_default_memory()) if mc.use_pose else None
 
     model = PoseGuidedT2M(mc)
-    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, fused=True)
+    ema = EMA(model, tc.ema) if tc.ema > 0 else None
     step, history = 0, []
     if resume and ckpt_path.is_file():
         state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step, history = state["step"], state["history"]
+        if ema is not None and state.get("ema"):
+            ema.state, ema.updates = state["ema"], state["ema_updates"]
         # the checkpoint holds rank 0's generators; other ranks continue from their own seeds
         if rank == 0:
             rng.bit_generator.state = state["rng"]
@@ -132,26 +199,20 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32)
     n_params = sum(p.numel() for p in model.parameters())
     if rank == 0:
-        log(f"model: {n_params / 1e6:.2f} M parameters; train {len(train_set.features)} samples, val {len(val_set.features)}")
+        log(f"model: {n_params / 1e6:.2f} M parameters ({'bfloat16 autocast' if bf16 else 'float32'}); "
+            f"train {len(train_set.features)} samples, val {len(val_set.features)}")
 
-    def loss_on(batch, t, noise, keep):
-        x0 = torch.from_numpy(batch.x0)
-        pad = torch.from_numpy(batch.pad)
-        a = abar[t][:, None, None]
-        x_t = a.sqrt() * x0 + (1 - a).sqrt() * noise
-        pred = net(x_t, t, torch.from_numpy(batch.text), torch.from_numpy(batch.poses), keep, pad)
-        valid = (~pad).float()[..., None]
-        mse = ((pred - x0) ** 2 * valid).sum() / (valid.sum() * x0.shape[-1])
-        dv = valid[:, 1:] * valid[:, :-1]
-        vel = (((pred[:, 1:] - pred[:, :-1]) - (x0[:, 1:] - x0[:, :-1])) ** 2 * dv).sum() / (dv.sum() * x0.shape[-1] + 1e-9)
-        return mse + tc.velocity_weight * vel
-
-    def batch_of(data, idx, r):
+    def batch_of(data: TrainSet, idx: np.ndarray, r: np.random.Generator) -> Batch:
         return make_batch(data, idx, r, retriever, max_frames=tc.max_frames, slots=mc.guide_slots,
                           split_text=tc.split_text, random_selection=tc.random_selection, exclude_own=tc.exclude_own_clip)
 
     def validate() -> float:
-        model.eval()
+        """Validation loss of the weights that get exported (the EMA's, when there is one)."""
+        probe = model
+        if ema is not None:
+            probe = PoseGuidedT2M(mc)
+            probe.load_state_dict(ema.state)
+        probe.eval()
         r = np.random.default_rng(12345)
         g = torch.Generator().manual_seed(12345)
         total = 0.0
@@ -159,7 +220,8 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
             for _ in range(tc.val_batches):
                 b = batch_of(val_set, r.integers(0, len(val_set.features), tc.batch), r)
                 t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,), generator=g)
-                total += float(loss_on(b, t, torch.randn(b.x0.shape, generator=g), torch.ones(tc.batch)))
+                total += float(diffusion_loss(probe, b, t, torch.randn(b.x0.shape, generator=g), torch.ones(tc.batch),
+                                              abar, tc.velocity_weight, bf16))
         model.train()
         return total / tc.val_batches
 
@@ -168,6 +230,7 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
             return
         with atomic_path(ckpt_path, suffix=".pt") as tmp:
             torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "history": history,
+                        "ema": ema.state if ema is not None else None, "ema_updates": ema.updates if ema is not None else 0,
                         "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                         "config": {"model": asdict(mc), "train": asdict(tc)}, "encoder_id": encoder.encoder_id,
                         "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std}, tmp)
@@ -177,17 +240,19 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     running = None
     model.train()
     while step < tc.steps:
-        lr = tc.lr * min(1.0, (step + 1) / tc.warmup) * (0.5 * (1 + math.cos(math.pi * min(step / tc.steps, 1.0))) * 0.9 + 0.1)
+        lr = learning_rate(step, tc)
         for gp in opt.param_groups:
             gp["lr"] = lr
         b = batch_of(train_set, rng.integers(0, len(train_set.features), tc.batch), rng)
         t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,))
         keep = (torch.rand(tc.batch) >= tc.cond_drop).float()
-        loss = loss_on(b, t, torch.randn(b.x0.shape), keep)
+        loss = diffusion_loss(net, b, t, torch.randn(b.x0.shape), keep, abar, tc.velocity_weight, bf16)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
+        if ema is not None:
+            ema.update(model)
         step += 1
         seen += tc.batch * world
         value = float(loss.detach())
