@@ -70,7 +70,8 @@ class PGT2M_OT_split(bpy.types.Operator):
             subs = state.SESSION.split(settings.prompt)
             settings.sub_actions.clear()
             for s in subs:
-                settings.sub_actions.add().text = s.text
+                item = settings.sub_actions.add()
+                item.text, item.seconds, item.warning = s.text, s.seconds, s.warning or ""
             settings.split_prompt = settings.prompt
             settings.active_sub_action = 0
             for i in range(len(subs)):
@@ -78,6 +79,9 @@ class PGT2M_OT_split(bpy.types.Operator):
         except Pgt2mError as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
+        for s in subs:
+            if s.warning:
+                self.report({"WARNING"}, s.warning)
         self.report({"INFO"}, f"{len(subs)} sub-action{'s' * (len(subs) != 1)}: " + " | ".join(s.text for s in subs))
         return {"FINISHED"}
 
@@ -184,8 +188,10 @@ def _generation_settings(settings) -> tuple[Settings, list[str]]:
     if picks and settings.split_prompt.strip() != settings.prompt.strip():
         notes.append("the prompt changed since Split: picked poses are not used (press Split again)")
         picks = {}
+    split_current = settings.split_prompt.strip() == settings.prompt.strip()
+    durations = [s.seconds for s in settings.sub_actions] if split_current and len(settings.sub_actions) else None
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps,
-                    guidance=settings.guidance, picks=picks), notes
+                    guidance=settings.guidance, picks=picks, durations=durations), notes
 
 
 def _finish(job: state.GenerationJob) -> tuple[str, str]:
@@ -200,7 +206,9 @@ def _finish(job: state.GenerationJob) -> tuple[str, str]:
     state.SESSION.last_settings = {"seconds": gs.seconds, "steps": gs.steps, "guidance": gs.guidance,
                                    "sampler": gs.sampler, "picks": {str(k): v for k, v in gs.picks.items()}}
     clip = out.result.clip
-    return "INFO", f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions) in {out.seconds:.1f} s: press Bake"
+    warned = f"; warning: {out.result.warnings[0]}" if out.result.warnings else ""
+    return ("WARNING" if warned else "INFO",
+            f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions) in {out.seconds:.1f} s: press Bake{warned}")
 
 
 def _poll_job():
@@ -247,7 +255,7 @@ class PGT2M_OT_generate(bpy.types.Operator):
             level, message = _finish(job)
             settings.status = message
             self.report({level}, message)
-            return {"FINISHED"} if level == "INFO" else {"CANCELLED"}
+            return {"FINISHED"} if job.outcome.result is not None else {"CANCELLED"}
         state.current_job = job
         settings.status = "generating..."
         job.start()

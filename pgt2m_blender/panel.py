@@ -80,6 +80,9 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         if not 0 <= i < len(s.sub_actions):
             return
         sub = s.sub_actions[i]
+        layout.prop(sub, "seconds", text="Duration")
+        if sub.warning:
+            layout.label(text=sub.warning, icon="ERROR")
         grid = layout.grid_flow(columns=3, even_columns=True, even_rows=True, align=True)
         for j, cand in enumerate(sub.candidates):
             cell = grid.column(align=True)

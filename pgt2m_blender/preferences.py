@@ -6,12 +6,11 @@ import os
 import bpy
 from bpy.props import FloatProperty, IntProperty, StringProperty
 
-from pgt2m_engine.generate import MAX_SECONDS, MIN_SECONDS
+from pgt2m_engine.defaults import MAX_SECONDS, MIN_SECONDS, SECONDS as DEFAULT_SECONDS
 
 from . import state
 
 _DEFAULT_ASSETS = os.environ.get("PGT2M_ASSETS", "")  # bundled (or the user's override) at start-up
-DEFAULT_SECONDS = 6.0
 
 
 def _apply(prefs, _context=None) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from pgt2m_engine.generate import DEFAULT_GUIDANCE, DEFAULT_STEPS, MAX_SECONDS
+from pgt2m_engine.defaults import GUIDANCE as DEFAULT_GUIDANCE, STEPS as DEFAULT_STEPS, MAX_SECONDS
 
 from . import preferences
 
@@ -38,6 +38,10 @@ class PGT2M_SubAction(bpy.types.PropertyGroup):
     text: StringProperty(name="Sub-action")
     pick: IntProperty(name="Picked pose", default=-1, description="Pose id of the picked guide, -1: drawn at generation")
     pick_source: StringProperty(name="Picked from")
+    seconds: FloatProperty(name="Seconds", default=1.0, min=0.05, soft_max=10.0, step=10, unit="TIME_ABSOLUTE",
+                           description="How long this sub-action lasts (Split proposes its typical length in the training "
+                           "data; all are scaled to fill the clip, and one done 'while' another shares its frames)")
+    warning: StringProperty(name="Warning", description="Set when the model was not trained on anything like this sub-action")
     draw: IntProperty(name="Draw", default=0, min=0, description="How often 'another pose' was pressed")
     cluster: IntProperty(name="Cluster rank", default=0, min=0, description="Which nearest cluster the candidates come from")
     candidates: CollectionProperty(type=PGT2M_Candidate)

@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import Generator, MotionModel, Result, Settings
+from pgt2m_engine.generate import Generator, MotionModel, Result, Settings, SubActionPlan
 from pgt2m_engine.memory.default import open_retriever
 from pgt2m_engine.memory.overlay import add_user_pose, user_poses_path
 from pgt2m_engine.memory.pose import encode_pose
 from pgt2m_engine.memory.retrieve import Guide
 from pgt2m_engine.text.encoder import TextEncoder
-from pgt2m_engine.text.split import SubAction, split_prompt
+from pgt2m_engine.text.split import split_prompt
 
 CANDIDATES_PER_CLUSTER = 6
 CLUSTER_CHOICES = 4  # "other clusters" cycles through this many nearest clusters
@@ -64,9 +64,11 @@ class Session:
                 self._generator = Generator(model=MotionModel(threads=self.threads), encoder=TextEncoder())
             return self._generator
 
-    def split(self, prompt: str) -> list[SubAction]:
-        """The prompt's sub-actions; raises :class:`Pgt2mError` for an empty or too long prompt."""
-        return split_prompt(prompt)
+    def split(self, prompt: str) -> list[SubActionPlan]:
+        """The prompt's sub-actions with proposed durations and coverage warnings; raises
+        :class:`Pgt2mError` for an empty or too long prompt (before the model loads)."""
+        split_prompt(prompt)
+        return self.generator().plan(prompt)
 
     def candidates(self, text: str, seed: int, sub_index: int, draw: int, cluster: int) -> list[Guide]:
         """Guide poses to offer for one sub-action: ``CANDIDATES_PER_CLUSTER`` from its

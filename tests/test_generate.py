@@ -70,3 +70,48 @@ def test_inference_works_without_torch():
             "clip = Generator().generate('a person walks', Settings(seconds=1, steps=2)).clip; "
             "assert clip.num_frames == 20")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
+
+
+@needs_model
+def test_a_picked_pose_is_the_pose_at_its_frame():
+    """Guide-pose imputation: with cleanup off (which moves planted legs), the generated body at
+    the guide's frame is the picked pose."""
+    from pgt2m_engine.evaluation.guide_distance import pick_distance
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    prompt = "a person walks forward, then bows"
+    emb = gen.encoder.encode(["a person bows"])[0]
+    pose = gen.retriever.candidates(emb, np.random.default_rng(0), top_clusters=1, per_cluster=1)[0][0].pose_id
+    d = pick_distance(gen, prompt, 1, pose, Settings(seconds=4.0, steps=5, cleanup=False))
+    result = gen.generate(prompt, Settings(seconds=4.0, steps=5, cleanup=False, picks={1: pose}))
+    a, b = result.spans[1]
+    assert d.distance_cm < 1.0 and a <= d.frame < b
+    loose = gen.generate(prompt, Settings(seconds=4.0, steps=5, cleanup=False, picks={1: pose}, pose_strength=0.0))
+    assert not np.allclose(loose.clip.rotations[d.frame], result.clip.rotations[d.frame], atol=1e-3)
+
+
+@needs_model
+def test_durations_divide_the_clip_and_are_recorded(tmp_path, capsys):
+    out = tmp_path / "c.npz"
+    code, text, err = run(["generate", "a person walks forward, then bows", "--seconds", "4", "--durations", "1,3",
+                           "--steps", "3", "--out", str(out), "--json"], capsys)
+    assert code == 0, err
+    record = json.loads(text)
+    assert [s["frames"] for s in record["sub_actions"]] == [[0, 20], [20, 80]]
+    clip = load_clip(out)
+    assert clip.generation["durations"] == [1.0, 3.0] and clip.generation["steps"] == 3
+    assert clip.generation["sampler"] == "ddim" and clip.generation["guidance"] > 0
+    code, _, err = run(["generate", "a person walks forward, then bows", "--durations", "1,2,3", "--steps", "3",
+                        "--out", str(tmp_path / "d.npz")], capsys)
+    assert code == 2 and "3 durations for 2 sub-actions" in err and err.count("\n") == 1
+
+
+@needs_model
+def test_a_sub_action_outside_the_training_data_gets_a_warning(tmp_path, capsys):
+    code, text, err = run(["generate", "a person walks forward, then swims", "--seconds", "2", "--steps", "2",
+                           "--out", str(tmp_path / "c.npz"), "--json"], capsys)
+    assert code == 0
+    warnings = json.loads(text)["warnings"]
+    assert len(warnings) == 1 and warnings[0].startswith("'a person swims' is not in the training data; nearest: '")
+    assert f"warning: {warnings[0]}" in err

@@ -67,9 +67,13 @@ def test_file_round_trip_and_errors(tmp_path):
 def test_empty_cluster_and_wrong_pose_shape_are_refused():
     mem = make_memory()
     with pytest.raises(PoseMemoryError, match="empty cluster"):
-        replace(mem, centres=unit(rng.normal(size=(5, 8))))  # a fifth cluster with no poses
+        replace(mem, centres=unit(rng.normal(size=(5, 8))), cluster_seconds=np.full(5, 3.0))  # a fifth cluster with no poses
     with pytest.raises(PoseMemoryError, match="poses"):
         replace(mem, poses=mem.poses[:, :100])
+    with pytest.raises(PoseMemoryError, match="pose_phase"):
+        replace(mem, pose_phase=np.full(len(mem.poses), 1.5))
+    with pytest.raises(PoseMemoryError, match="cluster_seconds"):
+        replace(mem, cluster_seconds=np.zeros(mem.k))
 
 
 def test_draw_is_seeded_and_stays_in_the_cluster():

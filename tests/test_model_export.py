@@ -8,15 +8,8 @@ import pytest
 torch = pytest.importorskip("torch")
 ort = pytest.importorskip("onnxruntime")
 
-from pgt2m_engine.guide_slots import interleave_guides  # noqa: E402
 from pgt2m_engine.model.network import ModelConfig, PoseGuidedT2M  # noqa: E402
-
-
-def test_interleaving_matches_the_paper():
-    assert interleave_guides(2, 4) == [0, 0, 1, 1]
-    assert interleave_guides(1, 4) == [0, 0, 0, 0]
-    assert interleave_guides(3, 4) == [0, 0, 1, 2]
-    assert interleave_guides(6, 4) == [0, 1, 2, 3]
+from pgt2m_engine.spans import frame_weights  # noqa: E402
 
 
 @pytest.mark.parametrize("temporal", [True, False])
@@ -26,24 +19,54 @@ def test_onnx_matches_torch(tmp_path, temporal):
     cfg = ModelConfig(d_model=32, layers=2, heads=2, ff=64, dropout=0.0, temporal_encoder=temporal)
     model = PoseGuidedT2M(cfg).eval()
     ckpt = tmp_path / "c.pt"
-    torch.save({"model": model.state_dict(), "config": {"model": cfg.__dict__, "train": {}}, "step": 1,
+    ema = {k: v + 0.01 for k, v in model.state_dict().items()}  # the export must take these weights
+    model.load_state_dict(ema)
+    torch.save({"model": {k: v * 0 for k, v in ema.items()}, "ema": ema, "config": {"model": cfg.__dict__, "train": {}}, "step": 1,
                 "history": [{"step": 1, "loss": 1.0, "minutes": 0.1, "val_loss": 1.0}], "encoder_id": "e@1",
                 "memory_sha256": "0", "norm_mean": np.zeros(140), "norm_std": np.ones(140)}, ckpt)
     out = ex.export(ckpt, tmp_path / "model")
     meta = json.loads((out / "model.json").read_text())
     assert meta["steps"] == 1 and len(meta["norm_std"]) == 140
     rng = np.random.default_rng(0)
-    poses = rng.normal(size=(3, 4, 132)).astype(np.float32)
+    s = cfg.guide_slots
+    poses = rng.normal(size=(3, s, 132)).astype(np.float32)
+    slot_mask = np.array([[1, 1] + [0] * (s - 2), [1] + [0] * (s - 1), [1] * s], np.float32)
     x = rng.normal(size=(3, 57, 140)).astype(np.float32)  # another length than the export's
     t = np.array([0, 400, 999])
     text = rng.normal(size=(3, 384)).astype(np.float32)
+    sub_text = rng.normal(size=(3, s, 384)).astype(np.float32)
+    frame_sub = np.stack([frame_weights([(0, 30), (20, 57)], 57, s), frame_weights([(0, 57)], 57, s),
+                          frame_weights([(i * 9, i * 9 + 9) for i in range(s)], 57, s)])
     keep = np.array([1, 0, 1], np.float32)
     with torch.no_grad():
-        fp = model.pose_feature(torch.from_numpy(poses))
-        ref = model.denoiser(torch.from_numpy(x), torch.from_numpy(t), torch.from_numpy(text), fp, torch.from_numpy(keep)).numpy()
+        fp = model.pose_feature(torch.from_numpy(poses), torch.from_numpy(slot_mask))
+        ref = model.denoiser(torch.from_numpy(x), torch.from_numpy(t), torch.from_numpy(text), torch.from_numpy(sub_text), fp,
+                             torch.from_numpy(frame_sub), torch.from_numpy(keep)).numpy()
     pe = ort.InferenceSession(str(out / "pose_encoder.onnx"))
     de = ort.InferenceSession(str(out / "denoiser.onnx"))
-    fp_onnx = pe.run(None, {"poses": poses})[0]
+    fp_onnx = pe.run(None, {"poses": poses, "slot_mask": slot_mask})[0]
     np.testing.assert_allclose(fp_onnx, fp.numpy(), atol=1e-4)
-    got = de.run(None, {"x_t": x, "t": t, "f_text": text, "f_pose": fp_onnx, "keep": keep})[0]
+    got = de.run(None, {"x_t": x, "t": t, "f_text": text, "sub_text": sub_text, "f_pose": fp_onnx, "frame_sub": frame_sub,
+                        "keep": keep})[0]
     np.testing.assert_allclose(got, ref, atol=1e-4)
+
+
+def test_each_sub_action_conditions_only_its_own_frames():
+    """Changing the second sub-action's text moves the prediction only where that sub-action is
+    (through attention it may reach a little further, but the first frames stay nearly put)."""
+    cfg = ModelConfig(d_model=32, layers=0, heads=2, ff=64, dropout=0.0)
+    model = PoseGuidedT2M(cfg).eval()
+    rng = np.random.default_rng(1)
+    s = cfg.guide_slots
+    x = torch.from_numpy(rng.normal(size=(1, 40, 140)).astype(np.float32))
+    sub_text = torch.from_numpy(rng.normal(size=(1, s, 384)).astype(np.float32))
+    other = sub_text.clone()
+    other[0, 1] = torch.from_numpy(rng.normal(size=384).astype(np.float32))
+    frame_sub = torch.from_numpy(frame_weights([(0, 20), (20, 40)], 40, s)[None])
+    poses = torch.zeros(1, s, 132)
+    args = (torch.tensor([500]), torch.zeros(1, 384))
+    with torch.no_grad():
+        a = model(x, *args, sub_text, poses, frame_sub, torch.ones(1))
+        b = model(x, *args, other, poses, frame_sub, torch.ones(1))
+    diff = (a - b).abs().amax(dim=-1)[0]
+    assert float(diff[:20].max()) < 1e-6 < float(diff[20:].min())

@@ -39,6 +39,8 @@ class MotionClip:
         fps: frames per second.
         rest_offsets: ``(22, 3)`` rest T-pose offsets (defaults to the canonical skeleton).
         text, sub_actions, guides, seed, model: provenance (see conventions.md).
+        generation: how a generated clip was sampled (sampler, steps, guidance, pose strength,
+            durations), stored as the JSON key ``generation``; empty for imported data.
         extra: further arrays kept in the file (e.g. ``source``); names must not clash.
     """
 
@@ -51,6 +53,7 @@ class MotionClip:
     guides: list[dict] = field(default_factory=list)
     seed: int = -1
     model: str = ""
+    generation: dict = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -92,7 +95,7 @@ def _check_shapes(rot: np.ndarray, trans: np.ndarray, rest: np.ndarray, where: s
 
 
 _REQUIRED = ("format", "fps", "joint_names", "parents", "rest_offsets", "rotations", "root_translation", "positions")
-_STANDARD = _REQUIRED + ("text", "sub_actions", "guides", "seed", "model")
+_STANDARD = _REQUIRED + ("text", "sub_actions", "guides", "seed", "model", "generation")
 
 
 def save_clip(clip: MotionClip, path: str | os.PathLike) -> Path:
@@ -115,6 +118,7 @@ def save_clip(clip: MotionClip, path: str | os.PathLike) -> Path:
         "guides": np.array(json.dumps(clip.guides)),
         "seed": np.array(int(clip.seed), dtype=np.int64),
         "model": np.array(clip.model),
+        "generation": np.array(json.dumps(clip.generation)),
         **{k: np.asarray(v) for k, v in clip.extra.items()},
     }
     with atomic_path(path, suffix=".npz") as tmp:
@@ -169,10 +173,8 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
     pos = data["positions"]
     if pos.shape != rot.shape[:2] + (3,):
         raise ClipError(f"{where}: 'positions' must have shape {rot.shape[:2] + (3,)}, got {pos.shape}")
-    try:
-        guides = json.loads(str(data.get("guides", "[]")))
-    except json.JSONDecodeError:
-        raise ClipError(f"{where}: 'guides' is not valid JSON") from None
+    guides = _json_key(data, "guides", list, where)
+    generation = _json_key(data, "generation", dict, where)
     clip = MotionClip(
         rotations=rot,
         root_translation=trans,
@@ -180,7 +182,8 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
         rest_offsets=rest,
         text=str(data.get("text", "")),
         sub_actions=[str(s) for s in np.atleast_1d(data.get("sub_actions", np.array([], dtype=str)))],
-        guides=guides if isinstance(guides, list) else [],
+        guides=guides,
+        generation=generation,
         seed=int(data.get("seed", -1)),
         model=str(data.get("model", "")),
         extra={k: v for k, v in data.items() if k not in _STANDARD},
@@ -189,3 +192,12 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
     if err > FK_TOLERANCE * 10:  # stored float32 positions: allow rounding
         raise ClipError(f"{where}: 'positions' disagree with forward kinematics by {err:.4f} m")
     return clip
+
+
+def _json_key(data: dict[str, np.ndarray], key: str, kind: type, where: str):
+    """A JSON-valued key of a clip file (empty when absent or not of the expected kind)."""
+    try:
+        value = json.loads(str(data.get(key, "null")))
+    except json.JSONDecodeError:
+        raise ClipError(f"{where}: '{key}' is not valid JSON") from None
+    return value if isinstance(value, kind) else kind()

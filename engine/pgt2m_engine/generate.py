@@ -15,24 +15,22 @@ from pathlib import Path
 
 import numpy as np
 
+from . import defaults
 from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
 from .cleanup import detect_contacts, fix_feet
 from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import on_ground
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, decode
+from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
 from .sampling.guidance import PoseTarget, impute
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
-from .text.split import split_prompt
+from .text.split import SubAction, split_prompt
 
-MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
-DEFAULT_STEPS = 20
-DEFAULT_GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
-DEFAULT_POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
 
 
 class GenerationError(Pgt2mError, ValueError):
@@ -41,23 +39,28 @@ class GenerationError(Pgt2mError, ValueError):
 
 @dataclass
 class Settings:
-    seconds: float = 6.0
+    seconds: float = defaults.SECONDS
     seed: int = 0
-    steps: int = DEFAULT_STEPS
-    guidance: float = DEFAULT_GUIDANCE
-    sampler: str = "ddim"
+    steps: int = defaults.STEPS
+    guidance: float = defaults.GUIDANCE
+    sampler: str = defaults.SAMPLER
     cleanup: bool = True
     picks: dict[int, int] = field(default_factory=dict)  # sub-action index -> pose id
     durations: list[float] | None = None  # seconds per sub-action (scaled to fill the clip); None: the duration model
-    pose_strength: float = DEFAULT_POSE_STRENGTH  # pull towards each guide pose at its frame (0 = off)
+    pose_strength: float = defaults.POSE_STRENGTH  # pull towards each guide pose at its frame (0 = off)
     # ablations of the paper's Table 5 (pgt2m eval table): retrieve with the whole prompt / the
     # cluster's first pose instead of a random one
     split_text: bool = True
     random_selection: bool = True
 
+    def provenance(self) -> dict:
+        """What a clip records of how it was sampled."""
+        return {"sampler": self.sampler, "steps": self.steps, "guidance": self.guidance, "pose_strength": self.pose_strength,
+                "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection}
+
     def check(self) -> None:
-        if not MIN_SECONDS <= self.seconds <= MAX_SECONDS:
-            raise GenerationError(f"length {self.seconds:g} s is out of range: {MIN_SECONDS:g}..{MAX_SECONDS:g} s")
+        if not defaults.MIN_SECONDS <= self.seconds <= defaults.MAX_SECONDS:
+            raise GenerationError(f"length {self.seconds:g} s is out of range: {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s")
         if self.steps < 1 or self.steps > 1000:
             raise GenerationError(f"steps must be 1..1000, got {self.steps}")
         if self.sampler not in SAMPLERS:
@@ -66,6 +69,20 @@ class Settings:
             raise GenerationError(f"guidance must be >= 0, got {self.guidance}")
         if not np.isfinite(self.pose_strength) or not 0 <= self.pose_strength <= 1:
             raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
+        if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):
+            raise GenerationError(f"durations must be positive seconds, got {', '.join(f'{d:g}' for d in self.durations)}")
+
+
+@dataclass(frozen=True)
+class SubActionPlan:
+    """A sub-action as the generator sees it before sampling: its text, the duration model's
+    proposal (seconds; scaled to fill the clip), which sub-action it happens during, and a
+    warning when the model was not trained on anything like it."""
+
+    text: str
+    seconds: float
+    simultaneous_with: int | None
+    warning: str | None
 
 
 @dataclass
@@ -75,6 +92,7 @@ class Result:
     timings: dict[str, float]
     spans: list[tuple[int, int]]  # frames of each sub-action
     guide_frames: list[int]  # the frame each guide pose was placed at
+    warnings: list[str]  # e.g. a sub-action outside what the model was trained on
 
 
 class MotionModel:
@@ -144,24 +162,37 @@ class Generator:
         self.retriever = retriever or open_retriever()
         split_prompt("a person stands")  # load spaCy now, not inside the first generation
 
+    def plan(self, prompt: str) -> list[SubActionPlan]:
+        """The prompt's sub-actions with proposed durations and coverage warnings (for a panel
+        that shows them before generating)."""
+        return self._plan(prompt)[2]
+
+    def _plan(self, prompt: str) -> tuple[list[SubAction], np.ndarray, list[SubActionPlan]]:
+        """Sub-actions, embeddings ``(1 + n, E)`` of the prompt and each sub-action, and plans."""
+        subs = split_prompt(prompt)
+        if len(subs) > self.model.slots:
+            raise GenerationError(f"the prompt has {len(subs)} sub-actions; the model takes at most {self.model.slots}")
+        emb = self.encoder.encode([prompt] + [s.text for s in subs])
+        clusters = self.retriever.nearest_clusters(emb[1:])[0][:, 0]
+        known = nearest_known(self.retriever.memory, [s.text for s in subs], emb[1:])
+        plans = [SubActionPlan(s.text, float(self.retriever.memory.cluster_seconds[c]), s.simultaneous_with,
+                               None if k.known else k.warning()) for s, c, k in zip(subs, clusters, known)]
+        return subs, emb, plans
+
     def generate(self, prompt: str, settings: Settings = Settings()) -> Result:
         settings.check()
         times: dict[str, float] = {}
         t0 = time.perf_counter()
-        subs = split_prompt(prompt)
-        if len(subs) > self.model.slots:
-            raise GenerationError(f"the prompt has {len(subs)} sub-actions; the model takes at most {self.model.slots}")
-        times["split"] = time.perf_counter() - t0
-
-        t0 = time.perf_counter()
-        emb = self.encoder.encode([prompt] + [s.text for s in subs])
-        times["encode"] = time.perf_counter() - t0
+        subs, emb, plans = self._plan(prompt)
+        times["split_encode"] = time.perf_counter() - t0
+        warnings = [p.warning for p in plans if p.warning]
 
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
-        guides = self.retriever.draw(emb[1:] if settings.split_text else emb[:1], rng, fixed=not settings.random_selection)
         if not settings.split_text:  # the no-split ablation: one sub-action, the whole prompt
-            subs, emb = subs[:1], np.concatenate([emb[:1], emb[:1]])
+            subs, emb = [SubAction(prompt, "", (0, len(prompt)))], emb[[0, 0]]
+            plans = [SubActionPlan(prompt, settings.seconds, None, None)]
+        guides = self.retriever.draw(emb[1:], rng, fixed=not settings.random_selection)
         for i, pose_id in settings.picks.items():
             if not 0 <= i < len(guides):
                 raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(guides)} sub-actions")
@@ -169,11 +200,11 @@ class Generator:
         times["retrieve"] = time.perf_counter() - t0
 
         n = int(round(settings.seconds * GENERATED_FPS))
-        durations = settings.durations or [float(self.retriever.memory.cluster_seconds[g.cluster]) for g in guides]
+        durations = settings.durations or [p.seconds for p in plans]
         if len(durations) != len(subs):
             raise GenerationError(f"{len(durations)} durations for {len(subs)} sub-actions ({'; '.join(s.text for s in subs)})")
         try:
-            spans = layout_spans(durations, [s.simultaneous_with if settings.split_text else None for s in subs], n)
+            spans = layout_spans(durations, [s.simultaneous_with for s in subs], n)
         except SpanError as exc:
             raise GenerationError(str(exc)) from None
         k, slots = len(subs), self.model.slots
@@ -211,4 +242,5 @@ class Generator:
                        for i, (g, span, f) in enumerate(zip(guides, spans, guide_frames))]
         clip.seed = settings.seed
         clip.model = self.model.id
-        return Result(clip, guides, times, spans, guide_frames)
+        clip.generation = settings.provenance() | {"durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans]}
+        return Result(clip, guides, times, spans, guide_frames, warnings)

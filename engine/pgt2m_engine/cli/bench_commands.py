@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..defaults import SECONDS, STEPS
 from ..errors import Pgt2mError
 from ..memory.pose import POSE_DIM
 
 BENCH_PROMPT = "a person walks forward, then kicks with the right leg, turns around and waves with the left hand"
 PAPER_K, PAPER_M_T, PAPER_M_P = 2048, 16, 12
-BENCH_SECONDS = 6.0
 TEXT_PROMPT = "a person walks forward slowly, then turns around to the left and waves with the right hand while smiling happily"
 GENERATE_PROMPT = "a person walks forward, then waves with the right hand"
 # The checkout this engine runs from (engine/pgt2m_engine/cli/ -> repo): the add-on and .venv-bpy live there.
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench_text)
     p = bsub.add_parser("generate", help="text-to-motion latency, breakdown, FLOP/s, RSS, cold start, torch eager",
-                        description=f"Warm end-to-end latency for {BENCH_SECONDS:g} s of motion at the default settings "
+                        description=f"Warm end-to-end latency for {SECONDS:g} s of motion at the default settings "
                         "(median of --repeats), its breakdown, cold start, peak RSS, the denoiser's FLOP/s against a "
                         "sgemm rate measured in the same run, and the same denoiser in torch eager (if torch is installed).")
     p.add_argument("--repeats", type=int, default=5)
@@ -184,23 +184,23 @@ def _torch_eager_seconds(config: dict, steps: int, frames: int) -> float | None:
 def _bench_generate(args: argparse.Namespace) -> int:
     import resource
 
-    from ..generate import DEFAULT_STEPS, Generator, Settings
+    from ..generate import Generator, Settings
 
     t = time.perf_counter()
     gen = Generator()
-    settings = Settings(seconds=BENCH_SECONDS)
+    settings = Settings(seconds=SECONDS)
     gen.generate(GENERATE_PROMPT, settings)
     cold = time.perf_counter() - t
     runs = [gen.generate(GENERATE_PROMPT, settings) for _ in range(args.repeats)]
     total = [sum(r.timings.values()) for r in runs]
     best = runs[int(np.argsort(total)[len(total) // 2])]
-    frames = int(round(BENCH_SECONDS * 20))
-    flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * DEFAULT_STEPS
+    frames = int(round(SECONDS * 20))
+    flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * STEPS
     gemm = sgemm_gflops()
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before torch is imported below
-    eager = _torch_eager_seconds(gen.model.meta["config"]["model"], DEFAULT_STEPS, frames)
+    eager = _torch_eager_seconds(gen.model.meta["config"]["model"], STEPS, frames)
     result = {
-        "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": BENCH_SECONDS, "steps": DEFAULT_STEPS,
+        "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": SECONDS, "steps": STEPS,
         "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
         "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9,
         "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm,
@@ -210,7 +210,7 @@ def _bench_generate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"{BENCH_SECONDS:g} s of motion, {DEFAULT_STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
+    print(f"{SECONDS:g} s of motion, {STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
           f"cold start {cold:.2f} s; peak RSS {result['rss_mb']:.0f} MB")
     print("  " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in best.timings.items()))
     print(f"  denoiser {result['denoiser_gflops']:.1f} GFLOP/s = {result['denoiser_fraction_of_sgemm']:.0%} of sgemm {gemm:.1f} GFLOP/s")

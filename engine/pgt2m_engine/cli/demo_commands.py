@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from ..render.png import write_png
     from ..render.preview import make_animation, make_contact_sheet
 
-    result = Generator().generate(args.prompt, Settings(seconds=6.0, seed=0))
+    result = Generator().generate(args.prompt, Settings(seed=0))
     clip, out = result.clip, args.out
     save_clip(clip, out / "demo.npz")
     write_bvh(clip, out / "demo.bvh")

@@ -7,6 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("eval", help="evaluate the model", description="Evaluation commands.")
@@ -19,7 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=3, help="seeds per probe (default 3)")
     p.add_argument("--steps", type=int, default=None, help="sampling steps (default: the engine's)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--on-data", action="store_true", help="also measure each probe on real corpus clips of its action "
+                   "(needs the corpus: pgt2m data build)")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=_probes)
     p = esub.add_parser("curve", help="plot a training run's loss curve", description="Draw train and validation "
                         "loss of a checkpoint's history as a PNG.")
@@ -32,6 +36,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("clips", nargs="+", type=Path, metavar="IN.npz")
     p.add_argument("--out", type=Path, required=True, metavar="FOLDER")
     p.set_defaults(func=_hml263)
+    p = esub.add_parser("picks", help="distance of picked guide poses to the motion at their frames",
+                        description="Pick N guide poses (candidates the panel would offer) for the probe prompts, "
+                        "generate, and report the mean joint distance (cm) at each guide's frame, heading-free with "
+                        "the pelvis fixed.")
+    p.add_argument("--n", type=int, default=20, help="how many picks (default 20)")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=_picks)
     from .metric_commands import register_metrics
 
     register_metrics(esub)
@@ -39,12 +50,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _probes(args: argparse.Namespace) -> int:
     from ..atomic import write_text
-    from ..evaluation.probes import format_table, run_probes
+    from ..evaluation.probes import format_table, measure_data, run_probes
+    from .. import defaults
     from ..generate import Generator
 
-    from ..generate import DEFAULT_STEPS
+    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps or defaults.STEPS)
+    if args.on_data:
+        from ..corpus.build import Corpus
 
-    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps or DEFAULT_STEPS)
+        measure_data(results, Corpus())
     table = format_table(results)
     if args.out:
         write_text(args.out, table + "\n")
@@ -53,6 +67,25 @@ def _probes(args: argparse.Namespace) -> int:
     else:
         print(table)
         print(f"{sum(r.ok for r in results)}/{len(results)} probes pass")
+    return 0
+
+
+def _picks(args: argparse.Namespace) -> int:
+    from ..evaluation.guide_distance import pick_distance, sample_picks
+    from ..evaluation.probes import PROBES
+    from ..generate import Generator, Settings
+
+    gen = Generator()
+    prompts = list(dict.fromkeys(p for probe in PROBES for p in probe.prompts))
+    rows = [pick_distance(gen, prompt, i, pose, Settings(seconds=5.0, seed=k))
+            for k, (prompt, i, pose) in enumerate(sample_picks(gen, prompts, args.n))]
+    if args.json:
+        print(json.dumps([r.__dict__ for r in rows], indent=2))
+        return 0
+    for r in rows:
+        print(f"{r.distance_cm:5.2f} cm  frame {r.frame:3d}  pose {r.pose_id:5d}  sub-action {r.sub_action + 1}  {r.prompt}")
+    d = [r.distance_cm for r in rows]
+    print(f"{len(d)} picks: mean {np.mean(d):.2f} cm, max {np.max(d):.2f} cm")
     return 0
 
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 from pathlib import Path
 
+from .. import defaults
 from ..errors import Pgt2mError
-from ..generate import DEFAULT_GUIDANCE, DEFAULT_STEPS, MAX_SECONDS, MIN_SECONDS, Settings
+from ..generate import Settings
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,11 +23,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, help="output folder (batch form)")
     p.add_argument("--bvh", type=Path, help="also write this BVH (single form)")
     p.add_argument("--preview", type=Path, help="also write a contact sheet .png (single form)")
-    p.add_argument("--seconds", type=float, default=6.0, help=f"length, {MIN_SECONDS:g}..{MAX_SECONDS:g} s (default 6)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help=f"sampling steps (default {DEFAULT_STEPS})")
-    p.add_argument("--guidance", type=float, default=DEFAULT_GUIDANCE, help=f"classifier-free guidance scale (default {DEFAULT_GUIDANCE})")
-    p.add_argument("--sampler", default="ddim", help="ddim (default) or ddpm")
+    p.add_argument("--seconds", type=float, default=defaults.SECONDS,
+                   help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g})")
+    p.add_argument("--seed", type=int, default=0, help="random seed: the same seed and settings give the same motion (default 0)")
+    p.add_argument("--steps", type=int, default=defaults.STEPS, help=f"sampling steps (default {defaults.STEPS})")
+    p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help=f"classifier-free guidance scale (default {defaults.GUIDANCE:g})")
+    p.add_argument("--sampler", default=defaults.SAMPLER, help=f"ddim or ddpm (default {defaults.SAMPLER})")
+    p.add_argument("--durations", metavar="S1,S2,...", help="seconds of each sub-action, in order (scaled to fill --seconds); "
+                   "default: the typical duration of each action in the training data")
+    p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,
+                   help=f"0..1: how hard each guide pose is imposed at its frame (default {defaults.POSE_STRENGTH:g}; 0 = the model alone)")
+    p.add_argument("--json", action="store_true", help="print one JSON object per clip written (paths, frames, sub-actions, warnings)")
     p.add_argument("--pick", action="append", default=[], metavar="I:POSE",
                    help="use memory pose POSE as the guide of sub-action I (1-based); repeatable")
     p.add_argument("--no-cleanup", action="store_true", help="skip foot contact cleanup")
@@ -44,6 +53,31 @@ def _picks(items: list[str]) -> dict[int, int]:
     return out
 
 
+def _durations(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise Pgt2mError(f"--durations {text!r}: expected seconds separated by commas, e.g. 2.5,3.5") from None
+
+
+def _report(result, paths: dict[str, Path], as_json: bool) -> None:
+    """One line (or JSON object) per clip written; warnings go to stderr as well."""
+    clip = result.clip
+    if as_json:
+        print(json.dumps({"written": {k: str(v) for k, v in paths.items()}, "frames": clip.num_frames, "seconds": clip.seconds,
+                          "seed": clip.seed, "model": clip.model, "generation": clip.generation,
+                          "sub_actions": [{"text": s, "guide": g.text, "pose": g.pose_id, "frames": list(span)}
+                                          for s, g, span in zip(clip.sub_actions, result.guides, result.spans)],
+                          "warnings": result.warnings}))
+    else:
+        subs = "; ".join(f"{s} [{g.text}, {(b - a) / clip.fps:.1f} s]" for s, g, (a, b) in zip(clip.sub_actions, result.guides, result.spans))
+        print(f"wrote {paths['clip']}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} steps; sub-actions: {subs}")
+    for w in result.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
 def _folder_exists(path: Path, what: str) -> None:
     if not path.parent.resolve().is_dir():
         raise Pgt2mError(f"{what} {path}: folder {path.parent} does not exist")
@@ -59,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
     from .split_commands import read_prompt_file
 
     settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
-                        sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick))
+                        sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
+                        durations=_durations(args.durations), pose_strength=args.pose_strength)
     settings.check()
     if args.prompts:
         if args.prompt or args.out or args.bvh or args.preview:
@@ -73,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         for n, p in enumerate(prompts):
             result = gen.generate(p, settings)
             save_clip(result.clip, args.out_dir / f"{n:04d}.npz")
-            print(f"{args.out_dir / f'{n:04d}.npz'}: {p}")
+            _report(result, {"clip": args.out_dir / f"{n:04d}.npz"}, args.json)
         return 0
     if not args.prompt or not args.out:
         raise Pgt2mError("give PROMPT and --out FILE.npz (or --prompts FILE --out-dir DIR)")
@@ -90,6 +125,6 @@ def run(args: argparse.Namespace) -> int:
         write_bvh(result.clip, args.bvh)
     if args.preview:
         write_png(args.preview, make_contact_sheet(result.clip, frames=12))
-    subs = "; ".join(f"{s} [{g.text}]" for s, g in zip(result.clip.sub_actions, result.guides))
-    print(f"wrote {args.out}: {result.clip.seconds:.1f} s, seed {settings.seed}, {settings.steps} steps; sub-actions: {subs}")
+    paths = {k: v for k, v in (("clip", args.out), ("bvh", args.bvh), ("preview", args.preview)) if v is not None}
+    _report(result, paths, args.json)
     return 0

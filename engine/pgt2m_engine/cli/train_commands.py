@@ -14,6 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", help="run folder (overrides [train] out)")
     p.add_argument("--steps", type=int, help="override [train] steps")
     p.add_argument("--max-minutes", type=float, help="override [train] max_minutes")
+    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), help="override [train] precision")
+    p.add_argument("--threads", type=int, help="override [train] threads")
     p.add_argument("--no-pose", action="store_true", help="no guide poses: the plain MDM-style baseline")
     p.add_argument("--no-split", action="store_true", help="retrieve with the whole text instead of sub-actions")
     p.add_argument("--no-temporal-encoder", action="store_true", help="guide poses concatenated + linear")
@@ -29,7 +31,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = with_ablation(load_config(args.config), no_pose=args.no_pose, no_split=args.no_split,
                            no_temporal=args.no_temporal_encoder, no_random=args.no_random_selection)
-    overrides = {k: v for k, v in (("out", args.out), ("steps", args.steps), ("max_minutes", args.max_minutes)) if v is not None}
+    overrides = {k: v for k, v in (("out", args.out), ("steps", args.steps), ("max_minutes", args.max_minutes),
+                                   ("precision", args.precision), ("threads", args.threads)) if v is not None}
     config = RunConfig(model=config.model, train=replace(config.train, **overrides))
     path = train(config, resume=args.resume)
     print(f"checkpoint: {path}")

@@ -20,7 +20,8 @@ import numpy as np
 from ..assets import sha256_file
 from ..clip import GENERATED_FPS
 from ..corpus.paths import cache_dir
-from ..generate import DEFAULT_STEPS, MAX_SECONDS, MIN_SECONDS, Settings
+from .. import defaults
+from ..generate import Settings
 from . import metrics
 from .evaluator import Evaluator
 
@@ -33,7 +34,7 @@ class Row:
     name: str
     label: str
     model: str = ""  # exported model folder; "" = the shipped model
-    steps: int = DEFAULT_STEPS
+    steps: int = defaults.STEPS
     split_text: bool = True
     random_selection: bool = True
     memory: str = ""  # pose memory file; "" = the shipped one
@@ -110,7 +111,7 @@ def _generator(row: Row):
 
 
 def _seconds(features: np.ndarray) -> float:
-    return float(np.clip(len(features) / GENERATED_FPS, MIN_SECONDS, MAX_SECONDS))
+    return float(np.clip(len(features) / GENERATED_FPS, defaults.MIN_SECONDS, defaults.MAX_SECONDS))
 
 
 def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: int, cache: Path,

@@ -78,7 +78,7 @@ def sinusoid(n: int, d: int) -> torch.Tensor:
 
 class PoseEncoder(nn.Module):
     """Guide poses of the sub-actions in order ``(B, S, P)`` -> one token each ``(B, S, d)``;
-    ``slot_mask (B, S)`` is 1 on used slots, 0 on empty ones (which no frame reads)."""
+    ``slot_mask (B, S)`` is 1 on used slots, 0 on empty ones (zero tokens, which no frame reads)."""
 
     def __init__(self, cfg: ModelConfig):
         super().__init__()
@@ -99,7 +99,7 @@ class PoseEncoder(nn.Module):
             mask = torch.zeros(slot_mask.shape, dtype=h.dtype).masked_fill(empty, float("-inf"))[:, None, None, :]
             for block in self.blocks:
                 h = block(h, mask)
-        return self.out(h)
+        return self.out(h) * slot_mask[..., None]  # empty slots: zero tokens
 
 
 class Denoiser(nn.Module):

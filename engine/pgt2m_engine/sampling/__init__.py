@@ -1,4 +1,5 @@
-"""Diffusion samplers (numpy; the model never lives in a sampler, so samplers swap freely).
+"""Diffusion samplers (numpy; the model never lives in a sampler, so samplers swap freely; the
+shared schedule and stepping live in :class:`base.Sampler`).
 
 Each sampler has ``set_timesteps(n)``, ``timesteps``, ``step(x0_pred, t, x_t, rng)`` and
 ``add_noise(x0, noise, t)``. The model predicts x0 (as MDM does); the sampler turns that into

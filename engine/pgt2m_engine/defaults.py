@@ -1,0 +1,9 @@
+"""Generation defaults, in one place: the engine, the CLI, the add-on and the benchmarks import
+them, so a changed default changes everywhere (and the docs test compares them with README)."""
+
+SECONDS = 6.0
+MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
+SAMPLER = "ddim"
+STEPS = 20
+GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
+POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
