@@ -8,8 +8,13 @@ PIP    := $(BIN)/python -m pip --disable-pip-version-check -q
 OUT    ?= out
 
 VENV_BPY := .venv-bpy
-# the oldest supported Blender and the newest, beside 4.5 above: the add-on tests run on all three
-BPY_OTHERS := 4.2.23 5.0.1
+# Every supported Blender line beside 4.5 above: the add-on tests run on all of them. Blender
+# 5.1+ runs Python 3.13, so those bpy wheels install into a Python 3.13 venv.
+BPY_OTHERS := 4.2.23 5.0.1 5.2.3 5.3.1
+BPY_ON_313 := 5.2.3 5.3.1
+# the first Python 3.13 that runs: pyenv's (its shim on PATH may not be active), else python3.13 on PATH
+PYTHON313 ?= $(shell for p in $$(ls -d $$(pyenv root 2>/dev/null)/versions/3.13*/bin/python3.13 2>/dev/null) $$(command -v python3.13); do $$p -c '' 2>/dev/null && echo $$p && break; done)
+bpy_python = $(if $(filter $(1),$(BPY_ON_313)),$(PYTHON313),$(PYTHON))
 
 .PHONY: demo test system-deps extension clean
 
@@ -39,7 +44,8 @@ $(VENV_BPY)/.installed: pyproject.toml
 
 # keep whichever numpy the bpy wheel brought: spaCy's dependencies must not move it
 $(VENV_BPY)-%/.installed: pyproject.toml
-	$(PYTHON) -m venv $(VENV_BPY)-$*
+	@test -n "$(call bpy_python,$*)" || { echo "make: bpy $* needs Python 3.13 (python3.13 on PATH or pyenv's 3.13.x): none found"; exit 1; }
+	$(call bpy_python,$*) -m venv $(VENV_BPY)-$*
 	$(VENV_BPY)-$*/bin/python -m pip --disable-pip-version-check -q install "bpy==$*"
 	$(VENV_BPY)-$*/bin/python -c "import numpy; print('numpy==' + numpy.__version__)" > $(VENV_BPY)-$*/constraints.txt
 	$(VENV_BPY)-$*/bin/python -m pip --disable-pip-version-check -q install -c $(VENV_BPY)-$*/constraints.txt -e ".[text,test]"

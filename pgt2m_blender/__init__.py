@@ -6,23 +6,35 @@ Nothing here imports bpy at module level, so the add-on's plain-Python parts (``
 ``state``) import and test without Blender.
 """
 
-import os
 from pathlib import Path
 
-_BUNDLED_ASSETS = Path(__file__).resolve().parent / "assets"
+BUNDLED_ASSETS = Path(__file__).resolve().parent / "assets"
 
 
 def register() -> None:
+    from pgt2m_engine import places
+
     # The engine finds its assets beside its own source by default; inside the extension they
-    # sit beside this file. An explicit PGT2M_ASSETS (a user's own model) still wins.
-    if (_BUNDLED_ASSETS / "manifest.json").is_file():
-        os.environ.setdefault("PGT2M_ASSETS", str(_BUNDLED_ASSETS))
+    # sit beside this file (an explicit PGT2M_ASSETS, a user's own model, still wins). The
+    # user's own guide poses live in Blender's user folder for this extension.
+    places.use("assets", BUNDLED_ASSETS if (BUNDLED_ASSETS / "manifest.json").is_file() else None)
+    places.use("user", _extension_user_folder())
     from . import operators, panel, preferences, properties
 
     preferences.register()
     properties.register()
     operators.register()
     panel.register()
+
+
+def _extension_user_folder() -> str | None:
+    """``bpy.utils.extension_path_user`` when installed as an extension; None when run from a
+    checkout (tests, development), where the engine's own default applies."""
+    import bpy
+
+    if not __package__.startswith("bl_ext."):
+        return None
+    return bpy.utils.extension_path_user(__package__, create=True)
 
 
 def unregister() -> None:

@@ -252,6 +252,7 @@ def generation_record(clip: MotionClip, settings: dict[str, Any] | None = None) 
         "prompt": clip.text,
         "sub_actions": json.dumps(list(clip.sub_actions)),
         "guides": json.dumps(clip.guides),
+        "generation": json.dumps(clip.generation),
         "seed": int(clip.seed),
         "model": clip.model,
         "clip_fps": float(clip.fps),
@@ -264,7 +265,7 @@ def generation_record(clip: MotionClip, settings: dict[str, Any] | None = None) 
 
 def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
     """What :func:`generation_record` stored on a baked action, parsed back (None when it has no
-    record): prompt, seconds, seed, guidance/steps/sampler (None when baked from a clip file),
+    record): prompt, seconds, seed, guidance/steps/sampler/durations (None when not recorded),
     sub_actions, picks ``{index: pose id}`` and pick_sources ``{index: source}``.
 
     Raises :class:`BakeError` for a record that was edited into something unreadable.
@@ -290,8 +291,14 @@ def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
     if any(not 0 <= i < len(out["sub_actions"]) for i in picks):
         raise BakeError(f"action '{action.name}': its picks name sub-actions it does not list")
     out["picks"] = picks
-    for key in ("guidance", "steps", "sampler"):
-        out[key] = rec.get(key)
+    try:
+        generation = json.loads(rec.get("generation", "{}"))
+    except ValueError:
+        generation = None
+    if not isinstance(generation, dict):
+        raise BakeError(f"action '{action.name}': its {PROP_KEY} record's generation settings cannot be read")
+    for key in ("guidance", "steps", "sampler", "durations"):
+        out[key] = generation.get(key, rec.get(key))  # older bakes stored them beside the record
     return out
 
 

@@ -15,9 +15,12 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.text.split import clean_prompt
 
-from . import bake, preferences, previews, state
+from . import bake, preferences, previews, restore, rigs, state
 
 POLL_SECONDS = 0.2
+# In background mode no event loop runs timers, so jobs run at once unless a benchmark that
+# drives the timer itself turns this off.
+SYNC_IN_BACKGROUND = True
 
 
 def _settings(context):
@@ -38,15 +41,52 @@ def _sub_action(op, context):
     return subs[op.sub_action]
 
 
-def fill_candidates(settings, index: int) -> None:
-    """Replace sub-action ``index``'s candidate poses (and draw their thumbnails)."""
-    sub = settings.sub_actions[index]
-    guides = state.SESSION.candidates(sub.text, settings.seed, index, sub.draw, sub.cluster)
+def apply_candidates(settings, found: state.Candidates) -> None:
+    """Put a job's candidate poses (and their drawn thumbnails) into sub-action ``found.index``."""
+    if not 0 <= found.index < len(settings.sub_actions):
+        return  # the list changed while the job ran
+    sub = settings.sub_actions[found.index]
     sub.candidates.clear()
-    for g in guides:
+    for g, pixels in zip(found.guides, found.pixels):
         item = sub.candidates.add()
         item.pose_id, item.cluster, item.source, item.text = g.pose_id, g.cluster, g.source, g.text
-        previews.pose_icon(g.pose_id, g.pose)
+        previews.pose_icon(g.pose_id, g.pose, pixels)
+
+
+def apply_split(settings, result: state.SplitResult) -> str:
+    """Put a split job's sub-actions (when it split) and candidates into the scene; returns the
+    one-line report."""
+    if result.plans is not None:
+        settings.sub_actions.clear()
+        for p in result.plans:
+            item = settings.sub_actions.add()
+            item.text, item.seconds, item.warning = p.text, p.seconds, p.warning or ""
+        settings.active_sub_action = 0
+    for found in result.candidates:
+        apply_candidates(settings, found)
+    for pose_id, guide, pixels in result.picks:
+        previews.pose_icon(pose_id, guide.pose, pixels)
+    if result.plans is None:
+        return "new candidate poses"
+    warnings = [p.warning for p in result.plans if p.warning]
+    subs = " | ".join(p.text for p in result.plans)
+    return f"{len(result.plans)} sub-action{'s' * (len(result.plans) != 1)}: {subs}" + (f"; warning: {warnings[0]}" if warnings else "")
+
+
+def _has_sub_actions(context) -> bool:
+    """Poll helper: sub-actions exist (else the reason is shown on the greyed-out button)."""
+    if len(context.scene.pgt2m.sub_actions) > 0:
+        return True
+    bpy.types.Operator.poll_message_set("press Split first")
+    return False
+
+
+def _idle() -> bool:
+    """Poll helper: no background job is running."""
+    if state.current_job is None:
+        return True
+    bpy.types.Operator.poll_message_set(f"a {state.current_job.noun} is running: wait or press Cancel")
+    return False
 
 
 def _redraw_sidebars() -> None:
@@ -58,32 +98,26 @@ def _redraw_sidebars() -> None:
 
 
 class PGT2M_OT_split(bpy.types.Operator):
-    """Split the prompt into sub-actions and offer guide poses for each"""
+    """Split the prompt into sub-actions and offer guide poses for each (the first one loads the
+    engine, in the background)"""
 
     bl_idname = "pgt2m.split"
     bl_label = "Split"
-    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _idle()
 
     def execute(self, context):
         settings = _settings(context)
         try:
-            subs = state.SESSION.split(settings.prompt)
-            settings.sub_actions.clear()
-            for s in subs:
-                item = settings.sub_actions.add()
-                item.text, item.seconds, item.warning = s.text, s.seconds, s.warning or ""
-            settings.split_prompt = settings.prompt
-            settings.active_sub_action = 0
-            for i in range(len(subs)):
-                fill_candidates(settings, i)
+            clean_prompt(settings.prompt)  # a bad prompt is reported at once, before any loading
         except Pgt2mError as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
-        for s in subs:
-            if s.warning:
-                self.report({"WARNING"}, s.warning)
-        self.report({"INFO"}, f"{len(subs)} sub-action{'s' * (len(subs) != 1)}: " + " | ".join(s.text for s in subs))
-        return {"FINISHED"}
+        settings.split_prompt = settings.prompt
+        job = state.SplitJob(state.SESSION, settings.seed, prompt=settings.prompt, scene_name=context.scene.name)
+        return start_job(self, context, job)
 
 
 class _SubActionOperator:
@@ -96,6 +130,10 @@ class PGT2M_OT_another_pose(_SubActionOperator, bpy.types.Operator):
     bl_idname = "pgt2m.another_pose"
     bl_label = "Another Pose"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _idle() and _has_sub_actions(context)
 
     def execute(self, context):
         sub = _sub_action(self, context)
@@ -112,6 +150,10 @@ class PGT2M_OT_other_clusters(_SubActionOperator, bpy.types.Operator):
     bl_label = "Other Clusters"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return _idle() and _has_sub_actions(context)
+
     def execute(self, context):
         sub = _sub_action(self, context)
         if sub is None:
@@ -121,12 +163,11 @@ class PGT2M_OT_other_clusters(_SubActionOperator, bpy.types.Operator):
 
 
 def _refill(op, context):
-    try:
-        fill_candidates(_settings(context), op.sub_action)
-    except Pgt2mError as exc:
-        op.report({"ERROR"}, _one_line(exc))
-        return {"CANCELLED"}
-    return {"FINISHED"}
+    settings = _settings(context)
+    sub = settings.sub_actions[op.sub_action]
+    job = state.SplitJob(state.SESSION, settings.seed, requests=[(op.sub_action, sub.text, sub.draw, sub.cluster)],
+                         scene_name=context.scene.name)
+    return start_job(op, context, job)
 
 
 class PGT2M_OT_pick_pose(_SubActionOperator, bpy.types.Operator):
@@ -137,6 +178,10 @@ class PGT2M_OT_pick_pose(_SubActionOperator, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     candidate: IntProperty(name="Candidate", default=0, min=-1)
+
+    @classmethod
+    def poll(cls, context):
+        return _has_sub_actions(context)
 
     def execute(self, context):
         sub = _sub_action(self, context)
@@ -159,6 +204,13 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
     bl_idname = "pgt2m.use_current_pose"
     bl_label = "Use Current Pose"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.active_object is None or context.active_object.type not in ("ARMATURE", "MESH"):
+            cls.poll_message_set("select an armature (SMPL-22, Rigify, Mixamo or mapped) in the pose to use")
+            return False
+        return _idle() and _has_sub_actions(context)
 
     def execute(self, context):
         sub = _sub_action(self, context)
@@ -194,21 +246,33 @@ def _generation_settings(settings) -> tuple[Settings, list[str]]:
                     guidance=settings.guidance, picks=picks, durations=durations), notes
 
 
-def _finish(job: state.GenerationJob) -> tuple[str, str]:
-    """Keep a finished job's clip for Bake/Save; returns (report level, one-line message)."""
+def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:
+    """Keep a finished generation's clip for Bake/Save; returns (report level, one-line message)."""
+    result = job.outcome.result
+    state.SESSION.last = result
+    gs = job.settings
+    state.SESSION.last_settings = {"seconds": gs.seconds, "picks": {str(k): v for k, v in gs.picks.items()}}
+    clip = result.clip
+    warned = f"; warning: {result.warnings[0]}" if result.warnings else ""
+    return ("WARNING" if warned else "INFO",
+            f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions) in {job.outcome.seconds:.1f} s: press Bake{warned}")
+
+
+def _finish_split(job: state.SplitJob, scene) -> tuple[str, str]:
+    if scene is None:
+        return "WARNING", "the scene was removed while splitting"
+    message = apply_split(scene.pgt2m, job.outcome.result)
+    return ("WARNING" if "warning:" in message else "INFO"), message
+
+
+def finish_job(job: state.Job, scene) -> tuple[str, str]:
+    """Apply a finished job to ``scene`` on the main thread; returns (report level, message)."""
     out = job.outcome
     if out.cancelled:
-        return "WARNING", "generation cancelled"
+        return "WARNING", f"{job.noun} cancelled"
     if out.error is not None:
         return "ERROR", out.error
-    state.SESSION.last = out.result
-    gs = job.settings
-    state.SESSION.last_settings = {"seconds": gs.seconds, "steps": gs.steps, "guidance": gs.guidance,
-                                   "sampler": gs.sampler, "picks": {str(k): v for k, v in gs.picks.items()}}
-    clip = out.result.clip
-    warned = f"; warning: {out.result.warnings[0]}" if out.result.warnings else ""
-    return ("WARNING" if warned else "INFO",
-            f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions) in {out.seconds:.1f} s: press Bake{warned}")
+    return (_finish_generation if isinstance(job, state.GenerationJob) else _finish_split)(job, scene)
 
 
 def _poll_job():
@@ -221,11 +285,55 @@ def _poll_job():
         return POLL_SECONDS
     state.current_job = None
     scene = bpy.data.scenes.get(job.scene_name)
-    level, message = _finish(job)
+    level, message = finish_job(job, scene)
     if scene is not None:
         scene.pgt2m.status = message
-    print(f"PG-T2M {level.lower()}: {message}")  # a timer has no operator to report through
+    _report_in_ui(level, message)
+    _redraw_sidebars()
     return None
+
+
+def _report_in_ui(level: str, message: str) -> None:
+    """A timer has no operator to report through: show the message in the status bar (and the
+    Info log) the way operator reports appear."""
+    wm = bpy.context.window_manager
+    if wm is not None and wm.windows:
+        with bpy.context.temp_override(window=wm.windows[0]):
+            bpy.ops.pgt2m.report("INVOKE_DEFAULT", level=level, message=message)
+
+
+def start_job(op, context, job: state.Job) -> set[str]:
+    """Run ``job`` off the main thread and apply it in a timer; in background mode (scripts,
+    tests: no event loop runs timers) run it now and report as the operator."""
+    if state.current_job is not None:
+        op.report({"ERROR"}, f"a {state.current_job.noun} is already running: wait or press Cancel")
+        return {"CANCELLED"}
+    if bpy.app.background and SYNC_IN_BACKGROUND:
+        job.run()
+        level, message = finish_job(job, context.scene)
+        context.scene.pgt2m.status = message
+        op.report({level}, message)
+        return {"FINISHED"} if job.outcome.result is not None else {"CANCELLED"}
+    state.current_job = job
+    context.scene.pgt2m.status = f"{job.label.lower()}..."
+    job.start()
+    bpy.app.timers.register(_poll_job, first_interval=POLL_SECONDS)
+    return {"FINISHED"}
+
+
+class PGT2M_OT_report(bpy.types.Operator):
+    """Show a background job's result in the status bar"""
+
+    bl_idname = "pgt2m.report"
+    bl_label = "Report"
+    bl_options = {"INTERNAL"}
+
+    level: StringProperty(default="INFO")
+    message: StringProperty()
+
+    def execute(self, context):
+        self.report({self.level if self.level in ("INFO", "WARNING", "ERROR") else "INFO"}, self.message)
+        return {"FINISHED"}
 
 
 class PGT2M_OT_generate(bpy.types.Operator):
@@ -234,11 +342,12 @@ class PGT2M_OT_generate(bpy.types.Operator):
     bl_idname = "pgt2m.generate"
     bl_label = "Generate"
 
+    @classmethod
+    def poll(cls, context):
+        return _idle()
+
     def execute(self, context):
         settings = _settings(context)
-        if state.current_job is not None:
-            self.report({"ERROR"}, "a generation is already running: wait or press Cancel")
-            return {"CANCELLED"}
         try:
             clean_prompt(settings.prompt)
             engine_settings, notes = _generation_settings(settings)
@@ -248,19 +357,7 @@ class PGT2M_OT_generate(bpy.types.Operator):
             return {"CANCELLED"}
         for note in notes:
             self.report({"WARNING"}, note)
-        job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name)
-        if bpy.app.background:
-            # No event loop runs timers in background mode: scripts and tests get the result now.
-            job.run()
-            level, message = _finish(job)
-            settings.status = message
-            self.report({level}, message)
-            return {"FINISHED"} if job.outcome.result is not None else {"CANCELLED"}
-        state.current_job = job
-        settings.status = "generating..."
-        job.start()
-        bpy.app.timers.register(_poll_job, first_interval=POLL_SECONDS)
-        return {"FINISHED"}
+        return start_job(self, context, state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name))
 
 
 class PGT2M_OT_cancel(bpy.types.Operator):
@@ -269,10 +366,11 @@ class PGT2M_OT_cancel(bpy.types.Operator):
     bl_idname = "pgt2m.cancel"
     bl_label = "Cancel"
 
+    @classmethod
+    def poll(cls, context):
+        return not _idle()
+
     def execute(self, context):
-        if state.current_job is None:
-            self.report({"WARNING"}, "no generation is running")
-            return {"CANCELLED"}
         state.current_job.cancel()
         return {"FINISHED"}
 
@@ -289,26 +387,6 @@ class PGT2M_OT_random_seed(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def _bake_target(context):
-    """(armature or None to create one, note for the user, error or None) from the selection.
-
-    A selected non-armature (Blender's default Cube) is not an error: the motion goes onto a new
-    SMPL armature and the user is told. A rig that is neither SMPL nor mappable is refused.
-    """
-    obj = context.active_object
-    if obj is None or not obj.select_get():
-        return None, None, None
-    if obj.type == "MESH" and obj.parent is not None and obj.parent.type == "ARMATURE":
-        obj = obj.parent  # the mannequin or a skinned character: bake onto its rig
-    if obj.type != "ARMATURE":
-        return None, f"'{obj.name}' is a {obj.type.lower()}, not an armature: baking onto a new SMPL armature", None
-    try:
-        bake.rig_bone_map(obj)
-    except bake.BakeError as exc:
-        return None, None, _one_line(exc)
-    return obj, None, None
-
-
 class PGT2M_OT_bake(bpy.types.Operator):
     """Bake the generated motion (or a clip file) onto the selected SMPL armature, or a new one"""
 
@@ -318,6 +396,10 @@ class PGT2M_OT_bake(bpy.types.Operator):
 
     filepath: StringProperty(name="Clip file", subtype="FILE_PATH",
                              description="A .npz clip to bake instead of the last generated motion")
+
+    @classmethod
+    def poll(cls, context):
+        return _idle()
 
     def execute(self, context):
         settings = {}
@@ -332,7 +414,7 @@ class PGT2M_OT_bake(bpy.types.Operator):
         else:
             self.report({"ERROR"}, "nothing to bake: press Generate first (or give a clip file)")
             return {"CANCELLED"}
-        target, note, problem = _bake_target(context)
+        target, note, problem = rigs.bake_target(context)
         if problem:
             self.report({"ERROR"}, problem)
             return {"CANCELLED"}
@@ -351,43 +433,6 @@ class PGT2M_OT_bake(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def active_rig(context):
-    """The active armature, or the armature a selected skinned mesh (the body) belongs to."""
-    obj = context.active_object
-    if obj is not None and obj.type == "MESH" and obj.parent is not None and obj.parent.type == "ARMATURE":
-        obj = obj.parent
-    return obj if obj is not None and obj.type == "ARMATURE" else None
-
-
-def restore_settings(settings, stored: dict) -> list[str]:
-    """Put a baked action's generation settings back into the scene's, so Generate repeats it.
-
-    Returns notes for what could not be restored. The sub-actions come back as Split made them
-    (``split_prompt`` set, so the picks apply); their candidate lists are refilled by the caller.
-    """
-    notes = []
-    settings.prompt, settings.seconds, settings.seed = stored["prompt"], stored["seconds"], stored["seed"]
-    missing = [k for k in ("guidance", "steps") if stored[k] is None]
-    if stored["guidance"] is not None:
-        settings.guidance = float(stored["guidance"])
-    if stored["steps"] is not None:
-        settings.steps = int(stored["steps"])
-    if missing:
-        notes.append(f"the action does not store {' and '.join(missing)} (baked from a clip file): kept the panel's")
-    if stored["sampler"] not in (None, Settings().sampler):
-        notes.append(f"the action was generated with the {stored['sampler']} sampler; the panel uses {Settings().sampler}")
-    settings.sub_actions.clear()
-    for i, text in enumerate(stored["sub_actions"]):
-        sub = settings.sub_actions.add()
-        sub.text = text
-        sub.pick = stored["picks"].get(i, -1)
-        sub.pick_source = stored["pick_sources"].get(i, "")
-    settings.split_prompt = settings.prompt
-    settings.active_sub_action = 0
-    settings.use_picks = True
-    return notes
-
-
 class PGT2M_OT_load_from_action(bpy.types.Operator):
     """Restore the prompt, settings, sub-actions and picked poses stored on the armature's baked action"""
 
@@ -397,6 +442,10 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
 
     action: StringProperty(name="Action", description="A baked action's name (empty: the active armature's action)")
 
+    @classmethod
+    def poll(cls, context):
+        return _idle()
+
     def execute(self, context):
         if self.action:
             action = bpy.data.actions.get(self.action)
@@ -404,7 +453,7 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
                 self.report({"ERROR"}, f"no action named '{self.action}'")
                 return {"CANCELLED"}
         else:
-            rig = active_rig(context)
+            rig = rigs.active_rig(context)
             action = rig.animation_data.action if rig is not None and rig.animation_data else None
             if action is None:
                 self.report({"ERROR"}, "select an armature with a PG-T2M baked action (or name the action)")
@@ -418,17 +467,15 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
             self.report({"ERROR"}, f"action '{action.name}' was not baked by PG-T2M: it stores no generation settings")
             return {"CANCELLED"}
         settings = _settings(context)
-        notes = restore_settings(settings, stored)
-        try:  # the thumbnails, as after Split; a failure here leaves the restored settings usable
-            for i, sub in enumerate(settings.sub_actions):
-                fill_candidates(settings, i)
-                if sub.pick >= 0:
-                    previews.pose_icon(sub.pick, state.SESSION.guide(sub.pick).pose)
-        except Pgt2mError as exc:
-            notes.append(f"guide poses not shown: {_one_line(exc)}")
+        notes = restore.restore_settings(settings, stored)
         for note in notes:
             self.report({"WARNING"}, note)
         self.report({"INFO"}, f"settings of '{action.name}' loaded: press Generate to repeat it")
+        # the thumbnails, as after Split (in the background); the restored settings are usable at once
+        requests = [(i, sub.text, sub.draw, sub.cluster) for i, sub in enumerate(settings.sub_actions)]
+        picks = [sub.pick for sub in settings.sub_actions if sub.pick >= 0]
+        start_job(self, context, state.SplitJob(state.SESSION, settings.seed, requests=requests, picks=picks,
+                                                scene_name=context.scene.name))
         return {"FINISHED"}
 
 
@@ -440,6 +487,13 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 
     filename_ext = ".npz"
     filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        if state.SESSION.last is None:
+            cls.poll_message_set("nothing to save: press Generate first")
+            return False
+        return True
 
     def execute(self, context):
         if state.SESSION.last is None:
@@ -458,7 +512,7 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 CLASSES = (
     PGT2M_OT_split, PGT2M_OT_another_pose, PGT2M_OT_other_clusters, PGT2M_OT_pick_pose,
     PGT2M_OT_use_current_pose, PGT2M_OT_generate, PGT2M_OT_cancel, PGT2M_OT_random_seed,
-    PGT2M_OT_bake, PGT2M_OT_save_clip, PGT2M_OT_load_from_action,
+    PGT2M_OT_bake, PGT2M_OT_save_clip, PGT2M_OT_load_from_action, PGT2M_OT_report,
 )
 
 

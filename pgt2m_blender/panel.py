@@ -6,7 +6,7 @@ engine is never loaded from here (drawing happens many times a second).
 
 import bpy
 
-from . import bake, operators, previews, state
+from . import bake, operators as ops, previews, rigs, state
 
 CATEGORY = "PG-T2M"
 THUMB_SCALE = 4.0  # template_icon scale: ~80 px wide in the sidebar at default UI scale
@@ -42,21 +42,21 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
         col.prop(s, "seconds")
         row = col.row(align=True)
         row.prop(s, "seed")
-        row.operator("pgt2m.random_seed", text="", icon="FILE_REFRESH")
+        row.operator(ops.PGT2M_OT_random_seed.bl_idname, text="", icon="FILE_REFRESH")
         col.prop(s, "guidance")
         col.prop(s, "steps")
-        layout.operator("pgt2m.split", icon="TEXT")
-        rig = operators.active_rig(context)
+        layout.operator(ops.PGT2M_OT_split.bl_idname, icon="TEXT")
+        rig = rigs.active_rig(context)
         action = rig.animation_data.action if rig is not None and rig.animation_data else None
         if action is not None and action.get(bake.PROP_KEY) is not None:
-            layout.operator("pgt2m.load_from_action", text=f"Load from '{action.name}'", icon="IMPORT")
+            layout.operator(ops.PGT2M_OT_load_from_action.bl_idname, text=f"Load from '{action.name}'", icon="IMPORT")
         job = state.current_job
         if job is None:
-            layout.operator("pgt2m.generate", icon="PLAY")
+            layout.operator(ops.PGT2M_OT_generate.bl_idname, icon="PLAY")
         else:
             row = layout.row(align=True)
-            row.progress(factor=job.progress, type="BAR", text=f"Generating {round(100 * job.progress)}%")
-            row.operator("pgt2m.cancel", text="", icon="CANCEL")
+            row.progress(factor=job.progress, type="BAR", text=f"{job.label} {round(100 * job.progress)}%")
+            row.operator(ops.PGT2M_OT_cancel.bl_idname, text="", icon="CANCEL")
         if s.status:
             layout.label(text=s.status, icon="INFO")
 
@@ -88,15 +88,15 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
             cell = grid.column(align=True)
             cell.template_icon(icon_value=previews.cached_icon(cand.pose_id), scale=THUMB_SCALE)
             picked = cand.pose_id == sub.pick
-            op = cell.operator("pgt2m.pick_pose", text="Picked" if picked else "Pick", depress=picked)
+            op = cell.operator(ops.PGT2M_OT_pick_pose.bl_idname, text="Picked" if picked else "Pick", depress=picked)
             op.sub_action, op.candidate = i, j
         row = layout.row(align=True)
-        for idname, text, icon in (("pgt2m.another_pose", "Another", "FILE_REFRESH"),
-                                   ("pgt2m.other_clusters", "Clusters", "OUTLINER_OB_GROUP_INSTANCE"),
-                                   ("pgt2m.use_current_pose", "Current", "ARMATURE_DATA")):
+        for idname, text, icon in ((ops.PGT2M_OT_another_pose.bl_idname, "Another", "FILE_REFRESH"),
+                                   (ops.PGT2M_OT_other_clusters.bl_idname, "Clusters", "OUTLINER_OB_GROUP_INSTANCE"),
+                                   (ops.PGT2M_OT_use_current_pose.bl_idname, "Current", "ARMATURE_DATA")):
             row.operator(idname, text=text, icon=icon).sub_action = i
         if sub.pick >= 0:
-            op = layout.operator("pgt2m.pick_pose", text=f"Clear pick (pose {sub.pick}, {sub.pick_source})", icon="X")
+            op = layout.operator(ops.PGT2M_OT_pick_pose.bl_idname, text=f"Clear pick (pose {sub.pick}, {sub.pick_source})", icon="X")
             op.sub_action, op.candidate = i, -1
 
 
@@ -109,8 +109,8 @@ class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
         layout = self.layout
         col = layout.column(align=True)
         col.enabled = state.SESSION.last is not None
-        col.operator("pgt2m.bake", icon="ACTION")
-        col.operator("pgt2m.save_clip", icon="FILE_TICK")
+        col.operator(ops.PGT2M_OT_bake.bl_idname, icon="ACTION")
+        col.operator(ops.PGT2M_OT_save_clip.bl_idname, icon="FILE_TICK")
         row = layout.row(align=True)
         obj = context.active_object
         row.enabled = obj is not None and obj.type == "ARMATURE"

@@ -1,25 +1,19 @@
 """Add-on preferences: where the assets and the user's SMPL model are, how many threads the model
 may use, and the duration new scenes start with."""
 
-import os
-
 import bpy
 from bpy.props import FloatProperty, IntProperty, StringProperty
 
+from pgt2m_engine import places
 from pgt2m_engine.defaults import MAX_SECONDS, MIN_SECONDS, SECONDS as DEFAULT_SECONDS
 
-from . import state
-
-_DEFAULT_ASSETS = os.environ.get("PGT2M_ASSETS", "")  # bundled (or the user's override) at start-up
+from . import BUNDLED_ASSETS, state
 
 
 def _apply(prefs, _context=None) -> None:
     """Make the engine use these settings: the warm generator is dropped and reloads on next use."""
-    folder = bpy.path.abspath(prefs.assets_dir) if prefs.assets_dir else _DEFAULT_ASSETS
-    if folder:
-        os.environ["PGT2M_ASSETS"] = folder
-    elif "PGT2M_ASSETS" in os.environ:
-        del os.environ["PGT2M_ASSETS"]
+    bundled = BUNDLED_ASSETS if (BUNDLED_ASSETS / "manifest.json").is_file() else None
+    places.use("assets", bpy.path.abspath(prefs.assets_dir) if prefs.assets_dir else bundled)
     state.SESSION.configure(threads=prefs.threads or None)
 
 

@@ -4,10 +4,7 @@ import bpy
 import bpy.utils.previews
 import numpy as np
 
-from pgt2m_engine.memory.pose import pose_positions
-from pgt2m_engine.render.raster import render_pose
-
-THUMB_SIZE = 96  # pixels; the panel shows them scaled, and 96 keeps the arms readable
+from .thumbnails import THUMB_SIZE, thumbnail_pixels
 _collection = None
 
 
@@ -18,22 +15,16 @@ def _previews():
     return _collection
 
 
-def thumbnail_pixels(pose: np.ndarray, size: int = THUMB_SIZE) -> np.ndarray:
-    """A pose ``(132,)`` as the flat float RGBA a preview takes: rows bottom-first, 0..1."""
-    rgba = render_pose(pose_positions(pose), size=(size, size))
-    return (rgba[::-1].astype(np.float32) / 255.0).ravel()
-
-
-def pose_icon(pose_id: int, pose: np.ndarray) -> int:
-    """The icon id of a pose's thumbnail, drawn on first use (0 in background mode, where
-    Blender makes no icons)."""
+def pose_icon(pose_id: int, pose: np.ndarray, pixels: np.ndarray | None = None) -> int:
+    """The icon id of a pose's thumbnail, drawn on first use from ``pixels`` (already drawn by
+    :func:`thumbnail_pixels`) or the pose (0 in background mode, where Blender makes no icons)."""
     key = f"pose{pose_id}"
     pcoll = _previews()
     preview = pcoll.get(key)
     if preview is None:
         preview = pcoll.new(key)
         preview.image_size = (THUMB_SIZE, THUMB_SIZE)
-        preview.image_pixels_float.foreach_set(thumbnail_pixels(pose))
+        preview.image_pixels_float.foreach_set(thumbnail_pixels(pose) if pixels is None else pixels)
     return preview.icon_id
 
 

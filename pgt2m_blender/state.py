@@ -24,6 +24,8 @@ from pgt2m_engine.memory.retrieve import Guide
 from pgt2m_engine.text.encoder import TextEncoder
 from pgt2m_engine.text.split import split_prompt
 
+from .thumbnails import thumbnail_pixels
+
 CANDIDATES_PER_CLUSTER = 6
 CLUSTER_CHOICES = 4  # "other clusters" cycles through this many nearest clusters
 
@@ -123,29 +125,39 @@ class _ObservedModel:
 class JobOutcome:
     """How a finished job ended: exactly one of ``result`` / ``error`` / ``cancelled``."""
 
-    result: Result | None = None
+    result: Any = None
     error: str | None = None
     cancelled: bool = False
     seconds: float = 0.0
 
 
-class GenerationJob:
-    """One generation, run in the caller's thread (:meth:`run`) or a worker thread (:meth:`start`)."""
+class Job:
+    """Engine work run in a worker thread (:meth:`start`) or the caller's (:meth:`run`), so that
+    Blender's main thread never waits on it: loading the engine, splitting, generating.
 
-    def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "") -> None:
+    Subclasses define :meth:`work` and ``label``; the main thread polls :attr:`done` and applies
+    :attr:`outcome` to Blender data itself.
+    """
+
+    label = "Working"  # the progress bar's text
+    noun = "job"  # what reports call it
+
+    def __init__(self, session: Session, scene_name: str = "") -> None:
         self.session = session
         self.scene_name = scene_name  # whose panel shows it: the add-on writes the status there
-        self.prompt = prompt
-        self.settings = settings
         self.steps_done = 0
+        self.total_steps = 1
         self.cancel_requested = False
         self.outcome: JobOutcome | None = None
         self._thread: threading.Thread | None = None
 
+    def work(self) -> Any:
+        raise NotImplementedError
+
     @property
     def progress(self) -> float:
-        """0..1: loading counts as 0, then each denoising step."""
-        return min(1.0, self.steps_done / max(1, self.settings.steps))
+        """0..1 (loading the engine counts as 0)."""
+        return min(1.0, self.steps_done / max(1, self.total_steps))
 
     @property
     def done(self) -> bool:
@@ -156,13 +168,10 @@ class GenerationJob:
         self.cancel_requested = True
 
     def run(self) -> JobOutcome:
-        """Generate now; errors become an outcome with a one-line message, never an exception."""
+        """Do the work now; errors become an outcome with a one-line message, never an exception."""
         t0 = time.perf_counter()
         try:
-            base = self.session.generator()
-            gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
-            gen.model = _ObservedModel(base.model, self)
-            outcome = JobOutcome(result=gen.generate(self.prompt, self.settings))
+            outcome = JobOutcome(result=self.work())
         except GenerationCancelled:
             outcome = JobOutcome(cancelled=True)
         except Exception as exc:  # noqa: BLE001
@@ -176,10 +185,76 @@ class GenerationJob:
 
     def start(self) -> None:
         """Run in a daemon thread, so quitting Blender never waits for it."""
-        self._thread = threading.Thread(target=self.run, name="pgt2m-generate", daemon=True)
+        self._thread = threading.Thread(target=self.run, name=f"pgt2m-{self.label.lower()}", daemon=True)
         self._thread.start()
+
+
+class GenerationJob(Job):
+    """One generation; its result is a :class:`Result`."""
+
+    label = "Generating"
+    noun = "generation"
+
+    def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "") -> None:
+        super().__init__(session, scene_name)
+        self.prompt = prompt
+        self.settings = settings
+        self.total_steps = settings.steps
+
+    def work(self) -> Result:
+        base = self.session.generator()
+        gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
+        gen.model = _ObservedModel(base.model, self)
+        return gen.generate(self.prompt, self.settings)
+
+
+@dataclass
+class Candidates:
+    """Guide poses offered for one sub-action, with their thumbnails' pixels (drawn off the main
+    thread; the main thread only hands them to Blender)."""
+
+    index: int
+    guides: list[Guide]
+    pixels: list[np.ndarray]
+
+
+@dataclass
+class SplitResult:
+    """``plans``: the sub-actions (None when only candidates were refreshed); ``picks``: picked
+    pose ids with their guides and thumbnail pixels."""
+
+    plans: list[SubActionPlan] | None
+    candidates: list[Candidates]
+    picks: list[tuple[int, Guide, np.ndarray]]
+
+
+class SplitJob(Job):
+    """Split a prompt and fetch each sub-action's candidate poses (``prompt`` given), or refresh
+    the candidates of some sub-actions (``requests``: (index, text, draw, cluster) each) and draw
+    picked poses (``picks``). The first one loads the engine, which takes seconds."""
+
+    label = "Loading"
+    noun = "split"
+
+    def __init__(self, session: Session, seed: int, prompt: str | None = None,
+                 requests: list[tuple[int, str, int, int]] | None = None, picks: list[int] | None = None,
+                 scene_name: str = "") -> None:
+        super().__init__(session, scene_name)
+        self.seed, self.prompt, self.requests, self.picks = seed, prompt, requests or [], picks or []
+
+    def work(self) -> SplitResult:
+        plans = self.session.split(self.prompt) if self.prompt is not None else None
+        requests = [(i, p.text, 0, 0) for i, p in enumerate(plans)] if plans is not None else self.requests
+        self.total_steps = len(requests)
+        out = []
+        for i, text, draw, cluster in requests:
+            guides = self.session.candidates(text, self.seed, i, draw, cluster)
+            out.append(Candidates(i, guides, [thumbnail_pixels(g.pose) for g in guides]))
+            self.steps_done += 1
+        picks = [(p, g, thumbnail_pixels(g.pose)) for p in self.picks for g in [self.session.guide(p)]]
+        return SplitResult(plans, out, picks)
 
 
 # One session per Blender process; at most one generation at a time (the panel shows its progress).
 SESSION = Session()
-current_job: GenerationJob | None = None
+current_job: Job | None = None

@@ -3,9 +3,11 @@
 
     python scripts/build_extension.py [--platform linux-x64 ...] [--out dist] [--blender-ext PATH]
 
-Each zip holds the add-on (pgt2m_blender/ at the zip root), the engine as a wheel built here,
-the run-time wheels it needs for that platform (downloaded once with pip into build/wheels/,
-never numpy or what else Blender ships), and assets/. Blender's own ``blender_ext.py`` (stdlib
+Each zip holds the add-on (pgt2m_blender/ at the zip root), the engine as a wheel (built by pip
+from pyproject.toml), the run-time wheels it needs for that platform, for both Python lines
+Blender runs (3.11: Blender 4.2-5.0; 3.13: 5.1 and later; downloaded once with pip into
+build/wheels/, never numpy or what else Blender ships), and assets/. One zip per platform serves
+every supported Blender: Blender installs only the wheels that fit its own Python. Blender's own ``blender_ext.py`` (stdlib
 only; found inside an installed ``bpy`` wheel, or given with --blender-ext) builds and validates
 the packages. No pip and no download happen at run time in Blender.
 """
@@ -13,7 +15,6 @@ the packages. No pip and no download happen at run time in Blender.
 from __future__ import annotations
 
 import argparse
-import base64
 import glob
 import hashlib
 import importlib.util
@@ -23,6 +24,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import tomllib
 import zipfile
 from pathlib import Path
@@ -45,7 +47,7 @@ RUNTIME_WHEELS = (
     "typer==0.29.3", "click==8.5.1", "shellingham==1.5.4", "annotated-doc==0.0.7", "tqdm==4.70.1",
     "jinja2==3.1.6", "markupsafe==3.0.4", "httpx2==2.18.1",
     "pydantic==2.14.4", "pydantic-core==2.50.5", "annotated-types==0.8.0", "typing-inspection==0.4.5",
-    "typing-extensions==4.16.0",
+    "typing-extensions==4.16.0", "platformdirs==4.14.10",
 )
 FORBIDDEN_WHEELS = ("numpy",)  # Blender's numpy must be the only one
 
@@ -58,7 +60,7 @@ PLATFORM_TAGS = {
     "macos-arm64": [f"macosx_{v}_0_arm64" for v in (15, 14, 13, 12, 11)]
     + [f"macosx_{v}_universal2" for v in ("10_9", "10_13", "10_15", "11_0")],
 }
-PYTHON_VERSION = "3.11"  # Blender 4.2 .. 5.0
+PYTHON_VERSIONS = ("3.11", "3.13")  # Blender 4.2 .. 5.0; Blender 5.1 .. 5.3
 
 
 class BuildError(RuntimeError):
@@ -83,18 +85,20 @@ def find_blender_ext() -> Path:
     return Path(sorted(candidates)[-1])
 
 
-def download_wheels(platform: str, python: str) -> list[Path]:
-    """The run-time wheels for ``platform``, downloaded into the cache on first use."""
-    dest = WHEEL_CACHE / platform
+def download_wheels(platform: str, python: str, python_version: str) -> list[Path]:
+    """The run-time wheels for ``platform`` and ``python_version``, downloaded into the cache on
+    first use."""
+    dest = WHEEL_CACHE / platform / python_version
     dest.mkdir(parents=True, exist_ok=True)
     tags = [a for t in PLATFORM_TAGS[platform] for a in ("--platform", t)]
     cmd = [python, "-m", "pip", "download", "--quiet", "--disable-pip-version-check", "--only-binary", ":all:",
-           "--no-deps", *tags, "--python-version", PYTHON_VERSION, "--implementation", "cp", "-d", str(dest),
+           "--no-deps", *tags, "--python-version", python_version, "--implementation", "cp", "-d", str(dest),
            *RUNTIME_WHEELS]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:  # pip's output only when it failed: it warns about every index it skips
         errors = [line for line in proc.stderr.splitlines() if line.startswith("ERROR")]
-        raise BuildError(f"pip download failed for {platform}: {' '.join(errors) or proc.stderr.strip()[-300:]}")
+        raise BuildError(f"pip download failed for {platform}, Python {python_version}: "
+                         f"{' '.join(errors) or proc.stderr.strip()[-300:]}")
     wanted = {_dist_key(r.split("==")[0]): r.split("==")[1] for r in RUNTIME_WHEELS}
     wheels = []
     for path in sorted(dest.glob("*.whl")):
@@ -103,7 +107,7 @@ def download_wheels(platform: str, python: str) -> list[Path]:
             wheels.append(path)  # the cache may hold older pins too: take only current ones
     if len(wheels) != len(wanted):
         have = {_dist_key(p.name.split("-")[0]) for p in wheels}
-        raise BuildError(f"{platform}: no wheel for {sorted(set(wanted) - have)}")
+        raise BuildError(f"{platform}, Python {python_version}: no wheel for {sorted(set(wanted) - have)}")
     return wheels
 
 
@@ -112,30 +116,16 @@ def _dist_key(name: str) -> str:
     return re.sub(r"[-_.]+", "_", name).lower()
 
 
-def build_engine_wheel(dest: Path, version: str) -> Path:
-    """A pure-Python wheel of ``engine/pgt2m_engine`` (stdlib zipfile: no build backend needed)."""
-    src = REPO / "engine" / "pgt2m_engine"
-    dist_info = f"pgt2m-{version}.dist-info"
-    path = dest / f"pgt2m-{version}-py3-none-any.whl"
-    files: dict[str, bytes] = {}
-    for f in sorted(src.rglob("*")):
-        if f.is_file() and "__pycache__" not in f.parts and f.suffix in (".py", ".json"):
-            files[f"pgt2m_engine/{f.relative_to(src).as_posix()}"] = f.read_bytes()
-    files[f"{dist_info}/METADATA"] = (f"Metadata-Version: 2.1\nName: pgt2m\nVersion: {version}\n"
-                                      "Summary: PG-T2M engine, bundled in the Blender extension\n"
-                                      "License: GPL-3.0-or-later\n").encode()
-    files[f"{dist_info}/WHEEL"] = b"Wheel-Version: 1.0\nGenerator: pgt2m build_extension\nRoot-Is-Purelib: true\nTag: py3-none-any\n"
-    files[f"{dist_info}/top_level.txt"] = b"pgt2m_engine\n"
-    record = []
-    for name, data in files.items():
-        digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
-        record.append(f"{name},sha256={digest},{len(data)}")
-    record.append(f"{dist_info}/RECORD,,")
-    files[f"{dist_info}/RECORD"] = ("\n".join(record) + "\n").encode()
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in files.items():
-            zf.writestr(zipfile.ZipInfo(name, date_time=(2026, 1, 1, 0, 0, 0)), data, zipfile.ZIP_DEFLATED)
-    return path
+def build_engine_wheel(dest: Path, python: str) -> Path:
+    """The engine's pure-Python wheel, built by pip from pyproject.toml (no dependencies: the
+    run-time wheels are listed separately)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run([python, "-m", "pip", "wheel", "--quiet", "--disable-pip-version-check", "--no-deps",
+                               "-w", tmp, str(REPO)], capture_output=True, text=True)
+        built = list(Path(tmp).glob("pgt2m-*.whl"))
+        if proc.returncode != 0 or len(built) != 1:
+            raise BuildError(f"pip wheel of the engine failed: {proc.stderr.strip()[-300:]}")
+        return Path(shutil.copy2(built[0], dest / built[0].name))
 
 
 NOT_SHIPPED = ("evaluator/",)  # the metrics' evaluator: for `pgt2m eval table`, never used inside Blender
@@ -175,9 +165,9 @@ def stage(platforms: list[str], python: str) -> Path:
     for f in sorted((REPO / "pgt2m_blender").glob("*.py")):
         shutil.copy2(f, root / f.name)
     shutil.copy2(REPO / "LICENSE", root / "LICENSE")
-    wheels = {build_engine_wheel(root / "wheels", version).name}
+    wheels = {build_engine_wheel(root / "wheels", python).name}
     for platform in platforms:
-        for w in download_wheels(platform, python):
+        for w in (w for v in PYTHON_VERSIONS for w in download_wheels(platform, python, v)):
             if _dist_key(w.name.split("-")[0]) in FORBIDDEN_WHEELS:
                 raise BuildError(f"{w.name} must not be bundled: Blender ships its own")
             shutil.copy2(w, root / "wheels" / w.name)  # pure-Python wheels are shared between platforms

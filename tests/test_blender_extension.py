@@ -24,7 +24,7 @@ require_bpy()
 REPO = Path(__file__).resolve().parents[1]
 # What Blender bundles in its own Python, mirrored by the bpy wheel's dependencies.
 BLENDER_SHIPPED = ("bpy", "numpy", "numpy.libs", "requests", "certifi", "urllib3", "idna", "charset_normalizer",
-                   "Cython", "zstandard")
+                   "Cython", "zstandard", "cattrs", "cattr", "attr", "attrs")  # cattrs/attrs: Blender 5.1+
 MODULE = "bl_ext.user_default.pgt2m"
 
 pytestmark = [
@@ -81,7 +81,10 @@ CHILD = textwrap.dedent('''
     out["enabled"] = list(addon_utils.check(module))
     import pgt2m_engine, spacy, onnxruntime
     out["files"] = {m.__name__: m.__file__ for m in (pgt2m_engine, spacy, onnxruntime)}
-    out["assets"] = os.environ.get("PGT2M_ASSETS")
+    from pgt2m_engine import places
+    from pgt2m_engine.memory.overlay import user_poses_path
+    out["assets"], out["user_poses"] = str(places.folder("assets")), str(user_poses_path())
+    out["environ"] = sorted(k for k in os.environ if k.startswith("PGT2M_"))
     scene = bpy.context.scene
     scene.render.fps = 20
     s = scene.pgt2m
@@ -115,8 +118,7 @@ CHILD = textwrap.dedent('''
 def test_install_enable_generate_and_bake(package, blender_only_path, tmp_path):
     resources = tmp_path / "blender_user"
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PGT2M_", "PYTHON"))}
-    env.update(BLENDER_USER_RESOURCES=str(resources), PYTHONPATH=str(blender_only_path),
-               PGT2M_USER_POSES=str(tmp_path / "user_poses.npz"))
+    env.update(BLENDER_USER_RESOURCES=str(resources), PYTHONPATH=str(blender_only_path))
     script = tmp_path / "child.py"
     script.write_text(CHILD)
     # -S: no site-packages of this venv, so nothing but the zip can provide the engine's imports.
@@ -131,6 +133,8 @@ def test_install_enable_generate_and_bake(package, blender_only_path, tmp_path):
         assert Path(path).is_relative_to(ext_site), f"{name} came from {path}, not the extension's wheels"
     installed = resources / "extensions" / "user_default" / "pgt2m"
     assert Path(out["assets"]) == installed / "assets"
+    # the user's files go to Blender's folder for this extension; nothing was put in os.environ
+    assert Path(out["user_poses"]).is_relative_to(resources / "extensions") and out["environ"] == []
     assert out["ops"] == [["FINISHED"]] * 3 and out["spacy_used"]
     assert out["sub_actions"] == ["a person walks forward", "a person waves with the right hand"]
     assert out["max_error_m"] < 1e-3

@@ -7,6 +7,7 @@ Python traceback (an exception escaping an operator) is in it.
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -73,7 +74,7 @@ def test_pick_generate_bake_save(scene, tmp_path):
     arm = bpy.context.active_object
     assert bake.is_smpl_armature(arm)
     action = arm.animation_data.action
-    assert action["pgt2m"]["steps"] == 3 and '"1": %d' % picked in action["pgt2m"]["picks"]
+    assert json.loads(action["pgt2m"]["generation"])["steps"] == 3 and '"1": %d' % picked in action["pgt2m"]["picks"]
     expected = clip.positions()
     for i in (0, 20, 39):
         scene.frame_set(1 + i)
@@ -119,7 +120,8 @@ def test_bad_input_is_reported(scene):
     assert "press Split" in _report_of(lambda: bpy.ops.pgt2m.pick_pose(sub_action=0, candidate=0))
     bpy.ops.pgt2m.split()
     assert "candidate poses" in _report_of(lambda: bpy.ops.pgt2m.pick_pose(sub_action=0, candidate=99))
-    assert "nothing is active" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    # greyed out, with the reason on the button (and in a script's error)
+    assert "select an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     bpy.ops.mesh.primitive_cube_add()
     assert "not an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     rig = bpy.data.objects.new("bare", bpy.data.armatures.new("bare"))

@@ -101,13 +101,13 @@ def test_output_panel_enabled_only_with_a_result():
 
 
 def test_thumbnails_are_the_rasterised_pose_flipped_for_blender():
-    from pgt2m_blender import previews
+    from pgt2m_blender import previews, thumbnails
     from pgt2m_engine.memory.pose import pose_positions
     from pgt2m_engine.render.raster import render_pose
 
     guide = state.SESSION.guide(0)
-    flat = previews.thumbnail_pixels(guide.pose)
-    size = previews.THUMB_SIZE
+    flat = thumbnails.thumbnail_pixels(guide.pose)
+    size = thumbnails.THUMB_SIZE
     assert flat.shape == (size * size * 4,) and 0.0 <= flat.min() and flat.max() <= 1.0
     top_first = render_pose(pose_positions(guide.pose), size=(size, size))
     # Blender stores images bottom row first.

@@ -16,19 +16,19 @@ import os
 from pathlib import Path
 from typing import Any, Iterator
 
+from . import places
 from .atomic import write_text
 from .errors import Pgt2mError
 
-ASSETS_ENV = "PGT2M_ASSETS"  # overrides the folder, e.g. where the add-on unpacks its assets
 MANIFEST_NAME = "manifest.json"
 SECTIONS = ("files", "encoders")
 MODEL_DIR = "model"  # the exported motion model's folder under assets/
 
 
 def assets_dir() -> Path:
-    """The assets folder: ``$PGT2M_ASSETS`` if set, else ``assets/`` at the repository root."""
-    override = os.environ.get(ASSETS_ENV)
-    return Path(override) if override else Path(__file__).resolve().parents[2] / "assets"
+    """The assets folder: ``$PGT2M_ASSETS``, else the host's (the add-on's bundled ones), else
+    ``assets/`` at the repository root (:mod:`places`)."""
+    return places.folder("assets")
 
 
 def read_manifest(root: Path | None = None) -> dict[str, dict[str, Any]]:

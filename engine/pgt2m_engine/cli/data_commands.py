@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     dsub.required = True
     p = dsub.add_parser("build", help="import, caption, mirror, chain and split the real data (cached, idempotent)",
                         description="Turn ../shared/data (or $PGT2M_SHARED_DATA) into the cached training corpus "
-                        "(~/.cache/pgt2m/corpus-v1 or $PGT2M_CACHE) and print its stats.")
+                        "($PGT2M_CACHE, else the user cache folder: ~/.cache/pgt2m/corpus-v1 on Linux) and print its stats.")
     p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
     p.add_argument("--humanml3d", type=Path, metavar="DIR", help="build from a HumanML3D folder you own instead "
                    "(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v1")

@@ -25,7 +25,7 @@ def register_add_images(memory_sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--text", metavar="TEXT",
                         help="the sub-sentence for images without a caption file, e.g. 'a person raises both arms'")
     parser.add_argument("--user-poses", metavar="FILE", default=None,
-                        help="overlay file to add to (default: $PGT2M_USER_POSES or ~/.config/pgt2m/user_poses.npz)")
+                        help="overlay file to add to (default: $PGT2M_USER_POSES, else user_poses.npz in the user config folder, ~/.config/pgt2m on Linux)")
     parser.set_defaults(func=run_add_images)
 
 

@@ -6,6 +6,7 @@ import os
 import tarfile
 from pathlib import Path
 
+from .. import places
 from ..errors import Pgt2mError
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
@@ -19,9 +20,8 @@ def shared_data_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """``$PGT2M_CACHE``, else ``~/.cache/pgt2m``."""
-    env = os.environ.get("PGT2M_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "pgt2m"
+    """``$PGT2M_CACHE``, else the platform's user cache folder (:mod:`places`)."""
+    return places.folder("cache")
 
 
 def require_shared_data(data_dir: Path | None = None) -> Path:

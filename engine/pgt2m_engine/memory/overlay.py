@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import places
 from ..atomic import atomic_path
 from .pose import POSE_DIM
 from .store import PoseMemoryError
@@ -23,9 +24,9 @@ FORMAT_ID = "pgt2m-user-poses/1"
 
 
 def user_poses_path() -> Path:
-    """``$PGT2M_USER_POSES``, else ``~/.config/pgt2m/user_poses.npz``."""
+    """``$PGT2M_USER_POSES``, else ``user_poses.npz`` in the user folder (:mod:`places`)."""
     env = os.environ.get("PGT2M_USER_POSES")
-    return Path(env) if env else Path.home() / ".config" / "pgt2m" / "user_poses.npz"
+    return Path(env) if env else places.folder("user") / "user_poses.npz"
 
 
 @dataclass

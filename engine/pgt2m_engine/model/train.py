@@ -26,6 +26,7 @@ import torch.distributed as dist
 from ..assets import sha256_file, verify_file
 from ..atomic import atomic_path
 from ..corpus.build import Corpus
+from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from ..memory.default import MEMORY_ASSET, load_default_memory
 from ..memory.retrieve import Retriever
@@ -53,7 +54,7 @@ class TrainConfig:
     val_every: int = 500
     val_batches: int = 8
     checkpoint_every: int = 250
-    out: str = "~/.cache/pgt2m/runs/default"
+    out: str = "runs/default"  # relative: under the cache folder ($PGT2M_CACHE, else the platform's)
     # ablations (paper Table 5 and the MDM baseline)
     split_text: bool = True  # --no-split: retrieve with the whole caption
     random_selection: bool = True  # --no-random-selection: a fixed pose per cluster
@@ -94,6 +95,12 @@ def _ddp() -> tuple[int, int]:
         dist.init_process_group("gloo")
         return dist.get_rank(), dist.get_world_size()
     return 0, 1
+
+
+def run_folder(out: str) -> Path:
+    """A run folder: ``out`` itself when absolute (or ``~``), else under the cache folder."""
+    path = Path(os.path.expanduser(out))
+    return path if path.is_absolute() else cache_dir() / path
 
 
 def has_amx() -> bool:
@@ -163,7 +170,7 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed + rank)
     rng = np.random.default_rng(tc.seed + 1000 * rank)
-    out = Path(os.path.expanduser(tc.out))
+    out = run_folder(tc.out)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
 

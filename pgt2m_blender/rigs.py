@@ -1,0 +1,31 @@
+"""Which armature an operator works on: the active rig, or the rig a bake goes onto."""
+
+from . import bake
+
+
+def active_rig(context):
+    """The active armature, or the armature a selected skinned mesh (the body) belongs to."""
+    obj = context.active_object
+    if obj is not None and obj.type == "MESH" and obj.parent is not None and obj.parent.type == "ARMATURE":
+        obj = obj.parent
+    return obj if obj is not None and obj.type == "ARMATURE" else None
+
+
+def bake_target(context):
+    """(armature or None to create one, note for the user, error or None) from the selection.
+
+    A selected non-armature (Blender's default Cube) is not an error: the motion goes onto a new
+    SMPL armature and the user is told. A rig that is neither SMPL nor mappable is refused.
+    """
+    obj = context.active_object
+    if obj is None or not obj.select_get():
+        return None, None, None
+    if obj.type == "MESH" and obj.parent is not None and obj.parent.type == "ARMATURE":
+        obj = obj.parent  # the mannequin or a skinned character: bake onto its rig
+    if obj.type != "ARMATURE":
+        return None, f"'{obj.name}' is a {obj.type.lower()}, not an armature: baking onto a new SMPL armature", None
+    try:
+        bake.rig_bone_map(obj)
+    except bake.BakeError as exc:
+        return None, None, str(exc)  # BakeError messages are one line
+    return obj, None, None
