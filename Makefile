@@ -24,13 +24,13 @@ $(BIN)/python:
 
 # runtime: the engine with text and inference dependencies
 $(VENV)/.installed-run: pyproject.toml | $(BIN)/python
-	$(PIP) install -e ".[text]"
+	$(PIP) install -e ".[text,cli]"
 	touch $@
 
 # tests also need torch (CPU build, pinned) for the export/equivalence tests, and pytest
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(PIP) install "torch==2.13.0"
-	$(PIP) install -e ".[text,train,test,images]"
+	$(PIP) install -e ".[text,cli,plots,train,test,images]"
 	touch $@ $(VENV)/.installed-run
 
 # Blender as a Python module for the add-on tests, in its own venv: bpy 4.5 pins numpy < 2,

@@ -7,7 +7,7 @@ import numpy as np
 
 from pgt2m_engine.generate import Generator, Settings
 from pgt2m_engine.memory.pose import pose_positions
-from pgt2m_engine.render.font import draw_text
+from pgt2m_engine.render.text import draw_text
 from pgt2m_engine.render.png import write_png
 from pgt2m_engine.render.preview import make_contact_sheet
 from pgt2m_engine.render.raster import render_pose

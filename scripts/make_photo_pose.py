@@ -9,7 +9,7 @@ import skimage.data
 from pgt2m_engine.cli.memory_images import register_add_images
 from pgt2m_engine.memory.overlay import read_user_poses
 from pgt2m_engine.memory.pose import pose_positions
-from pgt2m_engine.render.font import draw_text, LINE_HEIGHT
+from pgt2m_engine.render.text import draw_text, LINE_HEIGHT
 from pgt2m_engine.render.png import write_png
 from pgt2m_engine.render.raster import BACKGROUND, render_pose
 from pgt2m_engine.text.encoder import get_encoder

@@ -134,7 +134,7 @@ def layout_image(bpy, panels: list[tuple[str, FakeLayout]], width: int = 300,
     rows share their width, grids wrap. ``icons``: RGBA images for the ``template_icon`` calls in
     order (background mode has no icon ids to look them up by).
     """
-    from pgt2m_engine.render.font import draw_text, ellipsize
+    from pgt2m_engine.render.text import draw_text, ellipsize
 
     img = np.zeros((4000, width, 4), np.uint8)
     img[:] = _PANEL_BG

@@ -1,19 +1,19 @@
-"""The numpy rasteriser, PNG/GIF writers and ``pgt2m preview`` (decoded here with zlib and a small GIF reader)."""
+"""The numpy rasteriser, PNG/GIF writers and ``pgt2m preview`` (files read back with Pillow)."""
 
 from __future__ import annotations
 
-import struct
-import zlib
+import io
 from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from pgt2m_engine import cli
 from pgt2m_engine.clip import MotionClip, save_clip
 from pgt2m_engine.kinematics import rest_positions
 from pgt2m_engine.render import encode_gif, encode_png, make_camera, pose_bounds, render_pose, write_png
-from pgt2m_engine.render.gif import lzw_encode, quantize
+from pgt2m_engine.render.png import gif_delays
 from pgt2m_engine.render.preview import GAP, frame_indices, make_animation, make_contact_sheet
 from pgt2m_engine.render.raster import BACKGROUND, VIEWS
 from pgt2m_engine.rotations import qidentity
@@ -41,107 +41,21 @@ def orange(img: np.ndarray) -> np.ndarray:
     return (rgb[..., 0] > rgb[..., 2] + 60) & (img[..., 3] > 0)
 
 
-# --- decoders written independently of the encoders ---------------------------------------------
+# --- files read back with Pillow -----------------------------------------------------------------
 
-def decode_png(data: bytes) -> np.ndarray:
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    pos, chunks = 8, []
-    while pos < len(data):
-        (length,) = struct.unpack(">I", data[pos : pos + 4])
-        kind, body = data[pos + 4 : pos + 8], data[pos + 8 : pos + 8 + length]
-        (crc,) = struct.unpack(">I", data[pos + 8 + length : pos + 12 + length])
-        assert crc == zlib.crc32(kind + body), kind
-        chunks.append((kind, body))
-        pos += 12 + length
-    assert chunks[0][0] == b"IHDR" and chunks[-1][0] == b"IEND"
-    w, h, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", chunks[0][1])
-    assert depth == 8 and interlace == 0
-    c = {0: 1, 2: 3, 6: 4}[ctype]
-    raw = np.frombuffer(zlib.decompress(b"".join(b for k, b in chunks if k == b"IDAT")), dtype=np.uint8)
-    raw = raw.reshape(h, w * c + 1)
-    out = np.zeros((h, w * c), dtype=np.uint8)
-    for r in range(h):
-        ftype, line = raw[r, 0], raw[r, 1:]
-        prev = out[r - 1] if r else np.zeros(w * c, dtype=np.uint8)
-        if ftype == 0:
-            out[r] = line
-        elif ftype == 2:
-            out[r] = line + prev
-        elif ftype == 1:
-            row = line.astype(np.int64)
-            for i in range(c, w * c):
-                row[i] = (row[i] + row[i - c]) % 256
-            out[r] = row
-        else:
-            raise AssertionError(f"filter {ftype} not expected")
-    return out.reshape(h, w, c).squeeze(-1) if c == 1 else out.reshape(h, w, c)
+def read_png(data: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(data)))
 
 
-def lzw_decode(data: bytes, min_code: int) -> list[int]:
-    bits = np.unpackbits(np.frombuffer(data, dtype=np.uint8), bitorder="little")
-    clear, end = 1 << min_code, (1 << min_code) + 1
-    pos, width, table, prev, out = 0, min_code + 1, None, None, []
-    while True:
-        code = int(bits[pos : pos + width] @ (1 << np.arange(width)))
-        pos += width
-        if code == clear:
-            table = [[i] for i in range(clear)] + [[], []]
-            width, prev = min_code + 1, None
-            continue
-        if code == end:
-            return out
-        if prev is None:
-            entry = table[code]
-        else:
-            entry = table[code] if code < len(table) else prev + prev[:1]
-            table.append(prev + entry[:1])
-        out.extend(entry)
-        prev = entry
-        if len(table) == (1 << width) and width < 12:
-            width += 1
-
-
-def decode_gif(data: bytes) -> dict:
-    """Blocks of a GIF: screen size, palette, loop flag, each frame's delay and composited indices (H, W)."""
-    assert data[:6] == b"GIF89a"
-    w, h, packed, _, _ = struct.unpack("<HHBBB", data[6:13])
-    assert packed & 0x80, "global colour table expected"
-    ncol = 2 ** ((packed & 7) + 1)
-    palette = np.frombuffer(data[13 : 13 + 3 * ncol], dtype=np.uint8).reshape(ncol, 3)
-    # -1 marks a transparent screen pixel.
-    pos, screen, frames, delays, loops, gce = 13 + 3 * ncol, np.full((h, w), -1), [], [], False, None
-
-    def blocks(pos: int) -> tuple[bytes, int]:
-        out = b""
-        while data[pos]:
-            out += data[pos + 1 : pos + 1 + data[pos]]
-            pos += 1 + data[pos]
-        return out, pos + 1
-
-    while data[pos] != 0x3B:
-        if data[pos] == 0x21:
-            label = data[pos + 1]
-            body, pos = blocks(pos + 2)
-            if label == 0xFF and body.startswith(b"NETSCAPE2.0"):
-                loops = body[11:14] == b"\x01\x00\x00"
-            elif label == 0xF9:
-                gce = struct.unpack("<BHB", body)
-        elif data[pos] == 0x2C:
-            x, y, fw, fh, fpacked = struct.unpack("<HHHHB", data[pos + 1 : pos + 10])
-            assert fpacked == 0, "no local palette, no interlace"
-            min_code = data[pos + 10]
-            body, pos = blocks(pos + 11)
-            idx = np.array(lzw_decode(body, min_code)).reshape(fh, fw)
-            flags, delay, tr = gce
-            region = screen[y : y + fh, x : x + fw]
-            region[:] = np.where(idx == tr, region, idx) if flags & 1 else idx
-            frames.append(screen.copy())
-            delays.append(delay)
-            if (flags >> 2) & 7 == 2:
-                region[:] = -1
-        else:
-            raise AssertionError(f"unexpected block 0x{data[pos]:02x}")
-    return {"size": (h, w), "palette": palette, "frames": frames, "delays": delays, "loops": loops}
+def read_gif(data: bytes) -> dict:
+    """Size, loop count, per-frame durations (ms) and RGBA frames of an animated GIF."""
+    im = Image.open(io.BytesIO(data))
+    frames, durations = [], []
+    for k in range(im.n_frames):
+        im.seek(k)
+        durations.append(im.info["duration"])
+        frames.append(np.asarray(im.convert("RGBA")))
+    return {"size": (im.height, im.width), "loop": im.info.get("loop"), "durations": durations, "frames": frames}
 
 
 # --- raster -------------------------------------------------------------------------------------
@@ -194,46 +108,57 @@ def test_png_round_trip(channels):
     rng = np.random.default_rng(channels or 1)
     shape = (17, 23) if channels is None else (17, 23, channels)
     img = rng.integers(0, 256, shape, dtype=np.uint8)
-    assert np.array_equal(decode_png(encode_png(img)), img)
+    assert np.array_equal(read_png(encode_png(img)), img)
 
 
-def test_write_png_is_atomic_and_decodes(tmp_path):
+def test_write_png_is_atomic_and_reads_back(tmp_path):
     img = render_pose(rest_pose(), size=(40, 30))
     path = write_png(tmp_path / "a.png", img)
-    assert np.array_equal(decode_png(path.read_bytes()), img)
+    assert np.array_equal(read_png(path.read_bytes()), img)
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
+
+
+def test_png_refuses_what_is_not_an_image():
+    for bad in (np.zeros((4, 4), np.float32), np.zeros((4, 4, 2), np.uint8), np.zeros((0, 4, 3), np.uint8)):
+        with pytest.raises(ValueError, match="image must be uint8"):
+            encode_png(bad)
 
 
 # --- GIF ----------------------------------------------------------------------------------------
 
-def test_lzw_round_trip_with_table_resets():
-    data = np.random.default_rng(0).integers(0, 256, 20000, dtype=np.uint8).tobytes()  # fills the table
-    assert lzw_decode(lzw_encode(data, 8), 8) == list(data)
-    small = bytes([0, 1, 1, 2, 3, 3, 3, 3, 0] * 50)
-    assert lzw_decode(lzw_encode(small, 2), 2) == list(small)
+def test_gif_delays_track_the_frame_rate_in_centiseconds():
+    assert gif_delays(4, 30.0) == [30, 40, 30, 30]
+    assert gif_delays(3, 20.0) == [50, 50, 50]
 
 
-def test_gif_blocks_frames_and_pixels():
+def test_gif_frames_pixels_timing_and_loop():
     rng = np.random.default_rng(3)
     colours = rng.integers(0, 256, (5, 3), dtype=np.uint8)
     frames = [colours[rng.integers(0, 5, (9, 11))] for _ in range(4)]
-    frames[2] = frames[1].copy()  # an unchanged frame still counts
-    gif = decode_gif(encode_gif(frames, fps=30.0))
-    assert gif["size"] == (9, 11) and gif["loops"]
-    assert len(gif["frames"]) == 4
-    assert gif["delays"] == [3, 4, 3, 3]  # whole centiseconds tracking 1/30 s
-    for f, idx in zip(frames, gif["frames"]):
-        assert np.array_equal(gif["palette"][idx], f)  # few colours: exact
+    gif = read_gif(encode_gif(frames, fps=30.0))
+    assert gif["size"] == (9, 11) and gif["loop"] == 0  # 0: forever
+    assert gif["durations"] == [30, 40, 30, 30]
+    for f, got in zip(frames, gif["frames"]):
+        assert np.array_equal(got[..., :3], f)  # few colours: exact
+    frames[2] = frames[1].copy()  # a held frame is stored once, shown for both frames' time
+    held = read_gif(encode_gif(frames, fps=30.0))
+    assert held["durations"] == [30, 70, 30]
 
 
-def test_gif_of_animation_matches_quantised_frames():
+def test_gif_keeps_transparency():
     frames = make_animation(walking_clip(6), size=(48, 40), background=None)
-    palette, indices, transparent = quantize(frames)
-    assert transparent is not None and len(palette) <= 256
-    gif = decode_gif(encode_gif(frames, fps=20.0))
-    assert len(gif["frames"]) == 6 and gif["delays"] == [5] * 6
-    for got, want in zip(gif["frames"], indices):
-        assert np.array_equal(got, np.where(want == transparent, -1, want.astype(int)))
+    gif = read_gif(encode_gif(frames, fps=20.0))
+    assert len(gif["frames"]) == 6 and gif["durations"] == [50] * 6
+    for want, got in zip(frames, gif["frames"]):
+        assert np.array_equal(got[..., 3] > 0, want[..., 3] >= 128)
+        solid = want[..., 3] >= 128
+        assert np.abs(got[..., :3][solid].astype(int) - want[..., :3][solid]).mean() < 4  # quantised to 255 colours
+
+
+def test_gif_refuses_bad_rates():
+    for fps in (0.0, 1000.0):
+        with pytest.raises(ValueError, match="fps"):
+            encode_gif([np.zeros((2, 2, 3), np.uint8)], fps)
 
 
 # --- previews -----------------------------------------------------------------------------------
@@ -271,15 +196,15 @@ def test_cli_writes_png_contact_sheet(clip_file, tmp_path, capsys):
     out = tmp_path / "sheet.png"
     rc = cli.main(["preview", str(clip_file), "--out", str(out), "--size", "40x30", "--frames", "4", "--view", "side"])
     assert rc == 0
-    img = decode_png(out.read_bytes())
+    img = read_png(out.read_bytes())
     assert img.shape == (2 * 30 + GAP, 2 * 40 + GAP, 4)  # 4 frames -> 2 x 2 cells of 40 wide, 30 high
 
 
 def test_cli_writes_gif(clip_file, tmp_path):
     out = tmp_path / "anim.gif"
     assert cli.main(["preview", str(clip_file), "--out", str(out), "--size", "32x24", "--transparent"]) == 0
-    gif = decode_gif(out.read_bytes())
-    assert gif["size"] == (24, 32) and len(gif["frames"]) == 8 and gif["loops"]
+    gif = read_gif(out.read_bytes())
+    assert gif["size"] == (24, 32) and len(gif["frames"]) == 8 and gif["loop"] == 0
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,4 @@
-"""``pgt2m bench memory | text | generate | bake | train``: speed and size targets (they live here, not in tests)."""
+"""``pgt2m bench memory | text | generate | bake | ui | train``: speed and size targets (they live here, not in tests)."""
 
 from __future__ import annotations
 
@@ -60,6 +60,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeat", type=int, default=3, help="runs of each way (the median is reported)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_bench_bake)
+    p = bsub.add_parser("ui", help="Blender's main thread: the longest block during Split and Generate (needs bpy)",
+                        description="Runs the add-on's UI bench (python -m pgt2m_blender.bench --ui) in a Python with bpy: "
+                        "a fresh session splits a prompt (loading the engine) and generates, with the work in background "
+                        "jobs as in the UI, and reports the longest time an operator call or timer tick held the main thread.")
+    p.add_argument("--python", type=Path, default=None,
+                   help="a Python with the bpy module (default: .venv-bpy/bin/python in the checkout, if it exists)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_bench_ui)
     p = bsub.add_parser("train", help="training throughput (samples/s) in float32 and bfloat16 autocast (needs torch)",
                         description="Forward, backward and fused AdamW steps of the default config (configs/default.toml) "
                         "on batches of its training shape (batch x max_frames, every sub-action slot used), once in float32 "
@@ -352,21 +360,37 @@ def bpy_python(given: Path | None) -> Path:
     return path
 
 
-def _bench_bake(args: argparse.Namespace) -> int:
-    python = bpy_python(args.python)
+def _addon_bench(python_arg: Path | None, what: str, *bench_args: str) -> dict:
+    """Run the add-on's bench (``python -m pgt2m_blender.bench ARGS --json``) in a Python with bpy."""
+    python = bpy_python(python_arg)
     if not (REPO / "pgt2m_blender" / "bench.py").is_file():
         raise Pgt2mError(f"the add-on's bench is not beside this engine ({REPO / 'pgt2m_blender'}): run from a checkout")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
-    cmd = [str(python), "-m", "pgt2m_blender.bench", "--json", "--repeat", str(args.repeat), "--seconds", str(args.seconds)]
+    cmd = [str(python), "-m", "pgt2m_blender.bench", "--json", *bench_args]
     proc = subprocess.run(cmd, env=env, cwd=REPO, capture_output=True, text=True)
     if proc.returncode != 0:
         lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
         last = lines[-1] if lines else f"exit status {proc.returncode}"
         if "No module named 'bpy'" in proc.stderr:
             raise Pgt2mError(f"{python} has no bpy module: pass --python PATH to a Python with bpy installed")
-        raise Pgt2mError(f"the bake bench failed in {python}: {last.removeprefix('bench: error: ')}")
+        raise Pgt2mError(f"the {what} bench failed in {python}: {last.removeprefix('bench: error: ')}")
     # bpy may print its own lines on stdout: the result is the last line.
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _bench_ui(args: argparse.Namespace) -> int:
+    result = _addon_bench(args.python, "ui", "--ui")
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"Blender {result['blender']} main thread, longest block: {result['max_block_ms']} ms "
+          f"(Split with engine load: {result['split_job_s']} s of background work, {result['split_max_block_ms']} ms; "
+          f"Generate: {result['generate_job_s']} s, {result['generate_max_block_ms']} ms)")
+    return 0
+
+
+def _bench_bake(args: argparse.Namespace) -> int:
+    result = _addon_bench(args.python, "bake", "--repeat", str(args.repeat), "--seconds", str(args.seconds))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

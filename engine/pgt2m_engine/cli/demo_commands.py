@@ -21,8 +21,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bvh.writer import write_bvh
     from ..clip import save_clip
     from ..generate import Generator, Settings
-    from ..render.gif import write_gif
-    from ..render.png import write_png
+    from ..render.png import write_gif, write_png
     from ..render.preview import make_animation, make_contact_sheet
 
     result = Generator().generate(args.prompt, Settings(seed=0))

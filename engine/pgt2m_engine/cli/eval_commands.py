@@ -94,7 +94,6 @@ def _curve(args: argparse.Namespace) -> int:
 
     from ..model.export import read_checkpoint
     from ..render.plot import line_chart
-    from ..render.png import write_png
 
     state = read_checkpoint(args.checkpoint)
     hist = state["history"]
@@ -103,8 +102,8 @@ def _curve(args: argparse.Namespace) -> int:
     series = {"train loss (smoothed)": tuple(np.array(v) for v in zip(*train))}
     if val:
         series["validation loss"] = tuple(np.array(v) for v in zip(*val))
-    write_png(args.out, line_chart(series, title=f"training: {state['step']} steps, "
-                                   f"{hist[-1]['minutes']:.0f} min on this CPU", xlabel="step"))
+    line_chart(args.out, series, title=f"training: {state['step']} steps, {hist[-1]['minutes']:.0f} min on this CPU",
+               xlabel="step")
     print(f"wrote {args.out}")
     return 0
 

@@ -8,8 +8,7 @@ from pathlib import Path
 
 from ..clip import load_clip
 from ..errors import Pgt2mError
-from ..render.gif import MAX_FPS, write_gif
-from ..render.png import write_png
+from ..render.png import MAX_FPS, write_gif, write_png
 from ..render.preview import make_animation, make_contact_sheet
 from ..render.raster import BACKGROUND, DEFAULT_VIEW, VIEWS
 

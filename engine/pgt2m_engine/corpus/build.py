@@ -39,7 +39,7 @@ from ..errors import Pgt2mError
 from ..features import FEATURE_DIM, encode
 from ..humanml3d import import_new_joints, read_split
 from ..joint_map import find_map
-from ..progress import progress
+from tqdm import tqdm
 from ..retarget import retarget_bvh
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
 from .paths import cache_dir, require_shared_data, unpacked_raw
@@ -264,7 +264,7 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
     by_id = {s.id: s for s in sources}
     ids, rots, roots, failed, errors = [], [], [], [], []
     with Pool(workers) as pool:
-        for res in progress(pool.imap(_import, sources, chunksize=8), len(sources), "importing clips"):
+        for res in tqdm(pool.imap(_import, sources, chunksize=8), total=len(sources), desc="importing clips", disable=None):
             if len(res) == 2:
                 failed.append(list(res))
                 continue

@@ -8,7 +8,6 @@ from pathlib import Path
 
 from ..atomic import write_text
 from ..render.plot import bar_chart
-from ..render.png import write_png
 
 NOTES = "results-notes.md"  # hand-written reading of the table, kept beside results.md
 
@@ -38,10 +37,10 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
     main = [r for r in rows if not r["name"].endswith(("_single", "_multi"))]
     split = [r for r in rows if r["name"].endswith(("_single", "_multi"))]
     labels = [r["label"] for r in main]
-    write_png(out / "results-r-precision.png", bar_chart(labels, [r["r_precision"][2] for r in main],
-              [r["ci95"]["r_precision"][2] if r["ci95"]["r_precision"] else None for r in main], "R-precision top-3 (higher is better)"))
-    write_png(out / "results-fid.png", bar_chart(labels, [r["fid"] for r in main], [r["ci95"]["fid"] for r in main],
-                                                 "FID against the test motion (lower is better)"))
+    bar_chart(out / "results-r-precision.png", labels, [r["r_precision"][2] for r in main],
+              [r["ci95"]["r_precision"][2] if r["ci95"]["r_precision"] else None for r in main], "R-precision top-3 (higher is better)")
+    bar_chart(out / "results-fid.png", labels, [r["fid"] for r in main], [r["ci95"]["fid"] for r in main],
+              "FID against the test motion (lower is better)")
     generated = sum(r.get("generation_seconds") or 0.0 for r in main) * repeats / 60
     notes = out / NOTES
     text = [

@@ -76,7 +76,7 @@ class TestSet:
 def load_test_set(limit: int | None = None) -> TestSet:
     from ..corpus.build import Corpus
     from ..features import encode
-    from ..progress import progress
+    from tqdm import tqdm
     from ..text.encoder import get_encoder
 
     corpus = Corpus()
@@ -85,7 +85,7 @@ def load_test_set(limit: int | None = None) -> TestSet:
         samples = [samples[i] for i in np.random.default_rng(0).permutation(len(samples))[:limit]]
     texts = sorted({c for s in samples for c in s["captions"]})
     tid = {t: i for i, t in enumerate(texts)}
-    feats = [encode(corpus.materialize(s)) for s in progress(samples, len(samples), "test motions")]
+    feats = [encode(corpus.materialize(s)) for s in tqdm(samples, total=len(samples), desc="test motions", disable=None)]
     return TestSet(feats, [[tid[c] for c in s["captions"]] for s in samples], texts, get_encoder().encode(texts),
                    np.array([len(s["sub_actions"]) > 1 for s in samples]))
 

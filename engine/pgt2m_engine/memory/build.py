@@ -16,7 +16,7 @@ import numpy as np
 
 from ..clip import GENERATED_FPS
 from ..corpus.build import Corpus
-from ..progress import progress
+from tqdm import tqdm
 from ..text.encoder import TextEncoder
 from ..text.split import split_prompts
 from .sources import DatasetKeyframes, Occurrence, PoseSource
@@ -65,14 +65,15 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
     rng = np.random.default_rng(config.seed)
     occ = collect_sub_sentences(corpus, config.split)
     texts = sorted(occ)
-    emb = np.concatenate([encoder.encode(texts[i : i + 256]) for i in progress(range(0, len(texts), 256), (len(texts) + 255) // 256, "embedding sub-sentences")])
+    chunks = range(0, len(texts), 256)
+    emb = np.concatenate([encoder.encode(texts[i : i + 256]) for i in tqdm(chunks, desc="embedding sub-sentences", disable=None)])
     k = min(config.k, len(texts))
     km = KMeans(n_clusters=k, n_init=4, random_state=config.seed).fit(emb)
     centres = km.cluster_centers_ / np.linalg.norm(km.cluster_centers_, axis=1, keepdims=True)
     labels = km.labels_
     source = source or DatasetKeyframes(corpus)
     key_idx, poses, pose_key, prov, clips, phases = [], [], [], [], [], []
-    for c in progress(range(k), k, "drawing poses"):
+    for c in tqdm(range(k), total=k, desc="drawing poses", disable=None):
         members = np.flatnonzero(labels == c)
         chosen = rng.choice(members, size=min(config.m_t, len(members)), replace=False)
         for t in chosen:

@@ -19,7 +19,7 @@ from ..atomic import atomic_path
 from ..corpus.build import Corpus
 from ..features import encode
 from ..memory.retrieve import Retriever
-from ..progress import progress
+from tqdm import tqdm
 from ..text.encoder import TextEncoder
 from ..text.split import split_prompts
 from ..spans import frame_weights, layout_spans
@@ -65,7 +65,7 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
             meta = json.loads(str(z["meta"]))
             cap_emb, sub_emb = z["caption_emb"], z["sub_emb"]
     else:
-        feats = [encode(corpus.materialize(s)) for s in progress(samples, len(samples), f"features ({split})")]
+        feats = [encode(corpus.materialize(s)) for s in tqdm(samples, total=len(samples), desc=f"features ({split})", disable=None)]
         flat = np.concatenate(feats)
         offsets = np.concatenate([[0], np.cumsum([len(f) for f in feats])])
         texts = sorted({c for s in samples for c in s["captions"]})
@@ -95,7 +95,7 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
 
 def _embed(encoder: TextEncoder, texts: list[str], label: str) -> np.ndarray:
     chunks = range(0, len(texts), 256)
-    return np.concatenate([encoder.encode(texts[i : i + 256]) for i in progress(chunks, len(chunks), label)])
+    return np.concatenate([encoder.encode(texts[i : i + 256]) for i in tqdm(chunks, total=len(chunks), desc=label, disable=None)])
 
 
 @dataclass

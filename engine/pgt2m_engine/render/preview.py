@@ -12,7 +12,7 @@ import numpy as np
 
 from ..clip import MotionClip
 from ..skeleton import JOINT_INDEX
-from .font import draw_text
+from .text import draw_text
 from .raster import (BACKGROUND, DEFAULT_VIEW, RGBA, TRANSPARENT, head_centres, make_camera, pose_bounds,
                      render_backdrop, render_pose)
 
@@ -35,7 +35,7 @@ def _frames(clip: MotionClip, indices: np.ndarray, size: tuple[int, int], view: 
     points = np.concatenate([pos.reshape(-1, 3), head_centres(pos), path])
     camera = make_camera(pose_bounds(pos), size, view, points=points)
     backdrop = render_backdrop(camera, background=background, trail=path if trail else None)
-    scale = max(1, round(min(size) / 200))  # the 5x7 font: 1x below 300 px, 2x to 500
+    scale = max(1, round(min(size) / 200))  # label size: 1x below 300 px, 2x to 500
     out = []
     for i in indices:
         img = render_pose(pos[i], camera=camera, backdrop=backdrop)

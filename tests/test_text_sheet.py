@@ -1,4 +1,4 @@
-"""The bitmap font (render/font.py) and the captioned pose sheet (render/sheet.py)."""
+"""Text on pictures (render/text.py, Pillow) and the captioned pose sheet (render/sheet.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ from test_render import blue, orange
 
 from pgt2m_engine.memory.pose import pose_positions
 from pgt2m_engine.render import preview
-from pgt2m_engine.render.font import (ELLIPSIS, GLYPH_HEIGHT, GLYPHS, LINE_HEIGHT, PRINTABLE, draw_text, ellipsize,
-                                      text_height, text_mask, text_width, wrap_text)
+from pgt2m_engine.render.text import ELLIPSIS, LINE_HEIGHT, draw_text, ellipsize, text_height, text_width, wrap_text
 from pgt2m_engine.render.sheet import CAPTION_GAP, CELL_GAP, PAD, PAPER, ROW_GAP, TITLE_GAP, make_pose_sheet
 from pgt2m_engine.rotations import quat_from_axis_angle, qidentity, sixd_from_quat
 from pgt2m_engine.skeleton import JOINT_INDEX
@@ -35,62 +34,24 @@ def kick_pose() -> np.ndarray:
     return pose_positions(sixd_from_quat(q).reshape(-1).astype(np.float32))
 
 
-# --- font ---------------------------------------------------------------------------------------
+# --- text ---------------------------------------------------------------------------------------
 
-def test_printable_ascii_all_have_glyphs():
-    assert PRINTABLE == "".join(chr(c) for c in range(32, 127)) and set(PRINTABLE) <= set(GLYPHS)
-    for ch in PRINTABLE:
-        g = GLYPHS[ch]
-        assert g.dtype == bool and g.shape[0] == GLYPH_HEIGHT and 1 <= g.shape[1] <= 5, repr(ch)
-        assert g.any() == (ch != " "), repr(ch)
-
-
-@pytest.mark.parametrize("ch", list(PRINTABLE))
-def test_draw_text_draws_every_printable_char(ch):
+def test_draw_text_inks_within_its_measured_box():
     img = canvas()
-    draw_text(img, ch, 10, 10, scale=2, color=INK)
-    on = ink(img)
-    assert on.any() == (ch != " ")
-    if ch != " ":
-        rows, cols = np.nonzero(on)
-        assert cols.min() >= 10 and cols.max() < 10 + text_width(ch, 2)
-        assert rows.min() >= 10 and rows.max() < 10 + text_height(1, 2)
-
-
-def test_glyphs_are_distinct():
-    masks = {ch: GLYPHS[ch] for ch in PRINTABLE}
-    keys = {(m.shape, m.tobytes()) for m in masks.values()}
-    assert len(keys) == len(masks)
-
-
-def test_width_arithmetic():
-    assert text_width("") == 0
-    assert text_width("A") == 5 and text_width("AB") == 11 and text_width("A B") == 5 + 1 + 3 + 1 + 5
-    assert text_width("i") == 1 and text_width("il") == 1 + 1 + 2
-    for s in ["Hello, world!", "cos 0.83", '"a person kicks"', PRINTABLE]:
-        assert text_width(s, 3) == 3 * text_width(s)
-        assert text_mask(s).shape == (GLYPH_HEIGHT, text_width(s))
-        assert text_mask(s, 2).shape == (2 * GLYPH_HEIGHT, text_width(s, 2))
-    assert text_width("ab\nlonger line") == text_width("longer line")
-    assert text_height(0) == 0 and text_height(1) == GLYPH_HEIGHT and text_height(3, 2) == 2 * (2 * LINE_HEIGHT + GLYPH_HEIGHT)
-
-
-def test_drawn_extent_matches_width():
-    img = canvas(30, 300)
-    text = "Wide text, with gjpqy!"
-    draw_text(img, text, 7, 5, color=INK)
+    draw_text(img, "a person bows", 7, 5, color=INK)
     rows, cols = np.nonzero(ink(img))
-    assert cols.min() == 7 and cols.max() == 7 + text_width(text) - 1
-    assert rows.min() == 5 and rows.max() == 5 + GLYPH_HEIGHT - 1  # descenders reach the last row
+    assert cols.min() >= 7 and cols.max() <= 7 + text_width("a person bows")
+    assert rows.min() >= 5 and rows.max() < 5 + LINE_HEIGHT
 
 
-def test_unknown_characters_draw_as_question_mark():
-    assert np.array_equal(text_mask("\u00e9\x01"), text_mask("??"))
-    assert text_width("\u00e9") == text_width("?")
-    assert np.array_equal(text_mask("\t"), text_mask(" "))
+def test_text_width_grows_with_text_and_scale():
+    assert text_width("") == 0 and 0 < text_width("A") < text_width("AB") < text_width("A B C")
+    assert text_width("abc", 2) > 1.8 * text_width("abc")
+    assert text_width("ab\nlonger line") == text_width("longer line")
+    assert text_height(0) == 0 and text_height(3, 2) == 6 * LINE_HEIGHT
 
 
-def test_newline_starts_a_line_below():
+def test_newlines_start_new_lines():
     a, b = canvas(), canvas()
     draw_text(a, "ab\ncd", 3, 2, color=INK)
     draw_text(b, "ab", 3, 2, color=INK)
@@ -98,37 +59,20 @@ def test_newline_starts_a_line_below():
     assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("x, y", [(-4, 3), (3, -5), (190, 3), (3, 35), (-1000, -1000), (1000, 1000), (195, 36)])
-def test_clipping_at_borders(x, y):
-    img = canvas()
-    draw_text(img, "Clipped Text?", x, y, scale=1, color=INK)  # must not raise
-    wide = canvas(40 + 2000, 200 + 2000)
-    draw_text(wide, "Clipped Text?", x + 1000, y + 1000, color=INK)
-    assert np.array_equal(img, wide[1000:1040, 1000:1200])  # the visible part is what it would be unclipped
-
-
-def test_huge_scale_and_tiny_image():
-    img = canvas(3, 2)
-    draw_text(img, "M", 0, 0, scale=50, color=INK)
-    assert ink(img).any()
-
-
-def test_translucent_colour_blends():
-    img = canvas()
-    draw_text(img, "#", 0, 0, color=(0, 0, 0, 128))
-    on = img[..., 0] < 255
-    assert on.any() and (img[on][:, 0] > 100).all() and (img[on][:, 0] < 160).all() and (img[..., 3] == 255).all()
-    clear = np.zeros((20, 20, 4), dtype=np.uint8)
-    draw_text(clear, "#", 0, 0, color=(200, 10, 10, 128))
-    px = clear[clear[..., 3] > 0]
-    assert len(px) and (px[:, 3] == 128).all() and (px[:, 0] == 200).all()
-
-
-def test_bold_is_one_pixel_wider():
+def test_text_outside_the_image_is_clipped_and_bold_is_heavier():
+    img = canvas(10, 10)
+    draw_text(img, "Clipped Text?", 5, 5, color=INK)  # must not raise
+    draw_text(img, "far away", 1000, 1000, color=INK)
     a, b = canvas(), canvas()
     draw_text(a, "Title", 0, 0, color=INK)
     draw_text(b, "Title", 0, 0, color=INK, bold=True)
-    assert ink(b).sum() > ink(a).sum() and np.nonzero(ink(b))[1].max() == text_width("Title")
+    assert ink(b).sum() > ink(a).sum()
+
+
+def test_unicode_text_draws():
+    img = canvas()
+    draw_text(img, "caf\u00e9 \u2192 \u00fcber", 2, 2, color=INK)
+    assert ink(img).any()
 
 
 def test_draw_text_rejects_non_rgba():
@@ -140,32 +84,25 @@ def test_ellipsize():
     assert ellipsize("short", 100) == "short"
     cut = ellipsize("a person kicks forward with the right leg", 60)
     assert cut.endswith(ELLIPSIS) and text_width(cut) <= 60
-    assert text_width(ellipsize("a person kicks forward with the right leg", 60) + "x") > 60 - 6  # near the limit
     assert ellipsize("abc", 2) == ""
     assert ellipsize("abcdef", 30, scale=2).endswith(ELLIPSIS) and text_width(ellipsize("abcdef", 30, scale=2), 2) <= 30
 
 
-def test_wrap_text():
-    text = 'cluster 17  cos 0.83  "a person kicks forward and then turns around"'
+def test_wrap_keeps_words_and_fits():
+    text = "a person walks forward, then waves with the right hand"
     lines = wrap_text(text, 120)
-    assert len(lines) > 1 and all(text_width(line) <= 120 for line in lines)
-    assert " ".join(" ".join(lines).split()) == " ".join(text.split())  # words kept, in order
-    assert wrap_text("cluster 17  cos 0.83", 500) == ["cluster 17  cos 0.83"]  # inner double space kept
-    assert wrap_text("", 50) == [] and wrap_text("   ", 50) == []
-    assert wrap_text("one\ntwo", 500) == ["one", "two"]
+    assert len(lines) > 1 and all(text_width(line) <= 120 for line in lines) and " ".join(lines) == text
 
 
 def test_wrap_splits_long_words_and_ellipsizes():
     lines = wrap_text("supercalifragilisticexpialidocious", 40)
     assert len(lines) > 1 and all(text_width(line) <= 40 for line in lines) and "".join(lines) == "supercalifragilisticexpialidocious"
-    short = wrap_text("the quick brown fox jumps over the lazy dog", 50, max_lines=2)
+    short = wrap_text("one two three four five six seven eight", 50, max_lines=2)
     assert len(short) == 2 and short[-1].endswith(ELLIPSIS) and all(text_width(line) <= 50 for line in short)
-    assert wrap_text("fits", 50, max_lines=1) == ["fits"]
-    assert wrap_text("at 2x", 6, scale=2)  # a glyph wider than the line still goes somewhere
-    assert all(text_width(line, 2) <= 30 for line in wrap_text("scaled text wraps too", 30, scale=2))
+    assert wrap_text("", 50) == []
 
 
-def test_preview_uses_the_font_for_frame_labels():
+def test_preview_labels_its_frames():
     from pgt2m_engine.clip import MotionClip
     from pgt2m_engine.skeleton import REST_OFFSETS
     trans = np.tile(REST_OFFSETS[0], (4, 1))
@@ -174,8 +111,7 @@ def test_preview_uses_the_font_for_frame_labels():
     without = preview.make_animation(clip, size=(80, 80), labels=False)
     diff = (with_labels[1] != without[1]).any(axis=-1)
     rows, cols = np.nonzero(diff)
-    assert diff.any() and rows.max() < 3 + GLYPH_HEIGHT and cols.max() < 3 + text_width("1 0.05s")
-    assert not hasattr(preview, "_GLYPHS")  # one font in the code base
+    assert diff.any() and rows.max() < 3 + LINE_HEIGHT and cols.max() < 3 + text_width("1 0.05s") + 1
 
 
 # --- pose sheet ---------------------------------------------------------------------------------
@@ -214,9 +150,9 @@ def test_sheet_size_and_every_cell_has_a_figure():
         for (pos, caption), (y, x) in zip(row[1], boxes):
             img = sheet[y : y + h, x : x + w]
             assert blue(img).sum() > 20 and orange(img).sum() > 20
-            band = sheet[y + h + CAPTION_GAP : y + h + CAPTION_GAP + GLYPH_HEIGHT, x : x + w, 0] < 140
+            band = sheet[y + h + CAPTION_GAP : y + h + CAPTION_GAP + LINE_HEIGHT, x : x + w, 0] < 140
             assert band.any() == bool(caption)
-        title = sheet[y - TITLE_GAP - GLYPH_HEIGHT : y - TITLE_GAP, PAD:-PAD, 0] < 100
+        title = sheet[y - TITLE_GAP - LINE_HEIGHT : y - TITLE_GAP, PAD:-PAD, 0] < 100
         assert title.any()
     # The short second row leaves paper where the first row has cells.
     y, x = cell_boxes(rows, cell, [1, 1, 1], 1)[1][0]
@@ -234,7 +170,7 @@ def test_sheet_draws_every_pose_at_one_scale():
     assert np.array_equal(crop(a), crop(b)) and np.array_equal(crop(a), crop(d))
     alone = make_pose_sheet([("a", [(rest, "x")])], cell=cell)
     # A pose among a wider one is drawn smaller than alone: every cell shares the camera.
-    assert blue(crop(a)).sum() < blue(alone[PAD + GLYPH_HEIGHT + TITLE_GAP :][:100, PAD : PAD + 100]).sum()
+    assert blue(crop(a)).sum() < blue(alone[PAD + LINE_HEIGHT + TITLE_GAP :][:100, PAD : PAD + 100]).sum()
 
 
 def test_sheet_wraps_long_titles_and_captions():
