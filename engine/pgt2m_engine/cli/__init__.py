@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 
 from .. import __version__
 from ..errors import Pgt2mError
@@ -23,11 +24,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
+EXIT_STATUSES = ("exit status: 0 done; 2 bad input or usage (one line on stderr naming the file or option); "
+                 "130 interrupted (Ctrl-C); 1 internal error (a bug: please report it)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="pgt2m", description="Pose-guided text-to-motion for animators.")
+    parser = _Parser(prog="pgt2m", description="Pose-guided text-to-motion for animators.", epilog=EXIT_STATUSES)
     parser.add_argument("--version", action="version", version=f"pgt2m {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     for name in COMMAND_MODULES:
         importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
@@ -36,6 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:  # bare `pgt2m`: what it can do
+        parser.print_help()
+        return 0
     try:
         return int(args.func(args) or 0)
     except Pgt2mError as exc:
@@ -47,6 +55,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pgt2m: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 -- anything else is a bug: one line, the traceback on request
+        if args.debug:
+            traceback.print_exc()
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        print(f"pgt2m: internal error: {exc.__class__.__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
+              f"(at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; a bug: rerun with --debug and report the output)",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

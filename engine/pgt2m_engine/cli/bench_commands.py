@@ -32,23 +32,23 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description=f"Retrieval for a 4-sub-action prompt ({BENCH_PROMPT!r}) on the shipped memory "
                         f"and on a synthetic paper-scale memory (k={PAPER_K}, {PAPER_K * PAPER_M_T * PAPER_M_P:,} poses), "
                         "with that memory's file size and load time.")
-    p.add_argument("--repeats", type=int, default=200)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--repeats", type=int, default=200, help="timed retrievals (default 200)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_memory)
     p = bsub.add_parser("text", help="split + encode latency, batch throughput, encoder size",
                         description=f"Warm split + encode latency for a 20-word prompt ({TEXT_PROMPT!r}, median of "
                         "--repeats), batch throughput for 1,000 captions (KIT-ML from ../shared/data when present, else "
                         "the corpus's style), the encoder file size, and (with torch and the source package installed) "
                         "the cosine against the float model.")
-    p.add_argument("--repeats", type=int, default=50)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--repeats", type=int, default=50, help="timed split + encode calls (default 50)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_text)
     p = bsub.add_parser("generate", help="text-to-motion latency, breakdown, FLOP/s, RSS, cold start, torch eager",
                         description=f"Warm end-to-end latency for {SECONDS:g} s of motion at the default settings "
                         "(median of --repeats), its breakdown, cold start, peak RSS, the denoiser's FLOP/s against a "
                         "sgemm rate measured in the same run, and the same denoiser in torch eager (if torch is installed).")
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--repeats", type=int, default=5, help="timed generations (default 5; the median is reported)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_generate)
     p = bsub.add_parser("bake", help="Blender bake: bulk F-curve writes vs keyframe_insert (needs a Python with bpy)",
                         description="Runs the add-on's bake benchmark (python -m pgt2m_blender.bench: 10 s at 30 fps onto "
@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a Python with the bpy module (default: .venv-bpy/bin/python in the checkout, if it exists)")
     p.add_argument("--seconds", type=float, default=10.0, help="motion length in seconds (default 10)")
     p.add_argument("--repeat", type=int, default=3, help="runs of each way (the median is reported)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_bake)
     p = bsub.add_parser("ui", help="Blender's main thread: the longest block during Split and Generate (needs bpy)",
                         description="Runs the add-on's UI bench (python -m pgt2m_blender.bench --ui) in a Python with bpy: "
@@ -66,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "jobs as in the UI, and reports the longest time an operator call or timer tick held the main thread.")
     p.add_argument("--python", type=Path, default=None,
                    help="a Python with the bpy module (default: .venv-bpy/bin/python in the checkout, if it exists)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_ui)
     p = bsub.add_parser("train", help="training throughput (samples/s) in float32 and bfloat16 autocast (needs torch)",
                         description="Forward, backward and fused AdamW steps of the default config (configs/default.toml) "
@@ -75,7 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "measures the model step; the data pipeline runs beside it in training.")
     p.add_argument("--config", type=Path, default=REPO / "configs" / "default.toml", help="training config (default configs/default.toml)")
     p.add_argument("--steps", type=int, default=10, help="timed steps per precision, after 3 warm-up steps (default 10)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_train)
 
 

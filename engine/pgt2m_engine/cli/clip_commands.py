@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from ..bvh.writer import UNIT_SCALE, write_bvh
@@ -19,12 +20,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output clip .npz")
     p.add_argument("--map", help="joint map JSON for a skeleton the shipped maps do not know")
     p.add_argument("--text", default="", help="caption stored in the clip")
+    p.add_argument("--json", action="store_true", help="print one JSON object (paths written, frames, seconds, map, errors)")
     p.set_defaults(func=_import)
 
     p = sub.add_parser("export", help="export a clip as BVH", description="Write a clip as a BVH file (Y up).")
     p.add_argument("clip", help="input clip .npz")
     p.add_argument("--bvh", required=True, help="output .bvh")
     p.add_argument("--unit", choices=sorted(UNIT_SCALE), default="cm", help="length unit of the BVH (default cm)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (path written, frames, seconds)")
     p.set_defaults(func=_export)
 
 
@@ -34,6 +37,11 @@ def _import(args: argparse.Namespace) -> int:
     result = import_motion(args.file, args.map, text=args.text)
     save_clip(result.clip, args.out)
     c = result.clip
+    if args.json:
+        print(json.dumps({"written": {"clip": str(args.out)}, "source": str(args.file), "frames": c.num_frames,
+                          "seconds": c.seconds, "fps": c.fps, "map": result.map_name, "unit": result.unit,
+                          "error_mean_m": result.error_mean, "error_max_m": result.error_max, "warnings": []}))
+        return 0
     print(
         f"wrote {args.out}: {c.num_frames} frames ({c.seconds:.1f} s at {c.fps:g} fps) from {args.file} "
         f"[map {result.map_name}, unit ~{result.unit}]; retarget error mean {result.error_mean * 100:.1f} cm, "
@@ -47,5 +55,9 @@ def _export(args: argparse.Namespace) -> int:
         raise Pgt2mError(f"{args.bvh}: the output must end in .bvh")
     clip = load_clip(args.clip)
     write_bvh(clip, args.bvh, unit=args.unit)
+    if args.json:
+        print(json.dumps({"written": {"bvh": str(args.bvh)}, "frames": clip.num_frames, "seconds": clip.seconds,
+                          "fps": clip.fps, "unit": args.unit, "warnings": []}))
+        return 0
     print(f"wrote {args.bvh}: {clip.num_frames} frames at {clip.fps:g} fps")
     return 0

@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=f"Generate {DEMO_PROMPT!r} (6 s, seed 0) with the shipped model and write "
                        "demo.npz, demo.bvh, demo.png (contact sheet) and demo.gif.")
     p.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
-    p.add_argument("--prompt", default=DEMO_PROMPT)
+    p.add_argument("--prompt", default=DEMO_PROMPT, help=f"what to generate (default {DEMO_PROMPT!r})")
     p.set_defaults(func=run)
 
 

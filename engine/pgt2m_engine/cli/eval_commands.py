@@ -27,14 +27,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_probes)
     p = esub.add_parser("curve", help="plot a training run's loss curve", description="Draw train and validation "
                         "loss of a checkpoint's history as a PNG.")
-    p.add_argument("checkpoint", type=Path)
-    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("checkpoint", type=Path, help="checkpoint.pt of a training run")
+    p.add_argument("--out", type=Path, required=True, help="output .png")
     p.set_defaults(func=_curve)
     p = esub.add_parser("hml263", help="HumanML3D 263-dim feature vectors of clips (Guo et al. evaluator input)",
                         description="Compute each clip's HumanML3D new_joint_vecs (T-1, 263) as HumanML3D's "
                         "motion_representation does, and write OUT/<name>.npy per clip.")
-    p.add_argument("clips", nargs="+", type=Path, metavar="IN.npz")
-    p.add_argument("--out", type=Path, required=True, metavar="FOLDER")
+    p.add_argument("clips", nargs="+", type=Path, metavar="IN.npz", help="motion clips")
+    p.add_argument("--out", type=Path, required=True, metavar="FOLDER", help="output folder for <name>.npy")
     p.set_defaults(func=_hml263)
     p = esub.add_parser("picks", help="distance of picked guide poses to the motion at their frames",
                         description="Pick N guide poses (candidates the panel would offer) for the probe prompts, "

@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "PROMPT --out FILE.npz; batch form: --prompts FILE.txt --out-dir DIR (DIR/0000.npz, ... for the file's "
                        "non-empty lines, in order).")
     p.add_argument("prompt", nargs="?", help="what the character does, e.g. 'a person walks forward, then waves'")
-    p.add_argument("--prompts", type=Path, help="text file, one prompt per line (batch form)")
+    p.add_argument("--prompts", type=Path, help="text file, one prompt per line, or - for standard input (batch form)")
     p.add_argument("--out", type=Path, help="output clip .npz (single form)")
     p.add_argument("--out-dir", type=Path, help="output folder (batch form)")
     p.add_argument("--bvh", type=Path, help="also write this BVH (single form)")

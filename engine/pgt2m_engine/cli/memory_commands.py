@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--k", type=int, default=None, help="clusters (default 128)")
     p.add_argument("--m-t", type=int, default=None, help="texts kept per cluster (default 16)")
     p.add_argument("--m-p", type=int, default=None, help="poses per text (default 12)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="k-means and pose-draw seed (default 0)")
     p.add_argument("--corpus", type=Path, help="corpus folder (default: the cached one)")
     p.add_argument("--out", type=Path, help=f"output (default assets/{MEMORY_ASSET})")
     p.set_defaults(func=_build)
@@ -42,16 +42,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = msub.add_parser("info", help="what a pose memory holds", description="Print k, texts, poses, pose sources, "
                         "encoder id and file size of a pose memory (default: the shipped one).")
     p.add_argument("--memory", type=Path, help="memory file (default: the shipped one)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_info)
 
     p = msub.add_parser("show", help="contact sheet of the guide poses a text retrieves",
                         description="Draw the candidate guide poses of the clusters nearest to TEXT, with their texts.")
-    p.add_argument("text")
+    p.add_argument("text", help="the sub-action text to retrieve guide poses for")
     p.add_argument("--out", required=True, type=Path, help="output .png")
-    p.add_argument("--clusters", type=int, default=SHOW_CLUSTERS)
-    p.add_argument("--per-cluster", type=int, default=SHOW_PER_CLUSTER)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--clusters", type=int, default=SHOW_CLUSTERS, help=f"nearest clusters to show (default {SHOW_CLUSTERS})")
+    p.add_argument("--per-cluster", type=int, default=SHOW_PER_CLUSTER, help=f"poses per cluster (default {SHOW_PER_CLUSTER})")
+    p.add_argument("--seed", type=int, default=0, help="which poses are drawn (default 0)")
     p.add_argument("--memory", type=Path, help="memory file (default: the shipped one)")
     p.set_defaults(func=_show)
 

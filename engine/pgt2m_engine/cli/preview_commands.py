@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import re
 from pathlib import Path
 
@@ -30,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", metavar="N", help=f"frames in the sheet (default {SHEET_FRAMES}) or the GIF "
                    "(default all, at most 25 per second of motion)")
     p.add_argument("--transparent", action="store_true", help="transparent background")
+    p.add_argument("--json", action="store_true", help="print one JSON object (path written, frames drawn, seconds)")
     p.set_defaults(func=run)
 
 
@@ -60,10 +62,14 @@ def run(args: argparse.Namespace) -> int:
     clip = load_clip(args.clip)
     background = None if args.transparent else BACKGROUND
     if kind == ".png":
-        sheet = make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background)
-        write_png(out, sheet)
+        drawn = min(count or SHEET_FRAMES, clip.num_frames)
+        write_png(out, make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background))
     else:
         frames = make_animation(clip, size=size, view=args.view, frames=count, background=background)
+        drawn = len(frames)
         write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
+    if args.json:
+        print(json.dumps({"written": {kind[1:]: str(out)}, "frames": drawn, "seconds": clip.seconds, "warnings": []}))
+        return 0
     print(f"wrote {out}")
     return 0
