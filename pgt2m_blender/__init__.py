@@ -11,7 +11,14 @@ from pathlib import Path
 BUNDLED_ASSETS = Path(__file__).resolve().parent / "assets"
 
 
+SUPPORTED = "Blender 4.2 LTS or later (tested on 4.2, 4.5, 5.0, 5.2 and 5.3)"
+
+
 def register() -> None:
+    import bpy
+
+    if bpy.app.version < (4, 2, 0):
+        raise RuntimeError(f"PG-T2M needs {SUPPORTED}; this is Blender {bpy.app.version_string}")
     from pgt2m_engine import places
 
     # The engine finds its assets beside its own source by default; inside the extension they

@@ -28,7 +28,7 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Generator, Settings
 from pgt2m_engine.skeleton import JOINT_NAMES
 
-from . import bake
+from . import armature, bake
 from .resample import resample, smpl_to_bone_space
 
 SECONDS, FPS = 10.0, 30
@@ -38,7 +38,7 @@ GENERATE_STEPS = 4  # the motion's quality does not matter here, only its length
 def bake_per_key(obj: bpy.types.Object, clip, scene: bpy.types.Scene) -> int:
     """The slow way, for comparison: the same values, one ``keyframe_insert`` per bone and frame."""
     rot, trans = resample(clip.rotations, clip.root_translation, clip.fps, bake.scene_fps(scene))
-    basis = smpl_to_bone_space(rot, bake.bone_rest_quats(obj))
+    basis = smpl_to_bone_space(rot, armature.bone_rest_quats(obj))
     loc = bake.root_locations(obj, trans)
     obj.animation_data_create().action = None
     keys = 0
@@ -65,12 +65,12 @@ def run(repeat: int = 3, seconds: float = SECONDS) -> dict:
     scene.render.fps, scene.render.fps_base, scene.frame_start = FPS, 1.0, 1
     bulk, per_key = [], []
     for _ in range(repeat):
-        obj = bake.create_smpl_armature(bpy.context, mannequin=False)
+        obj = armature.create_smpl_armature(bpy.context, mannequin=False)
         t0 = time.perf_counter()
         result = bake.bake_clip(obj, clip, scene)
         bulk.append(time.perf_counter() - t0)
         frames = result.frame_end - result.frame_start + 1
-        obj = bake.create_smpl_armature(bpy.context, mannequin=False)
+        obj = armature.create_smpl_armature(bpy.context, mannequin=False)
         t0 = time.perf_counter()
         keys = bake_per_key(obj, clip, scene)
         per_key.append(time.perf_counter() - t0)

@@ -15,7 +15,7 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.text.split import clean_prompt
 
-from . import bake, preferences, previews, restore, rigs, state
+from . import armature, bake, errors, preferences, previews, record, restore, rigs, state
 
 POLL_SECONDS = 0.2
 # In background mode no event loop runs timers, so jobs run at once unless a benchmark that
@@ -225,7 +225,7 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
             rotations = bake.read_pose(obj, context.evaluated_depsgraph_get())
             pose_id = state.SESSION.add_user_pose(sub.text, rotations, f"blender:{obj.name}")
             previews.pose_icon(pose_id, state.SESSION.guide(pose_id).pose)
-        except (bake.BakeError, Pgt2mError) as exc:
+        except (errors.BakeError, Pgt2mError) as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
         sub.pick, sub.pick_source = pose_id, "user"
@@ -422,8 +422,8 @@ class PGT2M_OT_bake(bpy.types.Operator):
             self.report({"WARNING"}, note)
         created = target is None
         if created:
-            target = bake.create_smpl_armature(context, clip.rest_offsets, mannequin=False)
-            level, body_note = bake.add_body(context, target, preferences.smpl_dir(context))
+            target = armature.create_smpl_armature(context, clip.rest_offsets, mannequin=False)
+            level, body_note = armature.add_body(context, target, preferences.smpl_dir(context))
             self.report({level}, body_note)
         result = bake.bake_clip(target, clip, context.scene, settings)
         for note in result.notes:
@@ -459,8 +459,8 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
                 self.report({"ERROR"}, "select an armature with a PG-T2M baked action (or name the action)")
                 return {"CANCELLED"}
         try:
-            stored = bake.stored_generation(action)
-        except bake.BakeError as exc:
+            stored = record.stored_generation(action)
+        except errors.BakeError as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
         if stored is None:

@@ -6,7 +6,7 @@ engine is never loaded from here (drawing happens many times a second).
 
 import bpy
 
-from . import bake, operators as ops, previews, rigs, state
+from . import operators as ops, previews, record, rigs, state
 
 CATEGORY = "PG-T2M"
 THUMB_SCALE = 4.0  # template_icon scale: ~80 px wide in the sidebar at default UI scale
@@ -48,7 +48,7 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
         layout.operator(ops.PGT2M_OT_split.bl_idname, icon="TEXT")
         rig = rigs.active_rig(context)
         action = rig.animation_data.action if rig is not None and rig.animation_data else None
-        if action is not None and action.get(bake.PROP_KEY) is not None:
+        if action is not None and action.get(record.PROP_KEY) is not None:
             layout.operator(ops.PGT2M_OT_load_from_action.bl_idname, text=f"Load from '{action.name}'", icon="IMPORT")
         job = state.current_job
         if job is None:

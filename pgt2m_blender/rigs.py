@@ -1,6 +1,6 @@
 """Which armature an operator works on: the active rig, or the rig a bake goes onto."""
 
-from . import bake
+from . import bake, errors
 
 
 def active_rig(context):
@@ -26,6 +26,6 @@ def bake_target(context):
         return None, f"'{obj.name}' is a {obj.type.lower()}, not an armature: baking onto a new SMPL armature", None
     try:
         bake.rig_bone_map(obj)
-    except bake.BakeError as exc:
+    except errors.BakeError as exc:
         return None, None, str(exc)  # BakeError messages are one line
     return obj, None, None

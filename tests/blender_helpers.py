@@ -50,14 +50,14 @@ def wavy_clip(frames: int = 61, seed: int = 0, text: str = "a person waves both 
     return MotionClip(rot, trans, GENERATED_FPS, text=text, sub_actions=[text], guides=[], seed=seed, model="test")
 
 
-def render_frame(bpy, scene, arm, frame: int, path, size: int = 480) -> None:
+def render_frame(bpy, scene, arm, frame: int, path, size: int = 480, pelvis: str = "pelvis") -> None:
     """Render ``frame`` of the baked ``arm`` with Workbench (EEVEE is unusable in background
     mode, platform-notes) from a camera in front of it, to its right, on a floor."""
     import bmesh
     from mathutils import Vector
 
     scene.frame_set(frame)
-    pelvis = arm.matrix_world @ arm.pose.bones["pelvis"].head
+    pelvis = arm.matrix_world @ arm.pose.bones[pelvis].head
     cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
     scene.collection.objects.link(cam)
     target = pelvis + Vector((0.0, 0.0, -0.1))
@@ -254,7 +254,7 @@ def write_smpl_npz(path, scale: float = 0.9, betas: int = 10, seed: int = 0):
 
     Returns the ``J_regressor`` (24, V) to regress joints from fitted vertices.
     """
-    from pgt2m_blender.bake import rest_layout
+    from pgt2m_blender.armature import rest_layout
 
     heads, _ = rest_layout()
     zup = np.concatenate([heads, heads[20:22] + [[0.08, 0, 0], [-0.08, 0, 0]]])  # + the hands

@@ -15,7 +15,7 @@ bpy = require_bpy()
 from pgt2m_engine.kinematics import forward_kinematics  # noqa: E402
 from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS  # noqa: E402
 
-from pgt2m_blender import actions, bake  # noqa: E402
+from pgt2m_blender import actions, armature, bake, errors, record  # noqa: E402
 from pgt2m_blender.resample import resample, resampled_frame_count  # noqa: E402
 
 
@@ -26,9 +26,9 @@ def _positions_at(obj, scene, frame: int) -> np.ndarray:
 
 def test_rest_armature_matches_skeleton():
     scene = empty_scene(bpy)
-    obj = bake.create_smpl_armature(bpy.context)
-    assert bake.is_smpl_armature(obj)
-    heads, _ = bake.rest_layout()
+    obj = armature.create_smpl_armature(bpy.context)
+    assert armature.is_smpl_armature(obj)
+    heads, _ = armature.rest_layout()
     got = _positions_at(obj, scene, scene.frame_start)
     np.testing.assert_allclose(got, heads, atol=1e-6)
     assert sorted(b.name for b in obj.data.bones) == sorted(JOINT_NAMES)
@@ -41,7 +41,7 @@ def test_baked_heads_follow_clip_within_1mm(object_transform):
     """At 20 fps each scene frame is a clip frame: bone heads must sit on the clip's joints."""
     scene = empty_scene(bpy, fps=20)
     clip = wavy_clip()
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     expected = clip.positions()
     if object_transform:
         # The clip lives in the armature's space: a moved, turned and scaled armature carries it.
@@ -63,11 +63,11 @@ def test_baked_heads_follow_clip_within_1mm(object_transform):
 def test_new_action_has_provenance_and_bulk_keys():
     scene = empty_scene(bpy)
     clip = wavy_clip(frames=21, text="a person jumps")
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     result = bake.bake_clip(obj, clip, scene, settings={"steps": 12, "guidance": 2.5, "picks": {"0": 17}})
     action = result.action
     assert action.name.startswith("PG-T2M a person jumps")
-    rec = action[bake.PROP_KEY]
+    rec = action[record.PROP_KEY]
     assert rec["prompt"] == "a person jumps" and rec["seed"] == clip.seed and rec["steps"] == 12
     assert json.loads(rec["sub_actions"]) == ["a person jumps"] and json.loads(rec["picks"]) == {"0": 17}
     curves = actions.action_fcurves(obj)
@@ -78,7 +78,7 @@ def test_new_action_has_provenance_and_bulk_keys():
 
 def test_existing_action_survives_in_nla():
     scene = empty_scene(bpy)
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     first = bake.bake_clip(obj, wavy_clip(frames=11, text="first"), scene).action
     second = bake.bake_clip(obj, wavy_clip(frames=15, seed=1, text="second"), scene)
     assert obj.animation_data.action == second.action
@@ -93,7 +93,7 @@ def test_resampled_keys_cover_the_clip(fps):
     scene = empty_scene(bpy, fps=fps)
     scene.frame_start = 10
     clip = wavy_clip(frames=61)  # 3.0 s
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     result = bake.bake_clip(obj, clip, scene)
     n = resampled_frame_count(clip.num_frames, clip.fps, fps)
     assert n == 3 * fps + 1
@@ -115,7 +115,7 @@ def test_resampled_keys_cover_the_clip(fps):
 def test_read_pose_inverts_bake():
     scene = empty_scene(bpy, fps=20)
     clip = wavy_clip(frames=5)
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     obj.rotation_euler = (0.3, 0.0, 1.0)
     bpy.context.view_layer.update()
     bake.bake_clip(obj, clip, scene)
@@ -131,9 +131,9 @@ def test_bake_refuses_non_smpl_armature():
     data = bpy.data.armatures.new("other")
     obj = bpy.data.objects.new("other", data)
     scene.collection.objects.link(obj)
-    with pytest.raises(bake.BakeError, match="neither SMPL-22 bones nor"):
+    with pytest.raises(errors.BakeError, match="neither SMPL-22 bones nor"):
         bake.bake_clip(obj, wavy_clip(frames=3), scene)
-    with pytest.raises(bake.BakeError, match="no armature"):
+    with pytest.raises(errors.BakeError, match="no armature"):
         bake.bake_clip(None, wavy_clip(frames=3), scene)
 
 
@@ -144,7 +144,7 @@ def test_render_of_a_baked_frame_shows_the_body(tmp_path):
     from blender_helpers import render_frame
 
     scene = empty_scene(bpy, fps=20)
-    obj = bake.create_smpl_armature(bpy.context)
+    obj = armature.create_smpl_armature(bpy.context)
     bake.bake_clip(obj, wavy_clip(frames=21), scene)
     images = []
     for hidden in (False, True):

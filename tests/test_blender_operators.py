@@ -17,7 +17,7 @@ from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip  #
 
 bpy = require_bpy()
 
-from pgt2m_blender import bake, operators, state  # noqa: E402
+from pgt2m_blender import armature, bake, operators, state  # noqa: E402
 from pgt2m_engine.clip import load_clip, save_clip  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
@@ -72,7 +72,7 @@ def test_pick_generate_bake_save(scene, tmp_path):
 
     assert bpy.ops.pgt2m.bake() == {"FINISHED"}
     arm = bpy.context.active_object
-    assert bake.is_smpl_armature(arm)
+    assert armature.is_smpl_armature(arm)
     action = arm.animation_data.action
     assert json.loads(action["pgt2m"]["generation"])["steps"] == 3 and '"1": %d' % picked in action["pgt2m"]["picks"]
     expected = clip.positions()
@@ -92,7 +92,7 @@ def test_pick_generate_bake_save(scene, tmp_path):
 
 def test_use_current_pose_saves_a_user_pose(scene, tmp_path):
     bpy.ops.pgt2m.split()
-    arm = bake.create_smpl_armature(bpy.context)
+    arm = armature.create_smpl_armature(bpy.context)
     bake.bake_clip(arm, wavy_clip(frames=5), scene)
     scene.frame_set(3)
     n_mem = len(state.SESSION.generator().retriever.memory.poses)
@@ -137,7 +137,7 @@ def test_bad_input_is_reported(scene):
     bpy.context.view_layer.objects.active = bpy.data.objects["Cube"]
     bpy.ops.pgt2m.generate()
     # A selected mesh (Blender's default Cube) is not a rig: the bake makes a new armature and says so.
-    assert bpy.ops.pgt2m.bake() == {"FINISHED"} and bake.is_smpl_armature(bpy.context.active_object)
+    assert bpy.ops.pgt2m.bake() == {"FINISHED"} and armature.is_smpl_armature(bpy.context.active_object)
     other = bpy.data.objects.new("rig", bpy.data.armatures.new("rig"))
     scene.collection.objects.link(other)
     bpy.context.view_layer.objects.active = other
@@ -242,3 +242,22 @@ def test_load_from_an_action_baked_from_a_clip_file(scene, tmp_path):
     s.steps = 9
     assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}  # a warning: no steps or guidance stored
     assert s.prompt == "a person waves both arms" and abs(s.seconds - 2.05) < 1e-6 and s.steps == 9
+
+
+def test_a_damaged_asset_is_one_line_and_the_panel_keeps_working(prefs, scene, tmp_path):
+    import shutil
+
+    from pgt2m_engine.assets import assets_dir
+
+    copy = tmp_path / "assets"
+    shutil.copytree(assets_dir(), copy, ignore=shutil.ignore_patterns("evaluator"))
+    memory = copy / "pose_memory" / "memory.npz"
+    memory.write_bytes(memory.read_bytes()[:1000])  # truncated
+    prefs.assets_dir = str(copy)
+    try:
+        report = _report_of(bpy.ops.pgt2m.split)
+        assert str(memory) in report and "does not match its sha256" in report and "Traceback" not in report
+        assert bpy.ops.pgt2m.random_seed() == {"FINISHED"}  # the add-on is still enabled and usable
+    finally:
+        prefs.assets_dir = ""
+    assert bpy.ops.pgt2m.split() == {"FINISHED"}  # the bundled assets again

@@ -11,7 +11,7 @@ from blender_helpers import addon, FakeLayout, empty_scene, layout_image, requir
 
 bpy = require_bpy()
 
-from pgt2m_blender import panel, state  # noqa: E402
+from pgt2m_blender import armature, panel, state  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
 
@@ -45,7 +45,7 @@ def test_main_panel_offers_load_from_a_baked_action(scene):
 
     from pgt2m_blender import bake
 
-    arm = bake.create_smpl_armature(bpy.context, mannequin=False)
+    arm = armature.create_smpl_armature(bpy.context, mannequin=False)
     assert "pgt2m.load_from_action" not in [n for n, _ in draw(panel.PGT2M_PT_main).operators()]
     bake.bake_clip(arm, wavy_clip(frames=3), scene)
     assert "pgt2m.load_from_action" in [n for n, _ in draw(panel.PGT2M_PT_main).operators()]

@@ -4,6 +4,7 @@ A-pose, random bone rolls, extra bones between and below the mapped ones."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from mathutils import Vector  # noqa: E402
 from pgt2m_engine.kinematics import rest_positions  # noqa: E402
 from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS  # noqa: E402
 
-from pgt2m_blender import bake, retarget  # noqa: E402
+from pgt2m_blender import bake, errors, retarget  # noqa: E402
 
 SCALE = 1.15
 A_POSE = np.radians(40)
@@ -130,10 +131,10 @@ def test_edited_and_broken_bone_maps():
     bone_map = json.loads(record["bone_map"])
     bone_map["left_wrist"] = "mixamorig:Nope"
     record["bone_map"] = json.dumps(bone_map)
-    with pytest.raises(bake.BakeError, match="lacks: \\['mixamorig:Nope'\\]"):
+    with pytest.raises(errors.BakeError, match="lacks: \\['mixamorig:Nope'\\]"):
         bake.bake_clip(obj, wavy_clip(frames=3), scene)
     record["bone_map"] = "{not json"
-    with pytest.raises(bake.BakeError, match="not valid JSON"):
+    with pytest.raises(errors.BakeError, match="not valid JSON"):
         bake.bake_clip(obj, wavy_clip(frames=3), scene)
 
 
@@ -154,5 +155,50 @@ def test_read_pose_refuses_a_rig_without_a_map():
     empty_scene(bpy)
     obj = bpy.data.objects.new("rig", bpy.data.armatures.new("rig"))
     bpy.context.collection.objects.link(obj)
-    with pytest.raises(bake.BakeError, match="cannot read an SMPL pose: armature 'rig' has neither SMPL-22 bones nor"):
+    with pytest.raises(errors.BakeError, match="cannot read an SMPL pose: armature 'rig' has neither SMPL-22 bones nor"):
         bake.read_pose(obj)
+
+
+def _capsules(rig: bpy.types.Object) -> None:
+    """A cylinder on every bone, parented to it, so renders show the rig's pose (bones never render)."""
+    import bmesh
+    from mathutils import Matrix
+
+    for bone in rig.data.bones:
+        mesh = bpy.data.meshes.new(f"{bone.name} shape")
+        bm = bmesh.new()
+        radius = 0.05 if any(k in bone.name.lower() for k in ("spine", "pelvis", "hips", "neck")) else 0.032
+        bmesh.ops.create_cone(bm, segments=10, radius1=radius, radius2=radius * 0.8, depth=bone.length, cap_ends=True)
+        # along the bone's Y axis, from its head to its tail
+        bmesh.ops.transform(bm, matrix=Matrix.Translation((0, bone.length / 2, 0)) @ Matrix.Rotation(-np.pi / 2, 4, "X"),
+                            verts=bm.verts)
+        bm.to_mesh(mesh)
+        bm.free()
+        obj = bpy.data.objects.new(mesh.name, mesh)
+        bpy.context.scene.collection.objects.link(obj)
+        obj.parent, obj.parent_type, obj.parent_bone = rig, "BONE", bone.name
+        tail = rig.matrix_world @ bone.matrix_local @ Matrix.Translation((0, bone.length, 0))
+        obj.matrix_parent_inverse = tail.inverted()  # bone parents hold their child at the tail
+        obj.matrix_basis = rig.matrix_world @ bone.matrix_local
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("make", [_mixamo, _rigify], ids=["mixamo", "rigify"])
+def test_bake_picture(make, tmp_path):
+    """A generated motion baked onto a Rigify-named and a Mixamo-named rig, rendered (the docs'
+    pictures: PGT2M_DOCS=docs .venv-bpy/bin/python -m pytest tests/test_blender_retarget.py -k picture)."""
+    import os
+
+    from blender_helpers import render_frame
+
+    from pgt2m_engine.generate import Generator, Settings
+
+    scene = empty_scene(bpy, fps=30)
+    clip = Generator().generate("a person walks forward, then waves with the right hand", Settings(seconds=6.0, seed=0)).clip
+    obj = make()
+    bake.bake_clip(obj, clip, scene)
+    _capsules(obj)
+    out = Path(os.environ.get("PGT2M_DOCS", tmp_path)) / f"blender-bake-{obj.name}.png"
+    render_frame(bpy, scene, obj, 150, out, size=360, pelvis=json.loads(obj["pgt2m"]["bone_map"])["pelvis"])
+    img = np.array(bpy.data.images.load(str(out)).pixels[:]).reshape(360, 360, 4)[..., :3]
+    assert img.std() > 0.05  # something is drawn

@@ -16,7 +16,7 @@ bpy = require_bpy()
 from pgt2m_engine.clip import save_clip  # noqa: E402
 from pgt2m_engine.skeleton import JOINT_NAMES  # noqa: E402
 
-from pgt2m_blender import bake, smpl_model  # noqa: E402
+from pgt2m_blender import armature, smpl_model  # noqa: E402
 
 
 def _body(arm):
@@ -66,8 +66,8 @@ def test_without_a_model_the_mannequin_says_why(tmp_path):
     np.savez(bad / "SMPL_MALE.npz", v_template=np.zeros((3, 3)))
     cases.append((str(bad), "SMPL_MALE.npz: not an SMPL model, it lacks f, weights"))
     for folder, why in cases:
-        arm = bake.create_smpl_armature(bpy.context, mannequin=False)
-        level, note = bake.add_body(bpy.context, arm, folder)
+        arm = armature.create_smpl_armature(bpy.context, mannequin=False)
+        level, note = armature.add_body(bpy.context, arm, folder)
         assert why in note and note.startswith("mannequin body") and "\n" not in note, note
         assert {g.name for g in _body(arm).vertex_groups} == set(JOINT_NAMES)
     assert level == "WARNING"
