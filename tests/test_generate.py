@@ -115,3 +115,23 @@ def test_a_sub_action_outside_the_training_data_gets_a_warning(tmp_path, capsys)
     warnings = json.loads(text)["warnings"]
     assert len(warnings) == 1 and warnings[0].startswith("'a person swims' is not in the training data; nearest: '")
     assert f"warning: {warnings[0]}" in err
+
+
+@pytest.mark.parametrize("argv, problem", [
+    (["...", "--out", "{d}/a.npz"], "has no words"),
+    (["12345", "--out", "{d}/a.npz"], "has no words"),
+    (["\U0001F600\U0001F57A", "--out", "{d}/a.npz"], "has no words"),
+    (["a person walks", "--out", "{d}/a.npz", "--seed", "-1"], "seed must be a whole number 0..4294967295"),
+    (["a person walks", "--out", "{d}/a.npz", "--seed", "9223372036854775808"], "seed must be"),
+    (["a person walks", "--out", "{d}/a.npz", "--guidance", "1e30"], "guidance must be 0..20"),
+    (["a person walks", "--out", "{d}/a.npz", "--guidance", "nan"], "guidance must be"),
+    (["a person walks", "--out", "{d}/a.npz", "--pose-strength", "2"], "pose strength must be 0..1"),
+    (["a person walks", "--out", "{d}/a.npz", "--durations", "1,x"], "--durations"),
+    (["a person walks", "--out", "{d}/a.npz", "--durations", "-1"], "durations must be positive"),
+    (["a person walks", "--out", "{d}/a.npz", "--bvh", "{d}/dir.bvh"], "is a folder"),
+])
+def test_bad_settings_are_one_line_before_anything_is_written(tmp_path, capsys, argv, problem):
+    (tmp_path / "dir.bvh").mkdir()
+    code, _, err = run(["generate"] + [a.format(d=tmp_path) for a in argv], capsys)
+    assert code == 2 and problem in err and err.count("\n") == 1, err
+    assert not list(tmp_path.rglob("*.npz"))

@@ -252,10 +252,17 @@ def test_prompt_over_the_length_cap_is_an_error(backend):
 
 
 @pytest.mark.parametrize("backend", ["rules", pytest.param("spacy", marks=needs_spacy)])
-@pytest.mark.parametrize("text", ["@#$%^&* !!", "これはテストです", "人が歩いて、手を振る", "una persona camina y luego salta",
-                                  "12345", "a kneeling position"])
+@pytest.mark.parametrize("text", ["これはテストです", "人が歩いて、手を振る", "una persona camina y luego salta",
+                                  "a kneeling position"])
 def test_text_without_a_verb_gives_one_sub_action_of_the_cleaned_text(backend, text):
     assert split_prompt(text + "\x07", backend=backend) == [SubAction(text, "", (0, len(text)))]
+
+
+@pytest.mark.parametrize("backend", ["rules", pytest.param("spacy", marks=needs_spacy)])
+@pytest.mark.parametrize("text", ["@#$%^&* !!", "12345", "...", "\U0001F600 \U0001F57A", "-- 3.5 --"])
+def test_text_without_a_word_is_refused(backend, text):
+    with pytest.raises(PromptError, match="has no words"):
+        split_prompt(text, backend=backend)
 
 
 @pytest.mark.parametrize("backend", ["rules", pytest.param("spacy", marks=needs_spacy)])

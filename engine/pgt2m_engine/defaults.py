@@ -7,3 +7,5 @@ SAMPLER = "ddim"
 STEPS = 20
 GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
 POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
+MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
+MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED

@@ -59,14 +59,18 @@ class Settings:
                 "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection}
 
     def check(self) -> None:
+        """The one validation of generation settings (the CLI and the add-on both call it);
+        raises :class:`GenerationError` naming the setting."""
         if not defaults.MIN_SECONDS <= self.seconds <= defaults.MAX_SECONDS:
             raise GenerationError(f"length {self.seconds:g} s is out of range: {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s")
         if self.steps < 1 or self.steps > 1000:
             raise GenerationError(f"steps must be 1..1000, got {self.steps}")
         if self.sampler not in SAMPLERS:
             raise GenerationError(f"unknown sampler {self.sampler!r}; use one of {', '.join(SAMPLERS)}")
-        if not np.isfinite(self.guidance) or self.guidance < 0:
-            raise GenerationError(f"guidance must be >= 0, got {self.guidance}")
+        if not np.isfinite(self.guidance) or not 0 <= self.guidance <= defaults.MAX_GUIDANCE:
+            raise GenerationError(f"guidance must be 0..{defaults.MAX_GUIDANCE:g}, got {self.guidance}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed <= defaults.MAX_SEED:
+            raise GenerationError(f"seed must be a whole number 0..{defaults.MAX_SEED}, got {self.seed}")
         if not np.isfinite(self.pose_strength) or not 0 <= self.pose_strength <= 1:
             raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
         if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):

@@ -79,8 +79,11 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
 
 
 def _folder_exists(path: Path, what: str) -> None:
+    """Checked before the model loads, so a bad output path costs nothing and writes nothing."""
     if not path.parent.resolve().is_dir():
         raise Pgt2mError(f"{what} {path}: folder {path.parent} does not exist")
+    if path.is_dir() and what != "--out-dir":
+        raise Pgt2mError(f"{what} {path}: is a folder, not a file")
 
 
 def run(args: argparse.Namespace) -> int:

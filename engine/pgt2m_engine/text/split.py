@@ -83,8 +83,9 @@ class SubAction:
 def clean_prompt(text: str) -> tuple[str, list[int]]:
     """The prompt with control characters removed, and each kept character's index in ``text``.
 
-    Tabs and line breaks become spaces. Raises PromptError when nothing is left or the cleaned
-    prompt (without surrounding white space) is longer than MAX_PROMPT_CHARS.
+    Tabs and line breaks become spaces. Raises PromptError when nothing is left, when no word is
+    (no letter: "...", "12345", emoji alone give nothing to act on) or the cleaned prompt (without
+    surrounding white space) is longer than MAX_PROMPT_CHARS.
     """
     chars, index = [], []
     for i, char in enumerate(text):
@@ -101,6 +102,8 @@ def clean_prompt(text: str) -> tuple[str, list[int]]:
         raise PromptError("the prompt is empty: describe a motion, e.g. 'a person walks forward, then waves'")
     if len(stripped) > MAX_PROMPT_CHARS:
         raise PromptError(f"the prompt is {len(stripped)} characters long; the limit is {MAX_PROMPT_CHARS}")
+    if not any(ch.isalpha() for ch in stripped):
+        raise PromptError(f"the prompt {stripped[:40]!r} has no words: describe a motion, e.g. 'a person walks forward'")
     return clean, index
 
 
