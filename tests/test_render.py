@@ -12,10 +12,9 @@ from PIL import Image
 from pgt2m_engine import cli
 from pgt2m_engine.clip import MotionClip, save_clip
 from pgt2m_engine.kinematics import rest_positions
-from pgt2m_engine.render import encode_gif, encode_png, make_camera, pose_bounds, render_pose, write_png
-from pgt2m_engine.render.png import gif_delays
+from pgt2m_engine.render.png import encode_gif, encode_png, gif_delays, write_png
 from pgt2m_engine.render.preview import GAP, frame_indices, make_animation, make_contact_sheet
-from pgt2m_engine.render.raster import BACKGROUND, VIEWS
+from pgt2m_engine.render.raster import BACKGROUND, VIEWS, make_camera, pose_bounds, render_pose
 from pgt2m_engine.rotations import qidentity
 from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 
