@@ -327,7 +327,7 @@ def format_table(results: list[ProbeResult]) -> str:
     head = "| probe | label | prompt | check | values | passed |" + (" real clips |" if with_data else "")
     lines = [head, "|---" * (7 if with_data else 6) + "|"]
     for r in results:
-        vals = ", ".join(f"{v:.3g}" for v in r.values[:6]) + (" ..." if len(r.values) > 6 else "")
+        vals = ", ".join(f"{v:.3g}" for v in r.values[:6]) + (f" ... (mean {np.mean(r.values):.3g})" if len(r.values) > 6 else "")
         row = f"| {r.name} | {r.label} | {r.prompt} | {r.threshold} | {vals} | {r.passed}/{r.total} {'PASS' if r.ok else 'FAIL'} |"
         if with_data:
             row += f" {r.data_passed}/{len(r.data)} |" if r.data else " - |"
