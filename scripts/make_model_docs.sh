@@ -4,19 +4,32 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B=.venv/bin/pgt2m
-ckpt="${1:-$HOME/.cache/pgt2m/runs/default/checkpoint.pt}"
+ckpt="${1:-${PGT2M_CACHE:-$HOME/.cache/pgt2m}/runs/default/checkpoint.pt}"
 [ -f "$ckpt" ] && $B eval curve "$ckpt" --out docs/training-curve.png
 i=0
 while IFS= read -r prompt; do
   i=$((i + 1))
   $B generate "$prompt" --seconds 6 --seed 0 --out "/tmp/pgt2m-doc-$i.npz" --preview "docs/generated-$i.png"
 done <<'PROMPTS'
-a person walks forward
-an elderly person walks slowly
-a person kicks with the right leg
+a person raises the right hand
+a person bows
+a person jumps twice and then sits down
 a person walks forward, then waves with the right hand
-a person bows, then raises both hands
+a person walks and turns left
 PROMPTS
+i=0
+while IFS= read -r text; do
+  i=$((i + 1))
+  $B memory show "$text" --out "docs/memory-$i.png"
+done <<'TEXTS'
+a person bows
+a person raises the right hand
+a person kicks
+a person waves with the left hand
+a person walks and turns left
+TEXTS
 .venv/bin/python scripts/make_figure3.py
-$B eval probes --out docs/probes.md
+$B eval probes --on-data --out docs/probes.md
+$B eval picks --n 20 > docs/picks.txt
 $B bench generate --json > docs/bench-generate.json
+$B bench train --json > docs/bench-train.json

@@ -305,6 +305,7 @@ def measure_data(results: list[ProbeResult], corpus, probes: list[Probe] = PROBE
     action (``data_phrase``; unmirrored single-action samples, test split first), each cut to the
     probe's length and placed at the origin facing -Y as generated clips are."""
     by_name = {r.name: r for r in results}
+    seen: list[Positions] = []
     order = {"test": 0, "val": 1, "train": 2}
     singles = sorted((s for s in corpus.samples if s["kind"] == "single" and not s["mirror"]), key=lambda s: order[s["split"]])
     for probe in probes:
@@ -316,9 +317,14 @@ def measure_data(results: list[ProbeResult], corpus, probes: list[Probe] = PROBE
             clip = corpus.materialize(s)
             n = min(clip.num_frames, int(probe.seconds * clip.fps))
             rot, root = face_and_ground(clip.rotations[:n], clip.root_translation[:n], clip.rest_offsets)
-            values.append(probe.measure([MotionClip(rot, root, clip.fps).positions()]))
+            seen.append(MotionClip(rot, root, clip.fps).positions())
+            values.append(probe.measure([seen[-1]]))
         r = by_name[probe.name]
         r.data, r.data_passed = values, sum(bool(probe.passes(v)) for v in values)
+    if "foot skating" in by_name:  # the physics rows on the same real clips: what real motion scores
+        skate = by_name["foot skating"]
+        skate.data = [foot_skating(p) for p in seen]
+        skate.data_passed = sum(v <= 0.1 for v in skate.data)
 
 
 def format_table(results: list[ProbeResult]) -> str:
@@ -330,6 +336,7 @@ def format_table(results: list[ProbeResult]) -> str:
         vals = ", ".join(f"{v:.3g}" for v in r.values[:6]) + (f" ... (mean {np.mean(r.values):.3g})" if len(r.values) > 6 else "")
         row = f"| {r.name} | {r.label} | {r.prompt} | {r.threshold} | {vals} | {r.passed}/{r.total} {'PASS' if r.ok else 'FAIL'} |"
         if with_data:
-            row += f" {r.data_passed}/{len(r.data)} |" if r.data else " - |"
+            mean = f" (mean {np.mean(r.data):.3g})" if len(r.data) > 6 else ""
+            row += f" {r.data_passed}/{len(r.data)}{mean} |" if r.data else " - |"
         lines.append(row)
     return "\n".join(lines)
