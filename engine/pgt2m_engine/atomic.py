@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -17,12 +19,20 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     ``suffix`` keeps an extension some writers insist on (``np.savez`` appends ``.npz``).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp", dir=path.parent)
+    except OSError as exc:  # name the user's path, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
-        yield tmp_path
+        try:
+            yield tmp_path
+        except OSError as exc:
+            if exc.filename is not None and Path(exc.filename) == tmp_path:
+                raise OSError(exc.errno, exc.strerror, str(path)) from None
+            raise
         # mkstemp creates 0600; give the file the mode a plain open() would (umask applied)
         umask = os.umask(0)
         os.umask(umask)
@@ -31,6 +41,17 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def remove_stale_temporaries(path: str | os.PathLike, suffix: str | None = None) -> int:
+    """Delete temporary files :func:`atomic_path` left beside ``path`` when a process writing it
+    was killed (``.<name>.<8 random characters><suffix>``); returns how many."""
+    path = Path(path)
+    pattern = re.compile(rf"\.{re.escape(path.name)}\.[a-z0-9_]{{8}}{re.escape(suffix or path.suffix or '.tmp')}")
+    stale = [p for p in path.parent.glob(f".{glob.escape(path.name)}.*") if pattern.fullmatch(p.name) and p.is_file()]
+    for p in stale:
+        p.unlink()
+    return len(stale)
 
 
 def write_text(path: str | os.PathLike, text: str) -> None:

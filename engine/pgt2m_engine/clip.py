@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import zipfile
+import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import numpy as np
 from .atomic import atomic_path
 from .errors import Pgt2mError
 from .kinematics import forward_kinematics
+from .limits import MAX_FRAMES, LimitError, check_file_size, check_frames, npz_member_shapes
 from .rotations import qnormalize
 from .skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, REST_OFFSETS
 
@@ -41,7 +43,8 @@ class MotionClip:
         text, sub_actions, guides, seed, model: provenance (see conventions.md).
         generation: how a generated clip was sampled (sampler, steps, guidance, pose strength,
             durations), stored as the JSON key ``generation``; empty for imported data.
-        extra: further arrays kept in the file (e.g. ``source``); names must not clash.
+        extra: further arrays written to the file (names must not clash); the loader reads only
+            the format's own keys, so they are not read back.
     """
 
     rotations: np.ndarray
@@ -134,20 +137,42 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
     if not path.is_file():
         raise ClipError(f"{where}: no such file")
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            data = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        why = "it holds pickled objects, which are refused" if "pickle" in str(exc) else f"{exc.__class__.__name__}: {exc}"
-        raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
-    missing = [k for k in _REQUIRED if k not in data]
+        check_file_size(path, what="clip file")
+        headers = npz_member_shapes(path, _STANDARD)  # sizes from the headers, before loading anything
+    except LimitError as exc:
+        raise ClipError(str(exc)) from None
+    except Pgt2mError as exc:
+        raise ClipError(f"{where}: not a readable .npz clip ({str(exc).split('(', 1)[-1].rstrip(')')})") from None
+    missing = [k for k in _REQUIRED if k not in headers]
     if missing:
         raise ClipError(f"{where}: missing keys {missing}")
+    _check_headers(headers, where)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in headers}  # only the keys the format defines
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
+        why = "it holds pickled objects, which are refused" if "pickle" in str(exc) else f"{exc.__class__.__name__}: {exc}"
+        raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
     try:
         return _clip_from_arrays(data, where)
     except (TypeError, ValueError) as exc:
         if isinstance(exc, ClipError):
             raise
         raise ClipError(f"{where}: a key has the wrong type ({exc.__class__.__name__}: {exc})") from None
+
+
+_NUMERIC = ("fps", "parents", "rest_offsets", "rotations", "root_translation", "positions", "seed")
+
+
+def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype]], where: str) -> None:
+    """Real numbers where the format has numbers, and a frame count within the limits, known from
+    the array headers alone."""
+    for key in _NUMERIC:
+        if key in headers and headers[key][1].kind not in "fiu":
+            raise ClipError(f"{where}: '{key}' must hold real numbers, not {headers[key][1]}")
+    frames = headers["rotations"][0][0] if len(headers["rotations"][0]) == 3 else 0
+    if frames > MAX_FRAMES:
+        raise ClipError(f"{where}: {frames} frames; the limit is {MAX_FRAMES} frames")
 
 
 def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
@@ -161,8 +186,10 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
         fps = float(data["fps"])
     except (TypeError, ValueError):
         raise ClipError(f"{where}: 'fps' is not a number") from None
-    if not np.isfinite(fps) or fps <= 0:
-        raise ClipError(f"{where}: 'fps' must be positive, got {fps}")
+    try:
+        check_frames(len(data["rotations"]), fps, where)
+    except LimitError as exc:
+        raise ClipError(str(exc)) from None
     rot = data["rotations"].astype(np.float64)
     trans = data["root_translation"].astype(np.float64)
     rest = data["rest_offsets"].astype(np.float64)
@@ -173,6 +200,8 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
     pos = data["positions"]
     if pos.shape != rot.shape[:2] + (3,):
         raise ClipError(f"{where}: 'positions' must have shape {rot.shape[:2] + (3,)}, got {pos.shape}")
+    if not np.all(np.isfinite(pos)):
+        raise ClipError(f"{where}: 'positions' contains NaN or infinite values")
     guides = _json_key(data, "guides", list, where)
     generation = _json_key(data, "generation", dict, where)
     clip = MotionClip(
@@ -186,7 +215,6 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
         generation=generation,
         seed=int(data.get("seed", -1)),
         model=str(data.get("model", "")),
-        extra={k: v for k, v in data.items() if k not in _STANDARD},
     )
     err = np.max(np.abs(clip.positions() - pos)) if clip.num_frames else 0.0
     if err > FK_TOLERANCE * 10:  # stored float32 positions: allow rounding

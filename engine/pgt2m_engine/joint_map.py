@@ -28,7 +28,7 @@ import numpy as np
 
 from .bvh.reader import BvhMotion
 from .errors import Pgt2mError
-from .kinematics import global_rotations
+from .limits import read_json
 from .rotations import qrot
 from .skeleton import JOINT_NAMES
 
@@ -64,6 +64,14 @@ class JointMap:
             out.append(chosen)
         if missing:
             raise JointMapError(f"map {self.name!r} cannot place {', '.join(missing)} on this skeleton")
+        used: dict[str, str] = {}
+        for smpl, c in zip(JOINT_NAMES, out):
+            if c["kind"] != "joint":
+                continue
+            if c["joint"] in used:
+                raise JointMapError(f"map {self.name!r} puts both {used[c['joint']]} and {smpl} on joint {c['joint']!r}: "
+                                    "each canonical joint needs its own source joint (or a 'between' point)")
+            used[c["joint"]] = smpl
         return out
 
     def matches(self, motion: BvhMotion) -> bool:
@@ -78,13 +86,18 @@ def _normalise(c: object, source: str, smpl: str) -> dict:
     if isinstance(c, str):
         return {"kind": "joint", "joint": c, "requires": []}
     if isinstance(c, dict):
-        if "joint" in c:
-            return {"kind": "joint", "joint": str(c["joint"]), "requires": [str(r) for r in c.get("requires", [])]}
-        if "between" in c and len(c["between"]) == 2:
-            return {"kind": "between", "a": str(c["between"][0]), "b": str(c["between"][1]), "t": float(c.get("t", 0.5)), "requires": []}
-        if "end_site" in c:
-            return {"kind": "end_site", "joint": str(c["end_site"]), "requires": []}
-    raise JointMapError(f"{source}: entry for {smpl!r} is not a joint name, 'between', 'joint' or 'end_site': {c!r}")
+        if isinstance(c.get("joint"), str):
+            requires = c.get("requires", [])
+            if isinstance(requires, list) and all(isinstance(r, str) for r in requires):
+                return {"kind": "joint", "joint": c["joint"], "requires": list(requires)}
+        between, t = c.get("between"), c.get("t", 0.5)
+        if (isinstance(between, list) and len(between) == 2 and all(isinstance(b, str) for b in between)
+                and isinstance(t, (int, float)) and not isinstance(t, bool) and 0.0 <= t <= 1.0):
+            return {"kind": "between", "a": between[0], "b": between[1], "t": float(t), "requires": []}
+        if isinstance(c.get("end_site"), str):
+            return {"kind": "end_site", "joint": c["end_site"], "requires": []}
+    raise JointMapError(f"{source}: entry for {smpl!r} is not a joint name, {{'joint': NAME, 'requires': [NAMES]}}, "
+                        f"{{'between': [A, B], 't': 0..1}} or {{'end_site': NAME}}: {str(c)[:80]}")
 
 
 def _usable(c: dict, names: set[str], motion: BvhMotion) -> bool:
@@ -124,6 +137,11 @@ def parse_map(data: dict, source: str) -> JointMap:
     """Check a decoded map and build a :class:`JointMap`."""
     if not isinstance(data, dict) or not isinstance(data.get("joints"), dict):
         raise JointMapError(f"{source}: a joint map needs a 'joints' object")
+    for smpl, spec in data["joints"].items():  # every entry checked now, not when a skeleton needs it
+        for c in spec if isinstance(spec, list) else [spec]:
+            _normalise(c, source, smpl)
+    if "name" in data and not isinstance(data["name"], str):
+        raise JointMapError(f"{source}: 'name' must be a string")
     unknown = sorted(set(data["joints"]) - set(JOINT_NAMES))
     if unknown:
         raise JointMapError(f"{source}: unknown canonical joint names {unknown}")
@@ -138,14 +156,11 @@ def parse_map(data: dict, source: str) -> JointMap:
 
 def load_map(path: str | os.PathLike) -> JointMap:
     """Read a user's joint map from JSON."""
-    where = str(path)
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise JointMapError(f"{where}: cannot read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise JointMapError(f"{where}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    return parse_map(data, where)
+        data = read_json(path, "joint map")
+    except Pgt2mError as exc:
+        raise JointMapError(str(exc)) from None
+    return parse_map(data, str(path))
 
 
 def shipped_maps() -> list[JointMap]:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import Pgt2mError
 from ..kinematics import global_rotations
+from ..limits import MAX_CHANNELS, MAX_JOINTS, LimitError, check_file_size, check_frames
 from ..rotations import qrot, quat_from_euler
 
 _POSITION = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
@@ -86,7 +87,10 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
     """Parse a BVH file; raise :class:`BvhError` (one line, naming the file) if it is malformed."""
     where = str(path)
     try:
+        check_file_size(path, what="BVH file")
         text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except LimitError as exc:
+        raise BvhError(str(exc)) from None
     except OSError as exc:
         raise _fail(where, f"cannot read ({exc.strerror or exc})") from None
     head, sep, motion = text.partition("MOTION")
@@ -107,9 +111,12 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
 
     def number(k: int) -> float:
         try:
-            return float(tokens[k])
+            value = float(tokens[k])
         except (IndexError, ValueError):
-            raise _fail(where, f"expected a number in the hierarchy near {' '.join(tokens[max(0, k - 3):k + 1])!r}") from None
+            value = float("nan")
+        if not np.isfinite(value):
+            raise _fail(where, f"expected a finite number in the hierarchy near {' '.join(tokens[max(0, k - 3):k + 1])!r}")
+        return value
 
     try:
         while i < len(tokens):
@@ -117,6 +124,8 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
             if tok in ("ROOT", "JOINT"):
                 if tok == "ROOT" and names:
                     raise _fail(where, "more than one ROOT (only single-skeleton files are supported)")
+                if len(names) >= MAX_JOINTS:
+                    raise _fail(where, f"more than {MAX_JOINTS} joints (the limit)")
                 names.append(tokens[i + 1])
                 parents.append(stack[-1] if stack else -1)
                 offsets.append([0.0, 0.0, 0.0])
@@ -142,7 +151,9 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
                     offsets[-1] = off
                 i += 4
             elif tok == "CHANNELS":
-                n = int(number(i + 1))
+                if not tokens[i + 1].isdigit() or not 0 <= int(tokens[i + 1]) <= MAX_CHANNELS:
+                    raise _fail(where, f"CHANNELS of joint {names[-1]!r} must be a count 0..{MAX_CHANNELS}, got {tokens[i + 1][:20]!r}")
+                n = int(tokens[i + 1])
                 chans = tokens[i + 2 : i + 2 + n]
                 bad = [c for c in chans if c not in _POSITION and c not in _ROTATION]
                 if len(chans) != n or bad:
@@ -218,8 +229,12 @@ def _parse_motion(motion: str, where: str) -> tuple[int, float, np.ndarray]:
         raise _fail(where, "Frames or Frame Time is not a number") from None
     if frames < 1:
         raise _fail(where, f"no frames (Frames: {frames})")
-    if not frame_time > 0:
-        raise _fail(where, f"Frame Time must be positive, got {frame_time}")
+    if not (np.isfinite(frame_time) and frame_time > 0):
+        raise _fail(where, f"Frame Time must be a positive number of seconds, got {time_line[2][:20]}")
+    try:
+        check_frames(frames, 1.0 / frame_time, where)  # before anything is allocated for them
+    except LimitError as exc:
+        raise BvhError(str(exc)) from None
     body = lines[2] if len(lines) > 2 else ""
     try:
         values = np.array(body.split(), dtype=np.float64)

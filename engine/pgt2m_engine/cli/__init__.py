@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 import traceback
 
 from .. import __version__
@@ -39,6 +41,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; Ctrl-C at any moment (start-up included) exits 130 with one line, and
+    SIGTERM unwinds like it, so every half-written temporary file is removed."""
+    try:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _terminated)
+        return _run(argv)
+    except KeyboardInterrupt:
+        print("pgt2m: interrupted", file=sys.stderr)
+        return 130
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so ``finally`` blocks run."""
+
+
+def _terminated(signum, frame) -> None:
+    raise _Terminated()
+
+
+def _run(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:  # bare `pgt2m`: what it can do
@@ -52,9 +74,6 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # an output that cannot be written, a folder given as a file, ...
         print(f"pgt2m: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("pgt2m: interrupted", file=sys.stderr)
-        return 130
     except Exception as exc:  # noqa: BLE001 -- anything else is a bug: one line, the traceback on request
         if args.debug:
             traceback.print_exc()

@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pick", action="append", default=[], metavar="I:POSE",
                    help="use memory pose POSE as the guide of sub-action I (1-based); repeatable")
     p.add_argument("--no-cleanup", action="store_true", help="skip foot contact cleanup")
+    p.add_argument("--skip-existing", action="store_true", help="batch form: keep clips already in --out-dir (a rerun "
+                   "after an interruption generates only the missing ones)")
     p.set_defaults(func=run)
 
 
@@ -87,6 +89,7 @@ def _folder_exists(path: Path, what: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..atomic import remove_stale_temporaries
     from ..bvh.writer import write_bvh
     from ..clip import save_clip
     from ..generate import Generator
@@ -109,9 +112,13 @@ def run(args: argparse.Namespace) -> int:
         args.out_dir.mkdir(exist_ok=True)
         gen = Generator()
         for n, p in enumerate(prompts):
+            target = args.out_dir / f"{n:04d}.npz"
+            remove_stale_temporaries(target)  # left by a run that was killed
+            if args.skip_existing and target.is_file():
+                continue
             result = gen.generate(p, settings)
-            save_clip(result.clip, args.out_dir / f"{n:04d}.npz")
-            _report(result, {"clip": args.out_dir / f"{n:04d}.npz"}, args.json)
+            save_clip(result.clip, target)
+            _report(result, {"clip": target}, args.json)
         return 0
     if not args.prompt or not args.out:
         raise Pgt2mError("give PROMPT and --out FILE.npz (or --prompts FILE --out-dir DIR)")

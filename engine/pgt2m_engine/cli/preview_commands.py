@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..clip import load_clip
 from ..errors import Pgt2mError
+from ..limits import MAX_PREVIEW_FRAMES, MAX_PREVIEW_PIXELS
 from ..render.png import MAX_FPS, write_gif, write_png
 from ..render.preview import make_animation, make_contact_sheet
 from ..render.raster import BACKGROUND, DEFAULT_VIEW, VIEWS
@@ -60,12 +61,18 @@ def run(args: argparse.Namespace) -> int:
         raise Pgt2mError(f"--view {args.view!r}: expected one of {', '.join(VIEWS)}")
     size, count = _size(args.size), _count(args.frames)
     clip = load_clip(args.clip)
+    # what will be drawn, checked before drawing: a long clip's GIF is thinned to MAX_PREVIEW_FRAMES
+    drawn = min(count or (SHEET_FRAMES if kind == ".png" else MAX_PREVIEW_FRAMES), clip.num_frames, MAX_PREVIEW_FRAMES)
+    if count is not None and count > MAX_PREVIEW_FRAMES:
+        raise Pgt2mError(f"--frames {count}: the limit is {MAX_PREVIEW_FRAMES} frames a preview")
+    if drawn * size[0] * size[1] > MAX_PREVIEW_PIXELS:
+        raise Pgt2mError(f"{drawn} frames of {size[1]}x{size[0]} are {drawn * size[0] * size[1] / 1e6:.0f} Mpx; the limit is "
+                         f"{MAX_PREVIEW_PIXELS / 1e6:.0f} Mpx a preview (pass fewer --frames or a smaller --size)")
     background = None if args.transparent else BACKGROUND
     if kind == ".png":
-        drawn = min(count or SHEET_FRAMES, clip.num_frames)
-        write_png(out, make_contact_sheet(clip, count or SHEET_FRAMES, cell=size, view=args.view, background=background))
+        write_png(out, make_contact_sheet(clip, drawn, cell=size, view=args.view, background=background))
     else:
-        frames = make_animation(clip, size=size, view=args.view, frames=count, background=background)
+        frames = make_animation(clip, size=size, view=args.view, frames=min(count or drawn, drawn), background=background)
         drawn = len(frames)
         write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
     if args.json:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import warnings
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,7 +64,7 @@ def read_user_poses(path: str | os.PathLike, encoder_id: str) -> UserPoses | Non
         if not np.all(np.isfinite(out.poses)):
             raise ValueError("poses contain NaN")
         return out
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
         warnings.warn(f"{path}: user poses skipped ({exc})", stacklevel=2)
         return None
 
