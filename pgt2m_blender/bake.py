@@ -8,9 +8,10 @@ whatever the bone rolls are.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterator
 
 import bpy
 import numpy as np
@@ -124,14 +125,55 @@ def bake_clip(
     to them. An action the armature already had is kept (muted NLA track and fake user).
     ``settings``: generation settings stored on the action with the clip's provenance.
     """
-    bone_map = rig_bone_map(obj)
-    rot, trans = resample(clip.rotations, clip.root_translation, clip.fps, scene_fps(scene))
-    if bone_map is None:
-        names, basis, loc = _smpl_channels(obj, rot, trans)
-    else:
-        names, basis, loc = _retarget_channels(obj, bone_map, rot, trans, clip.rest_offsets)
-    frames = scene.frame_start + np.arange(len(rot), dtype=np.float64)
+    if obj is None or obj.type != "ARMATURE":
+        rig_bone_map(obj)  # the one-line BakeError for that
+    with _restored_on_error(obj, scene):
+        bone_map = rig_bone_map(obj)
+        rot, trans = resample(clip.rotations, clip.root_translation, clip.fps, scene_fps(scene))
+        if bone_map is None:
+            names, basis, loc = _smpl_channels(obj, rot, trans)
+        else:
+            names, basis, loc = _retarget_channels(obj, bone_map, rot, trans, clip.rest_offsets)
+        frames = scene.frame_start + np.arange(len(rot), dtype=np.float64)
+        return _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map)
 
+
+@contextlib.contextmanager
+def _restored_on_error(obj: bpy.types.Object, scene: bpy.types.Scene) -> Iterator[None]:
+    """A bake that fails half-way leaves the scene as it was: its new action removed, the
+    previous action (and slot) back in place, no new NLA track, the frame range and the rig's
+    stored record as before."""
+    ad = obj.animation_data
+    old_action = ad.action if ad is not None else None
+    old_slot = getattr(ad, "action_slot", None) if ad is not None else None
+    old_fake = old_action.use_fake_user if old_action is not None else False
+    tracks = len(ad.nla_tracks) if ad is not None else 0
+    record = obj[PROP_KEY].to_dict() if hasattr(obj.get(PROP_KEY), "to_dict") else obj.get(PROP_KEY)
+    existing = set(bpy.data.actions)
+    frame_range = (scene.frame_start, scene.frame_end)
+    try:
+        yield
+    except BaseException:
+        for action in set(bpy.data.actions) - existing:
+            bpy.data.actions.remove(action)
+        ad = obj.animation_data
+        if ad is not None:
+            while len(ad.nla_tracks) > tracks:
+                ad.nla_tracks.remove(ad.nla_tracks[-1])
+            ad.action = old_action
+            if old_slot is not None and hasattr(ad, "action_slot"):
+                ad.action_slot = old_slot
+        if old_action is not None:
+            old_action.use_fake_user = old_fake
+        if record is None:
+            obj.pop(PROP_KEY, None)
+        else:
+            obj[PROP_KEY] = record
+        scene.frame_start, scene.frame_end = frame_range
+        raise
+
+
+def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map) -> BakeResult:
     notes = []
     kept = actions.keep_existing_action(obj)
     if kept:
