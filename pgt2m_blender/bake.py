@@ -148,7 +148,7 @@ def _restored_on_error(obj: bpy.types.Object, scene: bpy.types.Scene) -> Iterato
     old_slot = getattr(ad, "action_slot", None) if ad is not None else None
     old_fake = old_action.use_fake_user if old_action is not None else False
     tracks = len(ad.nla_tracks) if ad is not None else 0
-    record = obj[PROP_KEY].to_dict() if hasattr(obj.get(PROP_KEY), "to_dict") else obj.get(PROP_KEY)
+    record = _as_plain(obj.get(PROP_KEY))
     existing = set(bpy.data.actions)
     frame_range = (scene.frame_start, scene.frame_end)
     try:
@@ -165,12 +165,18 @@ def _restored_on_error(obj: bpy.types.Object, scene: bpy.types.Scene) -> Iterato
                 ad.action_slot = old_slot
         if old_action is not None:
             old_action.use_fake_user = old_fake
-        if record is None:
-            obj.pop(PROP_KEY, None)
-        else:
-            obj[PROP_KEY] = record
+        if _as_plain(obj.get(PROP_KEY)) != record:  # only when changed: scripts may hold the group
+            if record is None:
+                obj.pop(PROP_KEY, None)
+            else:
+                obj[PROP_KEY] = record
         scene.frame_start, scene.frame_end = frame_range
         raise
+
+
+def _as_plain(value: Any) -> Any:
+    """An ID property group as a plain dict (a copy), other values as they are."""
+    return value.to_dict() if hasattr(value, "to_dict") else value
 
 
 def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map) -> BakeResult:
