@@ -135,3 +135,37 @@ def test_bad_settings_are_one_line_before_anything_is_written(tmp_path, capsys, 
     code, _, err = run(["generate"] + [a.format(d=tmp_path) for a in argv], capsys)
     assert code == 2 and problem in err and err.count("\n") == 1, err
     assert not list(tmp_path.rglob("*.npz"))
+
+
+@needs_model
+def test_batch_rerun_skips_existing_clips_and_cleans_stale_temporaries(tmp_path, capsys):
+    prompts = tmp_path / "p.txt"
+    prompts.write_text("a person kicks\na person bows\n")
+    out = tmp_path / "d"
+    args = ["generate", "--prompts", str(prompts), "--out-dir", str(out), "--seconds", "1", "--steps", "2"]
+    assert run(args, capsys)[0] == 0
+    first = (out / "0000.npz").stat().st_mtime_ns
+    (out / "0001.npz").unlink()
+    stale = out / ".0001.npz.abcd1234.npz"  # what a killed run leaves
+    stale.write_bytes(b"half")
+    assert run(args + ["--skip-existing"], capsys)[0] == 0
+    assert (out / "0000.npz").stat().st_mtime_ns == first and (out / "0001.npz").is_file() and not stale.exists()
+
+
+@needs_model
+def test_sigterm_during_a_batch_leaves_no_temporary_file(tmp_path):
+    import signal
+    import time
+
+    prompts = tmp_path / "p.txt"
+    prompts.write_text("a person walks forward, then waves\n" * 30)
+    out = tmp_path / "d"
+    proc = subprocess.Popen([sys.executable, "-m", "pgt2m_engine", "generate", "--prompts", str(prompts), "--out-dir", str(out),
+                             "--seconds", "10", "--steps", "60"], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (out / "0000.npz").exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "pgt2m: interrupted"
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
