@@ -112,6 +112,25 @@ def foot_skating(p: Positions, fps: float = 20.0) -> float:
     return float((speed[contact] > SKATE_SPEED).mean()) if contact.any() else 0.0
 
 
+def _wrist_up(side: str, ref: str) -> Callable[[Positions], float]:
+    """How high ``side``'s wrist gets above ``ref`` ("shoulder": its own shoulder, or "head")."""
+    return lambda p: rise_above(p, f"{side}_wrist", f"{side}_shoulder" if ref == "shoulder" else ref)
+
+
+def either_wrist_up(ref: str) -> Callable[[Positions], float]:
+    return lambda p: max(_wrist_up("left", ref)(p), _wrist_up("right", ref)(p))
+
+
+def both_wrists_up(ref: str) -> Callable[[Positions], float]:
+    return lambda p: min(_wrist_up("left", ref)(p), _wrist_up("right", ref)(p))
+
+
+def only_wrist_up(side: str, ref: str) -> Callable[[Positions], float]:
+    """> 0 when ``side``'s wrist gets above ``ref`` and the other one does not."""
+    other = "right" if side == "left" else "left"
+    return lambda p: _wrist_up(side, ref)(p) - max(_wrist_up(other, ref)(p), 0.0)
+
+
 def _parts(p: Positions, n: int) -> list[Positions]:
     return np.array_split(p, n)
 
@@ -155,7 +174,7 @@ def _order(name: str, prompt: str, checks: list[Callable[[Positions], bool]], wo
 
 
 WALKS = lambda p: forward_distance(p) >= 0.5  # noqa: E731
-RIGHT_UP = lambda p: rise_above(p, "right_wrist", "right_shoulder") > 0  # noqa: E731
+RIGHT_UP = lambda p: _wrist_up("right", "shoulder")(p) > 0  # noqa: E731
 TURNS_AROUND = lambda p: abs(heading_change(p)) >= 120  # noqa: E731
 KICKS = lambda p: foot_height(p) >= 0.35  # noqa: E731
 BOWS = lambda p: float(p[:, J["head"], 2].max() - p[:, J["head"], 2].min()) >= 0.2  # noqa: E731
@@ -177,11 +196,9 @@ PROBES: list[Probe] = [
          lambda p: -heading_change(p), lambda v: 60 <= v <= 120, "walks and turns right"),
     _one("bow", "bandai:bow", "a person bows", "head drops >= 0.15 m", head_drop, lambda v: v >= 0.15, "bows"),
     _one("wave goodbye", "bandai:bye", "a person waves goodbye", "a wrist above its shoulder",
-         lambda p: max(rise_above(p, "left_wrist", "left_shoulder"), rise_above(p, "right_wrist", "right_shoulder")),
-         lambda v: v > 0, "waves goodbye"),
+         either_wrist_up("shoulder"), lambda v: v > 0, "waves goodbye"),
     _one("wave bye-bye", "bandai:byebye", "a person waves bye-bye", "a wrist above its shoulder",
-         lambda p: max(rise_above(p, "left_wrist", "left_shoulder"), rise_above(p, "right_wrist", "right_shoulder")),
-         lambda v: v > 0, "waves bye-bye"),
+         either_wrist_up("shoulder"), lambda v: v > 0, "waves bye-bye"),
     _one("show the way", "bandai:guide", "a person points the way with a hand", "a wrist >= 0.3 m in front of the pelvis",
          forward_reach, lambda v: v >= 0.3, "points the way with a hand"),
     _one("respond", "bandai:respond", "a person responds with a gesture", "wrists or ankles move >= 0.15 m/s",
@@ -198,31 +215,24 @@ PROBES: list[Probe] = [
     _one("short dance", "bandai:dance-short", "a person does a short dance", "wrists and ankles move >= 0.3 m/s",
          limb_motion, lambda v: v >= 0.3, "does a short dance"),
     _one("wave both hands", "bandai:wave-both-hands", "a person waves both hands", "both wrists above their shoulders",
-         lambda p: min(rise_above(p, "left_wrist", "left_shoulder"), rise_above(p, "right_wrist", "right_shoulder")),
-         lambda v: v > 0, "waves both hands"),
+         both_wrists_up("shoulder"), lambda v: v > 0, "waves both hands"),
     _one("wave left hand", "bandai:wave-left-hand", "a person waves with the left hand", "left wrist above shoulder, right not",
-         lambda p: rise_above(p, "left_wrist", "left_shoulder") - max(rise_above(p, "right_wrist", "right_shoulder"), 0),
-         lambda v: v > 0, "waves with the left hand"),
+         only_wrist_up("left", "shoulder"), lambda v: v > 0, "waves with the left hand"),
     _one("wave right hand", "bandai:wave-right-hand", "a person waves with the right hand", "right wrist above shoulder, left not",
-         lambda p: rise_above(p, "right_wrist", "right_shoulder") - max(rise_above(p, "left_wrist", "left_shoulder"), 0),
-         lambda v: v > 0, "waves with the right hand"),
+         only_wrist_up("right", "shoulder"), lambda v: v > 0, "waves with the right hand"),
     _one("raise both hands", "bandai:raise-up-both-hands", "a person raises both hands", "both wrists above the head",
-         lambda p: min(rise_above(p, "left_wrist", "head"), rise_above(p, "right_wrist", "head")), lambda v: v > 0,
-         "raises both hands"),
+         both_wrists_up("head"), lambda v: v > 0, "raises both hands"),
     _one("raise left hand", "bandai:raise-up-left-hand", "a person raises the left hand", "left wrist above the head, right not",
-         lambda p: rise_above(p, "left_wrist", "head") - max(rise_above(p, "right_wrist", "head"), 0), lambda v: v > 0,
-         "raises the left hand"),
+         only_wrist_up("left", "head"), lambda v: v > 0, "raises the left hand"),
     _one("raise right hand", "bandai:raise-up-right-hand", "a person raises the right hand", "right wrist above the head, left not",
-         lambda p: rise_above(p, "right_wrist", "head") - max(rise_above(p, "left_wrist", "head"), 0), lambda v: v > 0,
-         "raises the right hand"),
+         only_wrist_up("right", "head"), lambda v: v > 0, "raises the right hand"),
     # CMU groups
     _one("jump forward", "cmu:playground jumps", "a person jumps forward several times", "both feet >= 5 cm off the ground",
          airborne, lambda v: v >= 0.05, "jumps forward several times, then turns around"),
     _one("jump and balance", "cmu:jump, balance", "a person jumps, then balances", "both feet >= 5 cm off the ground",
          airborne, lambda v: v >= 0.05, "jumps, then balances"),
     _one("climb", "cmu:playground climb", "a person climbs up, then jumps down", "a wrist above the head",
-         lambda p: max(rise_above(p, "left_wrist", "head"), rise_above(p, "right_wrist", "head")), lambda v: v > 0,
-         "climbs up, then jumps down"),
+         either_wrist_up("head"), lambda v: v > 0, "climbs up, then jumps down"),
     _one("strike", "cmu:punch/strike", "a person strikes with the fists", "a wrist >= 0.3 m in front of the pelvis",
          forward_reach, lambda v: v >= 0.3, "strikes with the fists"),
     _one("pick up", "cmu:bend over, scoop up", "a person bends down to pick something up", "head drops >= 0.4 m",
