@@ -150,7 +150,7 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
     try:
         with np.load(path, allow_pickle=False) as npz:
             data = {k: npz[k] for k in headers}  # only the keys the format defines
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
         why = "it holds pickled objects, which are refused" if "pickle" in str(exc) else f"{exc.__class__.__name__}: {exc}"
         raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
     try:

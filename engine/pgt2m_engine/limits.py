@@ -105,7 +105,8 @@ def npz_member_shapes(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[st
                 if int(np.prod(shape, dtype=np.float64)) * dtype.itemsize > MAX_MEMBER_BYTES:
                     raise LimitError(f"{where}: '{key}' declares shape {shape}; the limit is {MAX_MEMBER_BYTES / MiB:.0f} MiB an array")
                 out[key] = (tuple(shape), dtype)
-    except (zipfile.BadZipFile, ValueError, EOFError, OSError, zlib.error) as exc:
+    # zipfile raises NotImplementedError / RuntimeError for encrypted or unsupported members
+    except (zipfile.BadZipFile, ValueError, EOFError, OSError, zlib.error, NotImplementedError, RuntimeError) as exc:
         if isinstance(exc, LimitError):
             raise
         raise Pgt2mError(f"{where}: not a readable .npz ({exc.__class__.__name__}: {exc})") from None

@@ -64,7 +64,7 @@ def read_user_poses(path: str | os.PathLike, encoder_id: str) -> UserPoses | Non
         if not np.all(np.isfinite(out.poses)):
             raise ValueError("poses contain NaN")
         return out
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
         warnings.warn(f"{path}: user poses skipped ({exc})", stacklevel=2)
         return None
 

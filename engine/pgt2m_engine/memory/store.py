@@ -154,7 +154,7 @@ def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseM
             if missing:
                 raise PoseMemoryError(f"{where}: not a pose memory (missing {missing})")
             data = {k: npz[k] for k in _KEYS}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
         if isinstance(exc, PoseMemoryError):
             raise
         raise PoseMemoryError(f"{where}: corrupted, truncated or not a pose memory .npz ({exc.__class__.__name__})") from None
