@@ -155,7 +155,7 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
         raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
     try:
         return _clip_from_arrays(data, where)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         if isinstance(exc, ClipError):
             raise
         raise ClipError(f"{where}: a key has the wrong type ({exc.__class__.__name__}: {exc})") from None
