@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import os
 import tempfile
 from collections import Counter
@@ -195,7 +196,8 @@ def test_prompts_file_reader(lines, sep):
     path.write_text(sep.join(lines), encoding="utf-8")
     prompts = _outcome("prompts file", lambda: read_prompt_file(str(path)))
     if prompts is not None:
-        assert len(prompts) <= len("\n".join(lines).split("\n")) and all(p.strip() for p in prompts)
+        # text mode reads \r\n and a lone \r as line ends too; nothing else splits a prompt
+        assert len(prompts) <= len(re.split(r"\r\n|\r|\n", sep.join(lines))) and all(p.strip() for p in prompts)
 
 
 def test_known_hostile_inputs_are_one_line_errors(tmp_path):

@@ -49,10 +49,9 @@ def read_prompt_file(path: str) -> list[str]:
     except (OSError, UnicodeDecodeError) as exc:
         raise Pgt2mError(f"{path}: cannot read it as UTF-8 text ({exc.__class__.__name__})") from None
     prompts = []
-    # Only "\n" (with an optional "\r") ends a line: str.splitlines would also split at form feeds,
-    # U+2028 and other separators, turning one prompt into several.
+    # Only "\n" ends a line (text mode has already turned "\r\n" and "\r" into it): str.splitlines
+    # would also split at form feeds, U+2028 and other separators, turning one prompt into several.
     for number, line in enumerate(content.split("\n"), start=1):
-        line = line.removesuffix("\r")
         if not line.strip():
             continue  # blank lines separate nothing; they are not prompts
         try:
