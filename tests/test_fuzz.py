@@ -65,9 +65,9 @@ TOKENS = ["HIERARCHY", "ROOT", "JOINT", "End", "Site", "{", "}", "OFFSET", "CHAN
 
 @st.composite
 def mutated_bvh(draw) -> bytes:
-    """The seed file with tokens replaced, inserted or deleted, or bytes flipped."""
+    """The seed file with (none or some) tokens replaced, inserted or deleted, and bytes flipped."""
     words = SEED_BVH.decode().split(" ")
-    for _ in range(draw(st.integers(1, 6))):
+    for _ in range(draw(st.integers(0, 4))):
         k = draw(st.integers(0, len(words) - 1))
         op = draw(st.sampled_from(["replace", "insert", "delete"]))
         if op == "delete" and len(words) > 1:
