@@ -60,8 +60,9 @@ demo: system-deps $(VENV)/.installed-run
 test: system-deps $(VENV)/.installed-test $(VENV_BPY)/.installed $(BPY_OTHERS:%=$(VENV_BPY)-%/.installed)
 	./scripts/fetch-test-data.sh
 	$(BIN)/python -m pytest -q
+	@echo "add-on tests on bpy 4.5.15:"
 	$(VENV_BPY)/bin/python -m pytest -q tests/test_blender_*.py
-	for v in $(BPY_OTHERS); do $(VENV_BPY)-$$v/bin/python -m pytest -q tests/test_blender_*.py || exit 1; done
+	for v in $(BPY_OTHERS); do echo "add-on tests on bpy $$v:"; $(VENV_BPY)-$$v/bin/python -m pytest -q tests/test_blender_*.py || exit 1; done
 
 # dist/pgt2m-<version>-<platform>.zip: the Blender extension with the engine, assets and wheels
 extension: $(VENV_BPY)/.installed
