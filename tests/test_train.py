@@ -62,3 +62,33 @@ def test_two_process_ddp_run_checkpoints_and_resumes(tmp_path, shared_data):
     assert done.returncode == 0, done.stderr[-2000:]
     assert "resumed from" in done.stdout
     assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)["step"] == 4
+
+
+def test_bench_train_reports_both_precisions(tmp_path, capsys):
+    import json
+
+    from pgt2m_engine.cli import main
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(TINY.format(steps=3, out=tmp_path))
+    assert main(["bench", "train", "--config", str(cfg), "--steps", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["train_fp32_samples_s"] > 0 and out["train_bf16_samples_s"] > 0 and out["batch"] == 4
+
+
+def test_learning_rate_schedule_and_ema():
+    from pgt2m_engine.model.network import ModelConfig, PoseGuidedT2M
+    from pgt2m_engine.model.train import EMA, TrainConfig, learning_rate
+
+    tc = TrainConfig(lr=1e-3, warmup=10, steps=100)
+    assert learning_rate(0, tc) == pytest.approx(1e-4) and learning_rate(9, tc) == pytest.approx(1e-3, rel=0.02)
+    assert learning_rate(100, tc) == pytest.approx(1e-4)  # cosine down to 10 %
+    model = PoseGuidedT2M(ModelConfig(d_model=16, layers=1, heads=2, ff=32, pose_layers=1))
+    ema = EMA(model, decay=0.5)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(1.0)
+    ema.update(model)  # warm-up decay min(0.5, 2/11): mostly the new weights
+    key = next(k for k, v in model.state_dict().items() if v.dtype.is_floating_point)
+    d = min(0.5, 2 / 11)
+    torch.testing.assert_close(ema.state[key], model.state_dict()[key] - d)
