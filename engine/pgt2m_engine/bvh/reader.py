@@ -151,9 +151,10 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
                     offsets[-1] = off
                 i += 4
             elif tok == "CHANNELS":
-                if not tokens[i + 1].isdigit() or not 0 <= int(tokens[i + 1]) <= MAX_CHANNELS:
+                count = tokens[i + 1]
+                if not (count.isascii() and count.isdigit()) or not 0 <= int(count) <= MAX_CHANNELS:  # "²".isdigit()
                     raise _fail(where, f"CHANNELS of joint {names[-1]!r} must be a count 0..{MAX_CHANNELS}, got {tokens[i + 1][:20]!r}")
-                n = int(tokens[i + 1])
+                n = int(count)
                 chans = tokens[i + 2 : i + 2 + n]
                 bad = [c for c in chans if c not in _POSITION and c not in _ROTATION]
                 if len(chans) != n or bad:
