@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -82,12 +83,10 @@ def run(repeat: int = 3, seconds: float = SECONDS) -> dict:
 def ui_blocking() -> dict:
     """Milliseconds the main thread spends in each operator call and timer tick of Split (the
     first one loads the engine) and Generate, run the way the UI runs them (worker threads)."""
-    import addon_utils
-
-    from . import operators, state
+    from . import operators, register, state, unregister
 
     bpy.ops.wm.read_homefile(use_empty=True)
-    addon_utils.enable(__package__, default_set=False)
+    register()
     operators.SYNC_IN_BACKGROUND = False  # background mode has no event loop: tick the timer here
     state.SESSION.configure()  # a fresh session: the first Split loads the engine
     scene = bpy.context.scene
@@ -105,9 +104,11 @@ def ui_blocking() -> dict:
                 operators._poll_job()
                 blocked.append(time.perf_counter() - t0)
             calls[name] = blocked + [time.perf_counter() - wall]
+        status = scene.pgt2m.status  # read before unregister removes the property
     finally:
         operators.SYNC_IN_BACKGROUND = True
-    out = {"blender": bpy.app.version_string, "status": scene.pgt2m.status}
+        unregister()  # bpy hangs (4.5) or crashes (4.2) at exit with Python classes registered
+    out = {"blender": bpy.app.version_string, "status": status}
     for name, times in calls.items():
         out[f"{name}_job_s"] = round(times[-1], 2)
         out[f"{name}_max_block_ms"] = round(1000 * max(times[:-1]), 1)
@@ -130,7 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"main thread on Blender {r['blender']}: Split (engine load) {r['split_job_s']} s of work, longest block "
                   f"{r['split_max_block_ms']} ms; Generate {r['generate_job_s']} s, longest block {r['generate_max_block_ms']} ms")
-        return 0
+        # bpy 4.5 can hang in interpreter shutdown once the engine's thread pools have run: the
+        # result is out, so leave without it
+        sys.stdout.flush()
+        os._exit(0)
     try:
         r = run(max(1, args.repeat), args.seconds)
     except Pgt2mError as exc:  # e.g. a length out of range: one line, as the CLI reports it
