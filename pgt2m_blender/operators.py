@@ -115,7 +115,6 @@ class PGT2M_OT_split(bpy.types.Operator):
         except Pgt2mError as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
-        settings.split_prompt = settings.prompt
         job = state.SplitJob(state.SESSION, settings.seed, prompt=settings.prompt, scene_name=context.scene.name)
         return start_job(self, context, job)
 
@@ -262,6 +261,8 @@ def _finish_split(job: state.SplitJob, scene) -> tuple[str, str]:
     if scene is None:
         return "WARNING", "the scene was removed while splitting"
     message = apply_split(scene.pgt2m, job.outcome.result)
+    if job.prompt is not None:  # the list now belongs to this prompt (set only once it arrived)
+        scene.pgt2m.split_prompt = job.prompt
     return ("WARNING" if "warning:" in message else "INFO"), message
 
 
