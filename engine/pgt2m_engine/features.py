@@ -24,6 +24,7 @@ from .rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
 from .skeleton import FOOT_JOINTS, NUM_JOINTS, SOLE_HEIGHT
 
 FEATURE_DIM = 140
+ROTATION_FEATURES = slice(4, 136)  # the 22 local rotations as 6D
 # a foot joint is in contact when its sole is this close to the ground and moving this slowly
 CONTACT_HEIGHT = 0.05
 CONTACT_SPEED = 0.01  # m/frame at 20 fps = 0.2 m/s
@@ -78,6 +79,6 @@ def decode(features: np.ndarray, fps: float = 20.0) -> MotionClip:
     root = np.zeros((F, 3))
     root[1:, :2] = np.cumsum(vel[:-1, :2], axis=0)
     root[:, 2] = f[:, 0]
-    rot = quat_from_sixd(f[:, 4:136].reshape(F, NUM_JOINTS, 6))
+    rot = quat_from_sixd(f[:, ROTATION_FEATURES].reshape(F, NUM_JOINTS, 6))
     rot[:, 0] = qmul(to_world, rot[:, 0])
     return MotionClip(rotations=rot, root_translation=root, fps=fps)

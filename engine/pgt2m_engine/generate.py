@@ -21,7 +21,7 @@ from .cleanup import detect_contacts, fix_feet
 from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import on_ground
 from .errors import Pgt2mError
-from .features import FEATURE_DIM, decode
+from .features import FEATURE_DIM, ROTATION_FEATURES, decode
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
@@ -148,7 +148,7 @@ class MotionModel:
 
     def normalise_pose(self, pose: np.ndarray) -> np.ndarray:
         """A guide pose ``(132,)`` in the standardised units of the rotation features."""
-        return (pose - self.mean[4:136]) / self.std[4:136]
+        return (pose - self.mean[ROTATION_FEATURES]) / self.std[ROTATION_FEATURES]
 
 
 class Generator:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ROTATION_FEATURES = slice(4, 136)  # features.py: 22 local rotations as 6D, pelvis heading-free
+from ..features import ROTATION_FEATURES
 FALLOFF_FRAMES = 3.0  # Gaussian sigma (frames) of the pull on the neighbouring frames
 
 
