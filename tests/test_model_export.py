@@ -49,6 +49,43 @@ def test_onnx_matches_torch(tmp_path, temporal):
     got = de.run(None, {"x_t": x, "t": t, "f_text": text, "sub_text": sub_text, "f_pose": fp_onnx, "frame_sub": frame_sub,
                         "keep": keep})[0]
     np.testing.assert_allclose(got, ref, atol=1e-4)
+    # and back: --init reads the exported folder into the same network
+    from pgt2m_engine.model.onnx_weights import load_exported
+
+    back, back_meta = load_exported(out)
+    assert back.cfg == cfg and back_meta["id"] == meta["id"]
+    for k, v in model.state_dict().items():
+        torch.testing.assert_close(back.state_dict()[k], v)
+
+
+def test_shipped_model_reads_back_into_torch():
+    """The shipped ONNX weights -> torch (pgt2m train --init assets/model) give what onnxruntime gives."""
+    from pgt2m_engine.assets import MODEL_DIR, assets_dir
+    from pgt2m_engine.model.onnx_weights import load_exported
+
+    folder = assets_dir() / MODEL_DIR
+    model, meta = load_exported(folder)
+    s, rng = model.cfg.guide_slots, np.random.default_rng(2)
+    x = rng.normal(size=(1, 30, 140)).astype(np.float32)
+    feed = {"x_t": x, "t": np.array([300]), "f_text": rng.normal(size=(1, 384)).astype(np.float32),
+            "sub_text": rng.normal(size=(1, s, 384)).astype(np.float32),
+            "f_pose": rng.normal(size=(1, s, model.cfg.d_model)).astype(np.float32),
+            "frame_sub": frame_weights([(0, 30)], 30, s)[None], "keep": np.ones(1, np.float32)}
+    got = ort.InferenceSession(str(folder / "denoiser.onnx")).run(None, feed)[0]
+    with torch.no_grad():
+        ref = model.denoiser(*(torch.from_numpy(feed[k]) for k in feed)).numpy()
+    np.testing.assert_allclose(got, ref, atol=1e-4)
+
+
+def test_init_from_a_folder_that_is_not_a_model(tmp_path):
+    from pgt2m_engine.errors import Pgt2mError
+    from pgt2m_engine.model.onnx_weights import load_exported
+
+    with pytest.raises(Pgt2mError, match="not a model folder"):
+        load_exported(tmp_path)
+    (tmp_path / "model.json").write_text(json.dumps({"config": {"model": {"d_model": 32, "layers": 1, "heads": 2, "ff": 64}}}))
+    with pytest.raises(Pgt2mError, match="denoiser.onnx is missing"):
+        load_exported(tmp_path)
 
 
 def test_each_sub_action_conditions_only_its_own_frames():

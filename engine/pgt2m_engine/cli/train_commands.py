@@ -11,6 +11,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "torchrun for several processes (DDP, gloo). Ablations: the paper's Table 5 and the MDM baseline.")
     p.add_argument("--config", help="TOML config with [model] and [train] tables (see configs/default.toml)")
     p.add_argument("--resume", action="store_true", help="continue from the run folder's checkpoint")
+    p.add_argument("--init", metavar="MODEL_DIR", help="start from an exported model folder (e.g. assets/model): "
+                   "fine-tune it with a fresh optimiser and schedule; its own [model] shape is used")
     p.add_argument("--out", help="run folder (overrides [train] out)")
     p.add_argument("--steps", type=int, help="override [train] steps")
     p.add_argument("--max-minutes", type=float, help="override [train] max_minutes")
@@ -26,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
+    from pathlib import Path
 
     from ..model.train import RunConfig, load_config, train, with_ablation
 
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     overrides = {k: v for k, v in (("out", args.out), ("steps", args.steps), ("max_minutes", args.max_minutes),
                                    ("precision", args.precision), ("threads", args.threads)) if v is not None}
     config = RunConfig(model=config.model, train=replace(config.train, **overrides))
-    path = train(config, resume=args.resume)
+    path = train(config, resume=args.resume, init=Path(args.init) if args.init else None)
     print(f"checkpoint: {path}")
     return 0
 

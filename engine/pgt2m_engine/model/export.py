@@ -78,13 +78,15 @@ def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt
             torch.onnx.export(module, args, str(tmp), input_names=inputs, output_names=outputs, dynamic_axes=axes,
                               opset_version=OPSET, dynamo=False)
     history = state["history"]
+    steps = state["step"] + ((state.get("init") or {}).get("steps") or 0)  # counting the model it started from
     val = [h["val_loss"] for h in history if "val_loss" in h]
     meta = {
-        "id": f"{model_id}@step{state['step']}",
+        "id": f"{model_id}@step{steps}",
         "config": state["config"],
         "encoder_id": state["encoder_id"],
         "memory_sha256": state["memory_sha256"],
-        "steps": state["step"],
+        "steps": steps,
+        "init": state.get("init"),
         "val_loss": val[-1] if val else None,
         "train_minutes": history[-1]["minutes"] if history else None,
         "norm_mean": np.asarray(state["norm_mean"]).tolist(),
@@ -98,6 +100,6 @@ def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt
             update_manifest("files", f"{MODEL_DIR}/{name}", {
                 "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
                 "source": f"corpus-v1 training split; config {json.dumps(state['config'])}",
-                "steps": state["step"], "val_loss": meta["val_loss"], "licence": LICENCE,
+                "steps": steps, "val_loss": meta["val_loss"], "licence": LICENCE,
             })
     return out

@@ -34,6 +34,7 @@ from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
 from ..text.encoder import TextEncoder
 from .data import Batch, TrainSet, make_batch, prepare
 from .network import ModelConfig, PoseGuidedT2M
+from .onnx_weights import load_exported
 
 
 @dataclass(frozen=True)
@@ -162,10 +163,17 @@ class EMA:
                 self.state[k].copy_(v)
 
 
-def train(config: RunConfig, resume: bool = False, log=print) -> Path:
-    """Train; returns the checkpoint path."""
+def train(config: RunConfig, resume: bool = False, init: Path | None = None, log=print) -> Path:
+    """Train; returns the checkpoint path. ``init``: an exported model folder to start from (its
+    weights, config and normalisation; a fresh optimiser and schedule), ignored when resuming."""
     rank, world = _ddp()
     tc, mc = config.train, config.model
+    init_model, init_meta = None, None
+    if init is not None and not (resume and (run_folder(tc.out) / "checkpoint.pt").is_file()):
+        init_model, init_meta = load_exported(init)
+        if init_model.cfg != mc:
+            log(f"--init {init}: the model's own shape is used, not the config's [model]")
+        mc = init_model.cfg
     bf16 = use_bf16(tc.precision)
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed + rank)
@@ -178,12 +186,22 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
     with np.load(corpus.folder / "norm.npz") as norm:
         mean, std = norm["mean"], norm["std"]
     encoder = TextEncoder(threads=tc.threads)
+    init_record = None
+    if init_meta is not None:
+        if init_meta["encoder_id"] != encoder.encoder_id:
+            raise Pgt2mError(f"--init {init}: trained with text encoder {init_meta['encoder_id']}, "
+                             f"this install has {encoder.encoder_id}")
+        # the model's features are normalised as it learned them, whatever this corpus's statistics
+        mean = np.asarray(init_meta["norm_mean"], np.float32)
+        std = np.asarray(init_meta["norm_std"], np.float32)
+        init_record = {"id": init_meta["id"], "steps": init_meta["steps"], "minutes": init_meta.get("train_minutes") or 0.0}
     memory_sha = sha256_file(verify_file(MEMORY_ASSET))
     train_set = prepare(corpus, "train", encoder, memory_sha, mean, std)
     val_set = prepare(corpus, "val", encoder, memory_sha, mean, std)
     retriever = Retriever(load_default_memory()) if mc.use_pose else None
 
-    model = PoseGuidedT2M(mc)
+    model = init_model if init_model is not None else PoseGuidedT2M(mc)
+    model.train()
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, fused=True)
     ema = EMA(model, tc.ema) if tc.ema > 0 else None
     step, history = 0, []
@@ -192,6 +210,7 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step, history = state["step"], state["history"]
+        init_record = state.get("init")
         if ema is not None and state.get("ema"):
             ema.state, ema.updates = state["ema"], state["ema_updates"]
         # the checkpoint holds rank 0's generators; other ranks continue from their own seeds
@@ -240,10 +259,11 @@ def train(config: RunConfig, resume: bool = False, log=print) -> Path:
                         "ema": ema.state if ema is not None else None, "ema_updates": ema.updates if ema is not None else 0,
                         "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                         "config": {"model": asdict(mc), "train": asdict(tc)}, "encoder_id": encoder.encoder_id,
-                        "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std}, tmp)
+                        "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std, "init": init_record}, tmp)
 
     start, seen, last = time.monotonic(), 0, time.monotonic()
-    minutes_before = history[-1]["minutes"] if history else 0.0  # training time of earlier runs
+    # training time of earlier runs (and of the model this one started from)
+    minutes_before = history[-1]["minutes"] if history else (init_record["minutes"] if init_record else 0.0)
     running = None
     model.train()
     while step < tc.steps:
