@@ -55,6 +55,7 @@ class TrainConfig:
     val_every: int = 500
     val_batches: int = 8
     checkpoint_every: int = 250
+    length_pool: int = 4  # draw this many batches at once and group them by length (1: plain random batches)
     out: str = "runs/default"  # relative: under the cache folder ($PGT2M_CACHE, else the platform's)
     # ablations (paper Table 5 and the MDM baseline)
     split_text: bool = True  # --no-split: retrieve with the whole caption
@@ -122,6 +123,17 @@ def learning_rate(step: int, tc: TrainConfig) -> float:
     """Linear warm-up over ``warmup`` steps, then cosine decay to 10 % of ``lr`` at ``steps``."""
     warm = min(1.0, (step + 1) / tc.warmup)
     return tc.lr * warm * (0.5 * (1 + math.cos(math.pi * min(step / tc.steps, 1.0))) * 0.9 + 0.1)
+
+
+def length_sorted_batches(lengths: np.ndarray, batch: int, pool: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """``pool`` batches of uniformly drawn sample ids, grouped by length, in random order.
+
+    Each sample is drawn as often as with plain random batches, but a batch's members have
+    similar lengths, so it pads less: a third fewer frames per step on the corpus (random batches
+    of 32 almost always hold one full-length crop)."""
+    idx = rng.integers(0, len(lengths), batch * pool)
+    groups = idx[np.argsort(lengths[idx], kind="stable")].reshape(pool, batch)
+    return [groups[k] for k in rng.permutation(pool)]
 
 
 def diffusion_loss(net: torch.nn.Module, batch: Batch, t: torch.Tensor, noise: torch.Tensor, keep: torch.Tensor,
@@ -265,12 +277,16 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     # training time of earlier runs (and of the model this one started from)
     minutes_before = history[-1]["minutes"] if history else (init_record["minutes"] if init_record else 0.0)
     running = None
+    lengths = np.array([min(len(f), tc.max_frames) for f in train_set.features])
+    queue: list[np.ndarray] = []
     model.train()
     while step < tc.steps:
         lr = learning_rate(step, tc)
         for gp in opt.param_groups:
             gp["lr"] = lr
-        b = batch_of(train_set, rng.integers(0, len(train_set.features), tc.batch), rng)
+        if not queue:
+            queue = length_sorted_batches(lengths, tc.batch, tc.length_pool, rng)
+        b = batch_of(train_set, queue.pop(), rng)
         t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,))
         keep = (torch.rand(tc.batch) >= tc.cond_drop).float()
         loss = diffusion_loss(net, b, t, torch.randn(b.x0.shape), keep, abar, tc.velocity_weight, bf16)
