@@ -16,7 +16,9 @@ from typing import Any, Iterator
 import bpy
 import numpy as np
 
+from pgt2m_engine.auto_map import AutoMap, Skeleton, auto_map
 from pgt2m_engine.clip import MotionClip
+from pgt2m_engine.joint_map import JointMapError
 from pgt2m_engine.rotations import quat_from_matrix
 from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 
@@ -52,13 +54,52 @@ def scene_fps(scene: bpy.types.Scene) -> float:
     return scene.render.fps / scene.render.fps_base
 
 
+def armature_skeleton(obj: bpy.types.Object) -> Skeleton:
+    """The armature as the engine's mapper sees it: bone heads in armature space (Z up, the
+    character facing -Y), tails as end points. Where the rig has control bones (a generated
+    Rigify rig: ORG-, MCH- and widgets), only its deform bones, each parented to its nearest
+    deform ancestor."""
+    bones = sorted(obj.data.bones, key=lambda b: len(b.parent_recursive))  # parents first
+    deform = [b for b in bones if b.use_deform]
+    if len(deform) >= 10 and len(deform) < len(bones):
+        bones = deform
+    index = {b.name: i for i, b in enumerate(bones)}
+
+    def parent_of(b) -> int:
+        p = b.parent
+        while p is not None and p.name not in index:
+            p = p.parent
+        return index[p.name] if p is not None else -1
+
+    return Skeleton(names=[b.name for b in bones], parents=np.array([parent_of(b) for b in bones]),
+                    rest=np.array([tuple(b.head_local) for b in bones]),
+                    ends={i: np.array(tuple(b.tail_local)) for i, b in enumerate(bones)},
+                    up=np.array([0.0, 0.0, 1.0]), forward=np.array([0.0, -1.0, 0.0]))
+
+
+def detect_bone_map(obj: bpy.types.Object) -> tuple[AutoMap, dict[str, str]]:
+    """The engine's automatic map of ``obj``, and SMPL joint -> bone from it; a one-line
+    :class:`BakeError` when the rig cannot be mapped or lacks a bone for some joint."""
+    try:
+        auto = auto_map(armature_skeleton(obj), name=obj.name)
+    except JointMapError as exc:
+        raise BakeError(f"armature '{obj.name}' cannot be mapped onto SMPL-22: {exc}; "
+                        f"give it a bone map in its custom property {PROP_KEY}.bone_map") from None
+    bone_map = {j: spec for j, spec in auto.joint_map.joints.items() if isinstance(spec, str)}
+    missing = [j for j in JOINT_NAMES if j not in bone_map]
+    if missing:
+        raise BakeError(f"armature '{obj.name}' has no bone for {', '.join(missing)}; "
+                        f"map them in its custom property {PROP_KEY}.bone_map")
+    return auto, bone_map
+
+
 def rig_bone_map(obj: bpy.types.Object | None) -> dict[str, str] | None:
     """How ``obj`` receives SMPL motion: None for an SMPL-22 armature (bone names match, direct
     conversion), else SMPL joint -> bone name for retargeting.
 
     The map is the one stored on the armature (``obj["pgt2m"]["bone_map"]``, JSON, editable),
-    else a detected preset (Rigify deform bones, Mixamo), which is then stored there so the user
-    can adjust it. Raises :class:`BakeError` with a one-line reason when neither fits.
+    else the engine's automatic map (:func:`detect_bone_map`), which is then stored there so the
+    user can adjust it. Raises :class:`BakeError` with a one-line reason when neither fits.
     """
     if obj is None or obj.type != "ARMATURE":
         raise BakeError("cannot bake onto no armature: select an armature or let the bake create one")
@@ -76,12 +117,8 @@ def rig_bone_map(obj: bpy.types.Object | None) -> dict[str, str] | None:
         return bone_map
     if is_smpl_armature(obj):
         return None
-    detected = retarget.detect_bone_map(names)
-    if detected is None:
-        raise BakeError(f"armature '{obj.name}' has neither SMPL-22 bones nor Rigify (DEF-) or Mixamo bone names; "
-                        f"give it a bone map in its custom property {PROP_KEY}.bone_map")
-    preset, bone_map = detected
-    obj[PROP_KEY] = {"rig": preset, "bone_map": json.dumps(bone_map, indent=1)}
+    auto, bone_map = detect_bone_map(obj)
+    obj[PROP_KEY] = {"rig": f"auto (confidence {auto.confidence:.2f})", "bone_map": json.dumps(bone_map, indent=1)}
     return bone_map
 
 

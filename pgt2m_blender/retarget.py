@@ -1,5 +1,6 @@
-"""Retargeting SMPL-22 motion onto other rigs: bone maps (Rigify deform bones, Mixamo) and the
-rest-pose alignment that lets an A-pose rig receive T-pose motion. Pure numpy.
+"""Retargeting SMPL-22 motion onto other rigs through a bone map (found by the engine's
+:mod:`~pgt2m_engine.auto_map` or edited by the user), with the rest-pose alignment that lets an
+A-pose rig receive T-pose motion. Pure numpy.
 
 Each mapped bone gets the world rotation of its SMPL joint, after a fixed per-bone correction
 that turns the rig's rest pose onto the SMPL T-pose: the bone's rest direction (towards the
@@ -25,43 +26,6 @@ CHAIN_CHILD = {
 }
 # Three-child joints: their correction also matches this left-minus-right axis.
 ACROSS = {"pelvis": ("left_hip", "right_hip"), "spine3": ("left_collar", "right_collar")}
-
-
-def _sided(left: dict[str, str], side_names: tuple[str, str], fmt: str) -> dict[str, str]:
-    out = {}
-    for joint, bone in left.items():
-        for side, tag in zip(("left", "right"), side_names):
-            out[f"{side}_{joint}"] = fmt.format(bone=bone, side=tag)
-    return out
-
-
-# Mixamo: '<prefix>Hips' etc.; the prefix (usually 'mixamorig:') is found on the rig.
-MIXAMO = {
-    "pelvis": "Hips", "spine1": "Spine", "spine2": "Spine1", "spine3": "Spine2", "neck": "Neck", "head": "Head",
-    **_sided({"hip": "UpLeg", "knee": "Leg", "ankle": "Foot", "foot": "ToeBase", "collar": "Shoulder",
-              "shoulder": "Arm", "elbow": "ForeArm", "wrist": "Hand"}, ("Left", "Right"), "{side}{bone}"),
-}
-# Rigify's deform bones (metarig names with DEF-); spine.005 (upper neck) stays at rest.
-RIGIFY = {
-    "pelvis": "DEF-spine", "spine1": "DEF-spine.001", "spine2": "DEF-spine.002", "spine3": "DEF-spine.003",
-    "neck": "DEF-spine.004", "head": "DEF-spine.006",
-    **_sided({"hip": "thigh", "knee": "shin", "ankle": "foot", "foot": "toe", "collar": "shoulder",
-              "shoulder": "upper_arm", "elbow": "forearm", "wrist": "hand"}, ("L", "R"), "DEF-{bone}.{side}"),
-}
-
-
-def detect_bone_map(bone_names: list[str]) -> tuple[str, dict[str, str]] | None:
-    """(preset name, SMPL joint -> bone) for a rig these presets fit (all 22 joints), else None."""
-    names = set(bone_names)
-    if all(b in names for b in RIGIFY.values()):
-        return "rigify", dict(RIGIFY)
-    for name in bone_names:
-        if name.endswith("Hips"):
-            prefix = name[: -len("Hips")]
-            candidate = {j: prefix + b for j, b in MIXAMO.items()}
-            if all(b in names for b in candidate.values()):
-                return "mixamo", candidate
-    return None
 
 
 def check_bone_map(bone_map: dict[str, str], bone_names: list[str]) -> str | None:

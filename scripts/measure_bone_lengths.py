@@ -15,7 +15,8 @@ import sys
 import numpy as np
 
 from pgt2m_engine.bvh import read_bvh
-from pgt2m_engine.joint_map import find_map, mapped_positions
+from pgt2m_engine.importers import choose_map
+from pgt2m_engine.joint_map import mapped_positions
 from pgt2m_engine.retarget import bone_lengths, to_z_up
 from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES
 
@@ -35,7 +36,7 @@ def main(raw: str) -> None:
         lengths = []
         for f in files:
             m = read_bvh(f)
-            pos = to_z_up(mapped_positions(m, find_map(m, f).resolve(m)), "Y") * 0.01  # both rigs are in cm
+            pos = to_z_up(mapped_positions(m, choose_map(m, f)[0].resolve(m)), "Y") * 0.01  # both rigs are in cm
             lengths.append(bone_lengths(pos))
         med = np.median(lengths, axis=0)
         med = (med + med[[JOINT_INDEX[n.replace("left_", "#").replace("right_", "left_").replace("#", "right_")] for n in JOINT_NAMES]]) / 2

@@ -28,7 +28,7 @@ def test_unknown_skeleton_without_map(tmp_path, capsys):
     bvh = write_chain_bvh(tmp_path / "odd.bvh")
     out = tmp_path / "o.npz"
     code, _, err = run(["import", str(bvh), "--out", str(out)], capsys)
-    assert code == 2 and "unknown skeleton" in err and "--map" in err and err.count("\n") == 1
+    assert code == 2 and "cannot map this skeleton automatically" in err and "--map" in err and err.count("\n") == 1
     assert not out.exists() and not list(tmp_path.glob(".o.npz*"))
 
 

@@ -27,7 +27,7 @@ def check_canonical_start(clip):
 @pytest.mark.data
 @pytest.mark.parametrize("rel, mean_cm, max_cm", [(BANDAI_WALK, 6, 12), (CMU_WALK, 9, 16), (CMU_JUMP, 9, 16)])
 def test_real_clips_retarget(raw_bvh, rel, mean_cm, max_cm):
-    result = import_motion(raw_bvh / rel)
+    result = import_motion(raw_bvh / rel).retarget
     # error against the uniformly scaled source: what differing body proportions leave
     assert result.error_mean < mean_cm / 100 and result.error_max < max_cm / 100
     # against the source pose with canonical bone lengths: only the two 3-child joints' layout differs
@@ -38,11 +38,11 @@ def test_real_clips_retarget(raw_bvh, rel, mean_cm, max_cm):
 
 @pytest.mark.data
 def test_walk_goes_forward_and_wave_uses_the_left_hand(raw_bvh):
-    walk = import_motion(raw_bvh / BANDAI_WALK).clip.positions()
+    walk = import_motion(raw_bvh / BANDAI_WALK).retarget.clip.positions()
     assert walk[-1, 0, 1] < -3.0 and abs(walk[-1, 0, 0]) < 1.5  # forward is -Y
     # a walking pelvis stays at standing height, feet touch the ground repeatedly
     assert 0.85 < np.median(walk[:, 0, 2]) < 1.1
-    wave = import_motion(raw_bvh / BANDAI_WAVE).clip.positions()
+    wave = import_motion(raw_bvh / BANDAI_WAVE).retarget.clip.positions()
     lw, rw = wave[:, JOINT_INDEX["left_wrist"], 2], wave[:, JOINT_INDEX["right_wrist"], 2]
     assert lw.max() > wave[:, JOINT_INDEX["head"], 2].max() - 0.1  # the left hand goes up near the head
     assert lw.max() - rw.max() > 0.3
@@ -55,7 +55,7 @@ CMU_NAMING = __import__("pgt2m_engine.corpus.paths", fromlist=["cache_dir"]).cac
 def test_untuned_cmu_motionbuilder_naming():
     # CMU 01_01 in cgspeed's naming (Debian assimp-testmodels): a skeleton no map was tuned on,
     # with zero-offset Neck/LeftShoulder joints and a non-standard unit
-    result = import_motion(CMU_NAMING)
+    result = import_motion(CMU_NAMING).retarget
     assert result.map_name == "cmu-motionbuilder"
     assert result.error_mean < 0.12 and result.error_max < 0.25
     assert result.unit.endswith("cm") and 5.0 < float(result.unit.split()[0]) < 6.5  # ~5.67 cm per unit
@@ -73,7 +73,7 @@ def test_one_capture_on_two_skeletons_gives_one_motion(raw_bvh):
     def body_frame(pos):
         return qrot(yaw_quat(-np.pi / 2 - facing_angle(pos))[:, None], pos - pos[:, :1])
 
-    a = import_motion(CMU_NAMING).clip.positions()
-    b = import_motion(raw_bvh / CMU_JUMP).clip.positions()
+    a = import_motion(CMU_NAMING).retarget.clip.positions()
+    b = import_motion(raw_bvh / CMU_JUMP).retarget.clip.positions()
     assert len(a) == len(b)
     assert np.linalg.norm(body_frame(a) - body_frame(b), axis=-1).mean() < 0.07  # measured 0.047 m

@@ -3,27 +3,54 @@
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
-from .bvh.reader import read_bvh
+from .auto_map import AutoMap, auto_map_bvh
+from .bvh.reader import BvhMotion, read_bvh
 from .errors import Pgt2mError
 from .humanml3d import import_new_joints
-from .joint_map import find_map, load_map
+from .joint_map import JointMap, JointMapError, load_map, shipped_maps
 from .retarget import RetargetResult, retarget_bvh
 
 
-def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = None, text: str = "") -> RetargetResult:
+@dataclass(frozen=True)
+class ImportedMotion:
+    """``retarget``: the clip and its errors; ``joint_map``: the map used (None for HumanML3D
+    files); ``auto``: the inference behind it when no given or shipped map fitted."""
+
+    retarget: RetargetResult
+    joint_map: JointMap | None
+    auto: AutoMap | None = None
+
+
+def choose_map(motion: BvhMotion, where: str, map_path: str | os.PathLike | None = None) -> tuple[JointMap, AutoMap | None]:
+    """The user's map, else the shipped map that fits, else one inferred from the skeleton."""
+    if map_path:
+        return load_map(map_path), None
+    for shipped in shipped_maps():
+        if shipped.matches(motion):
+            return shipped, None
+    try:
+        auto = auto_map_bvh(motion, name=Path(where).stem)
+    except JointMapError as exc:
+        raise JointMapError(f"{where}: cannot map this skeleton automatically: {exc}; "
+                            "pass a joint map with --map MAP.json (docs/joint-maps.md)") from None
+    return auto.joint_map, auto
+
+
+def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = None, text: str = "") -> ImportedMotion:
     """Import ``path`` onto the canonical skeleton at 20 fps.
 
-    ``.bvh`` files go through a joint map (``map_path``, else the shipped map that fits);
-    ``.npy`` files are HumanML3D ``new_joints``.
+    ``.bvh`` files go through a joint map (:func:`choose_map`); ``.npy`` files are HumanML3D
+    ``new_joints``.
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".bvh":
         motion = read_bvh(path)
-        joint_map = load_map(map_path) if map_path else find_map(motion, str(path))
-        return retarget_bvh(motion, joint_map, text=text)
+        joint_map, auto = choose_map(motion, str(path), map_path)
+        return ImportedMotion(retarget_bvh(motion, joint_map, text=text), joint_map, auto)
     if suffix == ".npy":
-        return import_new_joints(path, text=text)
+        return ImportedMotion(import_new_joints(path, text=text), None)
     raise Pgt2mError(f"{path}: unsupported file type {suffix or '(none)'!r}; expected .bvh or HumanML3D new_joints .npy")

@@ -74,6 +74,11 @@ class JointMap:
             used[c["joint"]] = smpl
         return out
 
+    def to_json(self, description: str = "") -> dict:
+        """The map as a JSON object that :func:`load_map` reads back."""
+        out = {"name": self.name, "up_axis": self.up_axis, "joints": dict(self.joints)}
+        return {**out, "description": description} if description else out
+
     def matches(self, motion: BvhMotion) -> bool:
         try:
             self.resolve(motion)
@@ -167,14 +172,3 @@ def shipped_maps() -> list[JointMap]:
     """The maps that come with the engine."""
     folder = resources.files("pgt2m_engine") / "maps"
     return [parse_map(json.loads(f.read_text(encoding="utf-8")), f"maps/{f.name}") for f in sorted(folder.iterdir(), key=lambda f: f.name) if f.name.endswith(".json")]
-
-
-def find_map(motion: BvhMotion, where: str) -> JointMap:
-    """The shipped map that fits ``motion``'s skeleton, or a :class:`JointMapError` saying what to do."""
-    for m in shipped_maps():
-        if m.matches(motion):
-            return m
-    raise JointMapError(
-        f"{where}: unknown skeleton (root {motion.names[0]!r}, {len(motion.names)} joints); "
-        "pass a joint map with --map MAP.json (see docs/joint-maps.md)"
-    )

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from ..bvh.writer import UNIT_SCALE, write_bvh
+from ..atomic import write_text
 from ..clip import load_clip, save_clip
 from ..errors import Pgt2mError
 from ..importers import import_motion
@@ -18,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "onto the canonical SMPL-22 skeleton at 20 fps and write a clip.")
     p.add_argument("file", help="input .bvh or .npy")
     p.add_argument("--out", required=True, help="output clip .npz")
-    p.add_argument("--map", help="joint map JSON for a skeleton the shipped maps do not know")
+    p.add_argument("--map", help="joint map JSON (default: a shipped map that fits, else one inferred from the skeleton)")
+    p.add_argument("--write-map", metavar="MAP.json", help="also save the joint map used (inferred or shipped) for editing")
     p.add_argument("--text", default="", help="caption stored in the clip")
     p.add_argument("--json", action="store_true", help="print one JSON object (paths written, frames, seconds, map, errors)")
     p.set_defaults(func=_import)
@@ -34,14 +36,30 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _import(args: argparse.Namespace) -> int:
     if Path(args.out).suffix.lower() != ".npz":
         raise Pgt2mError(f"{args.out}: the output clip must end in .npz")
-    result = import_motion(args.file, args.map, text=args.text)
+    if args.write_map and Path(args.write_map).suffix.lower() != ".json":
+        raise Pgt2mError(f"{args.write_map}: --write-map must end in .json")
+    imported = import_motion(args.file, args.map, text=args.text)
+    result = imported.retarget
     save_clip(result.clip, args.out)
+    written = {"clip": str(args.out)}
+    if args.write_map and imported.joint_map is not None:
+        note = "inferred by pgt2m import; edit and pass with --map" if imported.auto else ""
+        write_text(args.write_map, json.dumps(imported.joint_map.to_json(note), indent=2) + "\n")
+        written["map"] = str(args.write_map)
+    auto = imported.auto
     c = result.clip
     if args.json:
-        print(json.dumps({"written": {"clip": str(args.out)}, "source": str(args.file), "frames": c.num_frames,
+        print(json.dumps({"written": written, "source": str(args.file), "frames": c.num_frames,
                           "seconds": c.seconds, "fps": c.fps, "map": result.map_name, "unit": result.unit,
-                          "error_mean_m": result.error_mean, "error_max_m": result.error_max, "warnings": []}))
+                          "map_inferred": auto is not None, "map_confidence": auto.confidence if auto else None,
+                          "map_guesses": auto.guesses if auto else [],
+                          "error_mean_m": result.error_mean, "error_max_m": result.error_max,
+                          "warnings": auto.warnings if auto else []}))
         return 0
+    if auto is not None:
+        print("\n".join(auto.lines()))
+        if not args.write_map:
+            print("  (save it for editing with --write-map MAP.json)")
     print(
         f"wrote {args.out}: {c.num_frames} frames ({c.seconds:.1f} s at {c.fps:g} fps) from {args.file} "
         f"[map {result.map_name}, unit ~{result.unit}]; retarget error mean {result.error_mean * 100:.1f} cm, "

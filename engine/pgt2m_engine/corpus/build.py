@@ -38,7 +38,7 @@ from ..clip_ops import chain, mirror
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM, encode
 from ..humanml3d import import_new_joints, read_split
-from ..joint_map import find_map
+from ..importers import choose_map
 from tqdm import tqdm
 from ..retarget import retarget_bvh
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
@@ -145,7 +145,7 @@ def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | t
             result = import_new_joints(src.path)
         else:
             motion = read_bvh(src.path)
-            result = retarget_bvh(motion, find_map(motion, src.path))
+            result = retarget_bvh(motion, choose_map(motion, src.path)[0])
     except Pgt2mError as exc:
         return src.id, str(exc)
     c = result.clip
