@@ -68,6 +68,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a Python with the bpy module (default: .venv-bpy/bin/python in the checkout, if it exists)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_ui)
+    p = bsub.add_parser("map", help="automatic joint mapping time per rig (the naming fixtures of tests/data/rigs)",
+                        description="Times pgt2m's automatic joint mapper on each test skeleton in tests/data/rigs (one per "
+                        "common naming, 16 to 95 joints): name parsing (cache cleared each time), structure and the "
+                        "chain assignment, from the rest pose; the median of --repeats.")
+    p.add_argument("--repeats", type=int, default=20, help="timed mappings per rig (default 20)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_bench_map)
     p = bsub.add_parser("train", help="training throughput (samples/s) in float32 and bfloat16 autocast (needs torch)",
                         description="Forward, backward and fused AdamW steps of the default config (configs/default.toml) "
                         "on batches of its training shape (batch x max_frames, every sub-action slot used), once in float32 "
@@ -103,6 +110,31 @@ def _synthetic_memory(d: int):
         pose_clip=np.full(n_t * PAPER_M_P, ""), pose_phase=np.full(n_t * PAPER_M_P, 0.5),
         cluster_seconds=np.full(PAPER_K, 3.0), config={"k": PAPER_K},
     )
+
+
+def _bench_map(args: argparse.Namespace) -> int:
+    from ..auto_map import auto_map_bvh
+    from ..bvh.reader import read_bvh
+    from ..rig_names import parse_name
+
+    rigs = sorted((REPO / "tests" / "data" / "rigs").glob("*.bvh"))
+    if not rigs:
+        raise Pgt2mError(f"no test skeletons in {REPO / 'tests' / 'data' / 'rigs'} (bench map runs from a checkout)")
+    rows = []
+    for path in rigs:
+        motion = read_bvh(path)
+
+        def once() -> None:
+            parse_name.cache_clear()
+            auto_map_bvh(motion)
+
+        rows.append({"rig": path.stem, "joints": len(motion.names), "map_ms": _timeit(once, args.repeats) * 1e3})
+    if args.json:
+        print(json.dumps({"rigs": rows}, indent=2))
+        return 0
+    for r in rows:
+        print(f"  {r['rig']:18s} {r['joints']:3d} joints  {r['map_ms']:6.1f} ms")
+    return 0
 
 
 def _bench_memory(args: argparse.Namespace) -> int:
