@@ -251,8 +251,8 @@ def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, b
 def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = None) -> np.ndarray:
     """The armature's current evaluated pose as SMPL local rotations ``(22, 4)``.
 
-    An SMPL-22 armature is read directly; another rig through its bone map (stored or a
-    detected preset, as the bake uses). Raises :class:`BakeError` for a rig that has neither.
+    An SMPL-22 armature is read directly; another rig through its bone map (stored or the
+    automatic map, as the bake uses). Raises :class:`BakeError` for a rig that cannot be mapped.
     """
     if obj is None or obj.type != "ARMATURE":
         raise BakeError("the active object is not an armature")

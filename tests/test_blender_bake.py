@@ -131,7 +131,7 @@ def test_bake_refuses_non_smpl_armature():
     data = bpy.data.armatures.new("other")
     obj = bpy.data.objects.new("other", data)
     scene.collection.objects.link(obj)
-    with pytest.raises(errors.BakeError, match="neither SMPL-22 bones nor"):
+    with pytest.raises(errors.BakeError, match="cannot be mapped onto SMPL-22"):
         bake.bake_clip(obj, wavy_clip(frames=3), scene)
     with pytest.raises(errors.BakeError, match="no armature"):
         bake.bake_clip(None, wavy_clip(frames=3), scene)

@@ -127,7 +127,7 @@ def test_bad_input_is_reported(scene):
     rig = bpy.data.objects.new("bare", bpy.data.armatures.new("bare"))
     scene.collection.objects.link(rig)
     bpy.context.view_layer.objects.active = rig
-    assert "neither SMPL-22 bones nor" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    assert "cannot be mapped onto SMPL-22" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     assert "PG-T2M baked action" in _report_of(bpy.ops.pgt2m.load_from_action)
     assert "no action named" in _report_of(lambda: bpy.ops.pgt2m.load_from_action(action="nope"))
     plain = bpy.data.actions.new("plain")
@@ -142,8 +142,8 @@ def test_bad_input_is_reported(scene):
     scene.collection.objects.link(other)
     bpy.context.view_layer.objects.active = other
     other.select_set(True)
-    assert "neither SMPL-22 bones nor" in _report_of(bpy.ops.pgt2m.bake)
-    assert "neither" not in _report_of(lambda: bpy.ops.pgt2m.bake(filepath="/nonexistent.npz"))
+    assert "cannot be mapped onto SMPL-22" in _report_of(bpy.ops.pgt2m.bake)
+    assert "cannot be mapped" not in _report_of(lambda: bpy.ops.pgt2m.bake(filepath="/nonexistent.npz"))
 
 
 def test_background_job_reports_progress_and_cancels(scene):

@@ -79,17 +79,32 @@ def _build(name: str, bone_map: dict[str, str], split: dict[str, str], extra_roo
     return obj
 
 
+RIGS = Path(__file__).parent / "data" / "rigs"
+
+
+def _fixture_names(rig: str) -> dict[str, str]:
+    """SMPL joint -> bone name, from a naming fixture's hand-written map (tests/data/rigs)."""
+    return json.loads((RIGS / f"{rig}.map.json").read_text())["joints"]
+
+
 def _mixamo() -> bpy.types.Object:
-    m = {j: "mixamorig:" + b for j, b in retarget.MIXAMO.items()}
-    return _build("mixamo", m, {}, None, {"head": "mixamorig:HeadTop_End", "left_wrist": "mixamorig:LeftHandIndex1"})
+    names = _fixture_names("mixamo")
+    return _build("mixamo", names, {}, None, {"head": "mixamorig:HeadTop_End", "left_wrist": "mixamorig:LeftHandIndex1"})
 
 
 def _rigify() -> bpy.types.Object:
-    return _build("rigify", retarget.RIGIFY, {"neck": "DEF-spine.005", "left_hip": "DEF-thigh.L.001",
-                                              "right_hip": "DEF-thigh.R.001"}, "root", {"left_wrist": "DEF-f_index.01.L"})
+    names = _fixture_names("rigify_deform")
+    return _build("rigify", names, {"neck": "DEF-spine.005", "left_hip": "DEF-thigh.L.001", "right_hip": "DEF-thigh.R.001"},
+                  "root", {"left_wrist": "DEF-f_index.01.L"})
 
 
-@pytest.mark.parametrize("make", [_mixamo, _rigify], ids=["mixamo", "rigify"])
+def _unreal() -> bpy.types.Object:
+    names = _fixture_names("ue5_manny")
+    return _build("unreal", names, {"left_shoulder": "upperarm_twist_01_l", "right_shoulder": "upperarm_twist_01_r"},
+                  "root", {"left_wrist": "index_metacarpal_l", "head": "head_end"})
+
+
+@pytest.mark.parametrize("make", [_mixamo, _rigify, _unreal], ids=["mixamo", "rigify", "unreal"])
 def test_hands_and_feet_follow_the_clip(make):
     scene = empty_scene(bpy, fps=20)
     clip = wavy_clip(frames=41)
@@ -155,7 +170,7 @@ def test_read_pose_refuses_a_rig_without_a_map():
     empty_scene(bpy)
     obj = bpy.data.objects.new("rig", bpy.data.armatures.new("rig"))
     bpy.context.collection.objects.link(obj)
-    with pytest.raises(errors.BakeError, match="cannot read an SMPL pose: armature 'rig' has neither SMPL-22 bones nor"):
+    with pytest.raises(errors.BakeError, match="cannot read an SMPL pose: armature 'rig' cannot be mapped onto SMPL-22: "):
         bake.read_pose(obj)
 
 
@@ -183,7 +198,7 @@ def _capsules(rig: bpy.types.Object) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("make", [_mixamo, _rigify], ids=["mixamo", "rigify"])
+@pytest.mark.parametrize("make", [_mixamo, _rigify, _unreal], ids=["mixamo", "rigify", "unreal"])
 def test_bake_picture(make, tmp_path):
     """A generated motion baked onto a Rigify-named and a Mixamo-named rig, rendered (the docs'
     pictures: PGT2M_DOCS=docs .venv-bpy/bin/python -m pytest tests/test_blender_retarget.py -k picture)."""
