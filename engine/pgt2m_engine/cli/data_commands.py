@@ -8,6 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..corpus.build import BuildConfig, build_corpus
+from ..errors import Pgt2mError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,6 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
     p.add_argument("--humanml3d", type=Path, metavar="DIR", help="build from a HumanML3D folder you own instead "
                    "(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v1")
+    p.add_argument("--bvh", type=Path, metavar="DIR", help="build from your own BVH library instead (any rig, through "
+                   "the joint mapper), captioned by --captions; cached as corpus-library-v1 unless --out")
+    p.add_argument("--captions", type=Path, metavar="FILE", help="with --bvh: CSV (file,caption[,start,end]) or JSON "
+                   "captions of the library's files (docs/own-mocap.md)")
     p.add_argument("--out", type=Path, help="corpus folder (default in the cache)")
     p.add_argument("--seed", type=int, default=0, help="seed for splits, captions and multi-action samples")
     p.add_argument("--workers", type=int, default=2, help="import processes")
@@ -29,8 +34,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
+    if (args.bvh is None) != (args.captions is None):
+        raise Pgt2mError("--bvh DIR and --captions FILE go together")
     config = replace(BuildConfig(), seed=args.seed, workers=args.workers)
-    stats = build_corpus(args.out, args.data, config, force=args.force, humanml3d=args.humanml3d)
+    library = (args.bvh, args.captions) if args.bvh is not None else None
+    stats = build_corpus(args.out, args.data, config, force=args.force, humanml3d=args.humanml3d, library=library)
     if args.json:
         print(json.dumps(stats, indent=2))
         return 0
@@ -41,6 +49,8 @@ def _build(args: argparse.Namespace) -> int:
         print(f"  {name:5s}: {d['source_clips']} source clips, {d['hours']} h, {d['samples']} samples ({d['multi_action']} multi-action)")
     for name, d in sorted(stats["retarget"].items()):
         print(f"  retarget {name}: {d['clips']} clips, joint error mean {d['error_mean_cm']} cm, max {d['error_max_cm']} cm")
+    if stats["failed"]:
+        print(f"  skipped {len(stats['failed'])} files:")
     for f in stats["failed"]:
-        print(f"  skipped {f}")
+        print(f"    {f}")
     return 0

@@ -33,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "default: the typical duration of each action in the training data")
     p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,
                    help=f"0..1: how hard each guide pose is imposed at its frame (default {defaults.POSE_STRENGTH:g}; 0 = the model alone)")
+    p.add_argument("--model", type=Path, metavar="DIR", help="a model folder from pgt2m export-model --out DIR "
+                   "(your own fine-tuned model) instead of the shipped one")
     p.add_argument("--json", action="store_true", help="print one JSON object per clip written (paths, frames, sub-actions, warnings)")
     p.add_argument("--pick", action="append", default=[], metavar="I:POSE",
                    help="use memory pose POSE as the guide of sub-action I (1-based); repeatable")
@@ -88,6 +90,20 @@ def _folder_exists(path: Path, what: str) -> None:
         raise Pgt2mError(f"{what} {path}: is a folder, not a file")
 
 
+def use_model_folder(folder: Path) -> None:
+    """Generate with the model folder ``folder`` (its model, text encoder and pose memory)."""
+    import os
+
+    from .. import places
+    from ..assets import MANIFEST_NAME
+
+    if not (folder / MANIFEST_NAME).is_file() or not (folder / "model" / "model.json").is_file():
+        raise Pgt2mError(f"--model {folder}: not a model folder (make one with pgt2m export-model CHECKPOINT --out DIR)")
+    if os.environ.get(places.ENV["assets"]):
+        raise Pgt2mError(f"--model {folder} and ${places.ENV['assets']} both name the assets: give one")
+    places.use("assets", folder)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..atomic import remove_stale_temporaries
     from ..bvh.writer import write_bvh
@@ -102,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength)
     settings.check()
+    if args.model is not None:
+        use_model_folder(args.model)
     if args.prompts:
         if args.prompt or args.out or args.bvh or args.preview:
             raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")

@@ -14,6 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--init", metavar="MODEL_DIR", help="start from an exported model folder (e.g. assets/model): "
                    "fine-tune it with a fresh optimiser and schedule; its own [model] shape is used")
     p.add_argument("--out", help="run folder (overrides [train] out)")
+    p.add_argument("--corpus", help="corpus folder, e.g. your library's (pgt2m data build --bvh DIR --captions FILE --out DIR)")
+    p.add_argument("--memory", help="pose memory file to train with (pgt2m memory build --out FILE); default the shipped one")
     p.add_argument("--steps", type=int, help="override [train] steps")
     p.add_argument("--max-minutes", type=float, help="override [train] max_minutes")
     p.add_argument("--precision", choices=("auto", "bf16", "fp32"), help="override [train] precision")
@@ -34,8 +36,9 @@ def run(args: argparse.Namespace) -> int:
 
     config = with_ablation(load_config(args.config), no_pose=args.no_pose, no_split=args.no_split,
                            no_temporal=args.no_temporal_encoder, no_random=args.no_random_selection)
-    overrides = {k: v for k, v in (("out", args.out), ("steps", args.steps), ("max_minutes", args.max_minutes),
-                                   ("precision", args.precision), ("threads", args.threads)) if v is not None}
+    pairs = (("out", args.out), ("corpus", args.corpus), ("memory", args.memory), ("steps", args.steps),
+             ("max_minutes", args.max_minutes), ("precision", args.precision), ("threads", args.threads))
+    overrides = {k: v for k, v in pairs if v is not None}
     config = RunConfig(model=config.model, train=replace(config.train, **overrides))
     path = train(config, resume=args.resume, init=Path(args.init) if args.init else None)
     print(f"checkpoint: {path}")
@@ -43,11 +46,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register_export(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("export-model", help="export a training checkpoint to ONNX in assets/model",
-                       description="Write denoiser.onnx, pose_encoder.onnx and model.json (and manifest entries "
-                       "when writing to assets/model).")
+    p = sub.add_parser("export-model", help="export a training checkpoint to ONNX (assets/model, or a model folder)",
+                       description="Write denoiser.onnx, pose_encoder.onnx and model.json with manifest entries into "
+                       "assets/model, or with --out into DIR/model plus the text encoder and a pose memory: a model "
+                       "folder for pgt2m generate --model DIR and the add-on's assets-folder preference.")
     p.add_argument("checkpoint", help="checkpoint.pt of a training run")
-    p.add_argument("--out", help="output folder (default assets/model)")
+    p.add_argument("--out", help="model folder to write (default: the shipped assets/)")
+    p.add_argument("--memory", help="with --out: the pose memory to put in it (default the shipped one)")
     p.set_defaults(func=_export)
 
 
@@ -56,6 +61,6 @@ def _export(args: argparse.Namespace) -> int:
 
     from ..model.export import export
 
-    out = export(args.checkpoint, Path(args.out) if args.out else None)
+    out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None)
     print(f"exported to {out}")
     return 0

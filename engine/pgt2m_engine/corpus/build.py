@@ -24,8 +24,9 @@ import csv
 import hashlib
 import json
 import os
+import signal
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -42,7 +43,9 @@ from ..importers import choose_map
 from tqdm import tqdm
 from ..retarget import retarget_bvh
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
+from .library import list_library_sources
 from .paths import cache_dir, require_shared_data, unpacked_raw
+from .source import Source
 
 CORPUS_VERSION = 1
 SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.1), ("test", 0.1))
@@ -56,23 +59,6 @@ class BuildConfig:
     segment_seconds: tuple[float, float] = (2.0, 4.0)  # window taken from each chained clip
     blend_frames: int = 8  # 0.4 s cross-fade at 20 fps
     workers: int = 2
-
-
-@dataclass
-class Source:
-    """A clip to import. Label-captioned sources (Bandai, CMU) get captions composed from
-    ``subjects`` x ``phrases`` x ``manners``, mirrored copies and multi-action chains;
-    human-captioned ones (HumanML3D) bring ``captions`` and their official ``split`` and are
-    already mirrored by the dataset."""
-
-    id: str
-    path: str
-    dataset: str
-    subjects: list[str] = field(default_factory=list)
-    phrases: list[str] = field(default_factory=list)
-    manners: list[str] = field(default_factory=lambda: [""])
-    captions: list[str] = field(default_factory=list)
-    split: str = ""
 
 
 def _captions_digest() -> str:
@@ -153,20 +139,28 @@ def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | t
 
 
 def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: BuildConfig = BuildConfig(),
-                 force: bool = False, humanml3d: Path | None = None) -> dict:
-    """Build (or confirm up to date) the corpus and return its stats: from ../shared/data, or
-    from a HumanML3D folder (``humanml3d``) a user owns, then in its own cache folder.
+                 force: bool = False, humanml3d: Path | None = None, library: tuple[Path, Path] | None = None) -> dict:
+    """Build (or confirm up to date) the corpus and return its stats: from ../shared/data, from
+    a HumanML3D folder (``humanml3d``) a user owns, or from a studio's ``library`` (BVH folder,
+    captions file; :mod:`library`), the last two in their own cache folders.
 
     Each line of ``samples.jsonl``: ``{"id", "kind": "single"|"multi", "split", "mirror",
     "segments": [{"clip", "start", "stop"}], "captions": [...], "sub_actions": [{"texts": [...],
     "span": [start, stop]}], "frames"}``.
     """
-    if humanml3d is None:
+    skipped: list[list[str]] = []
+    if library is not None:
+        lib_sources, skipped = list_library_sources(*library)
+        inputs = {"library": str(Path(library[0]).resolve()), "captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest(),
+                  "files": {s.id: Path(s.path).stat().st_size for s in lib_sources}}
+        default_name = f"corpus-library-v{CORPUS_VERSION}"
+    elif humanml3d is None:
         data_dir = require_shared_data(data_dir)
         inputs = {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))}
+        default_name = f"corpus-v{CORPUS_VERSION}"
     else:
         inputs = {"humanml3d": str(Path(humanml3d).resolve()), "clips": len(list(Path(humanml3d).glob("new_joints/*.npy")))}
-    default_name = f"corpus-v{CORPUS_VERSION}" if humanml3d is None else f"corpus-humanml3d-v{CORPUS_VERSION}"
+        default_name = f"corpus-humanml3d-v{CORPUS_VERSION}"
     out = Path(out) if out else cache_dir() / default_name
     signature = json.loads(json.dumps({  # through JSON so tuples compare equal to the stored lists
         "version": CORPUS_VERSION,
@@ -180,12 +174,16 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         stats["up_to_date"] = True
         return stats
     t0 = time.monotonic()
-    sources = list_sources(unpacked_raw(data_dir), data_dir) if humanml3d is None else list_humanml3d_sources(humanml3d)
+    if library is not None:
+        sources = lib_sources
+    else:
+        sources = list_sources(unpacked_raw(data_dir), data_dir) if humanml3d is None else list_humanml3d_sources(humanml3d)
     by_id = {s.id: s for s in sources}
     rng = np.random.default_rng(config.seed)
 
     out.mkdir(parents=True, exist_ok=True)
     ids, rots, roots, failed, errors = _imported_motions(out, sources, signature["archives"], config.workers)
+    failed = skipped + failed
     clip_frames = {cid: len(r) for cid, r in zip(ids, rots)}
 
     samples: list[dict] = []
@@ -198,7 +196,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
                 "id": f"{cid}{'#m' if mirrored else ''}", "kind": "single", "split": src.split or split_of(cid, config.seed),
                 "mirror": mirrored, "segments": [{"clip": cid, "start": 0, "stop": clip_frames[cid]}],
                 "captions": [mirror_text(c) for c in caps] if mirrored else caps,
-                "sub_actions": [{"texts": [mirror_text(p) for p in parts] if mirrored else parts, "span": [0, clip_frames[cid]]}],
+                "sub_actions": _recorded_spans(src, clip_frames[cid]) or [
+                    {"texts": [mirror_text(p) for p in parts] if mirrored else parts, "span": [0, clip_frames[cid]]}],
                 "frames": clip_frames[cid],
             })
 
@@ -247,6 +246,12 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     return stats
 
 
+def _plain_worker() -> None:
+    """Pool workers die quietly when the pool ends them (SIGTERM), without the CLI's handler,
+    which would print a traceback from each."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _imported_motions(out: Path, sources: list[Source], archives: dict, workers: int) -> tuple[list, list, list, list, list]:
     """Retarget every source clip, or reuse ``motions.npz`` if it was made from the same
     archives by the same corpus version (the slow step: minutes)."""
@@ -263,7 +268,7 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
             return ids, rots, roots, meta["failed"], [tuple(e) for e in meta["errors"]]
     by_id = {s.id: s for s in sources}
     ids, rots, roots, failed, errors = [], [], [], [], []
-    with Pool(workers) as pool:
+    with Pool(workers, initializer=_plain_worker) as pool:
         for res in tqdm(pool.imap(_import, sources, chunksize=8), total=len(sources), desc="importing clips", disable=None):
             if len(res) == 2:
                 failed.append(list(res))
@@ -279,6 +284,16 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
             np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids))
     write_text(meta_path, json.dumps({"key": key, "failed": failed, "errors": errors}) + "\n")
     return ids, rots, roots, failed, errors
+
+
+def _recorded_spans(src: Source, frames: int) -> list[dict]:
+    """A library clip's own sub-action spans, clipped to its imported length (empty: none recorded)."""
+    out = []
+    for sa in src.sub_actions:
+        a, b = min(sa["span"][0], frames), min(sa["span"][1], frames)
+        if b > a:
+            out.append({"texts": sa["texts"], "span": [a, b]})
+    return out
 
 
 def _chain_spans(segs: list[dict], lookup: dict, blend: int) -> list[tuple[int, int]]:

@@ -13,17 +13,20 @@ from __future__ import annotations
 
 import json
 import shlex
+import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ..assets import MODEL_DIR, assets_dir, sha256_file, update_manifest
+from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_manifest, verify_file
 from ..atomic import atomic_path, write_text
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
+from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM
+from ..memory.store import load_memory
 from .network import ModelConfig, PoseGuidedT2M
 
 OPSET = 17
@@ -53,12 +56,22 @@ def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
     return model, state
 
 
-def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt2m-default") -> Path:
-    """Write the ONNX graphs and ``model.json`` to ``out`` (default ``assets/model``)."""
+def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None = None, model_id: str = "pgt2m-default") -> Path:
+    """Write the ONNX graphs and ``model.json`` to ``out/model`` and return that folder.
+
+    ``out`` is an assets folder, by default the shipped ``assets/``. Any other becomes a complete
+    model folder that ``pgt2m generate --model DIR`` and the add-on's assets preference use: the
+    shipped text encoder and the pose memory (``memory``, default the shipped one) are copied in,
+    and it gets its own manifest."""
     model, state = load_checkpoint(checkpoint)
     cfg = model.cfg
-    root = assets_dir()
-    out = out or root / MODEL_DIR
+    shipped = assets_dir()
+    root = Path(out) if out is not None else shipped
+    if root.resolve() != shipped.resolve():
+        _complete_folder(root, shipped, memory, state)
+    elif memory is not None:
+        raise Pgt2mError("--memory goes with --out: the shipped assets keep their own pose memory")
+    out = root / MODEL_DIR
     out.mkdir(parents=True, exist_ok=True)
     b, n, s = 2, 40, cfg.guide_slots
     frame_sub = torch.zeros(b, n, s)
@@ -94,12 +107,37 @@ def export(checkpoint: str | Path, out: Path | None = None, model_id: str = "pgt
         "fps": 20.0,
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")
-    if out.resolve() == (root / MODEL_DIR).resolve():
-        command = "pgt2m " + shlex.join(sys.argv[1:])
-        for name in [*files, "model.json"]:
-            update_manifest("files", f"{MODEL_DIR}/{name}", {
-                "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
-                "source": f"corpus-v1 training split; config {json.dumps(state['config'])}",
-                "steps": steps, "val_loss": meta["val_loss"], "licence": LICENCE,
-            })
+    command = "pgt2m " + shlex.join(sys.argv[1:])
+    corpus = state["config"]["train"].get("corpus") or "corpus-v1"
+    for name in [*files, "model.json"]:
+        update_manifest("files", f"{MODEL_DIR}/{name}", {
+            "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
+            "source": f"{corpus} training split; config {json.dumps(state['config'])}",
+            "steps": steps, "val_loss": meta["val_loss"], "licence": LICENCE,
+        }, root)
     return out
+
+
+def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict) -> None:
+    """Copy the shipped text encoder and a pose memory into ``root`` with their manifest entries,
+    after checking the memory was made for the model (the same text encoder)."""
+    manifest = read_manifest(shipped)
+    memory_path = Path(memory) if memory is not None else verify_file(MEMORY_ASSET, shipped)
+    load_memory(memory_path, encoder_id=state["encoder_id"])  # a one-line error for a foreign memory
+    root.mkdir(parents=True, exist_ok=True)
+    rels = [r for r in manifest["files"] if r.startswith("text_encoder/")]
+    for rel in rels + [MEMORY_ASSET]:
+        src = memory_path if rel == MEMORY_ASSET else verify_file(rel, shipped)
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(root / rel, suffix=Path(rel).suffix) as tmp:
+            shutil.copyfile(src, tmp)
+        entry = dict(manifest["files"].get(rel, {}))
+        if rel == MEMORY_ASSET and memory is not None:
+            entry = {"made_by": f"copied from {memory_path}", "licence": "as the data it was built from"}
+        entry.update(sha256=sha256_file(root / rel), bytes=(root / rel).stat().st_size)
+        update_manifest("files", rel, entry, root)
+    for role, entry in manifest["encoders"].items():
+        update_manifest("encoders", role, entry, root)
+    for name in ("LICENSE", "NOTICE"):  # the text encoder's licence travels with it
+        if (shipped / "text_encoder" / name).is_file():
+            shutil.copyfile(shipped / "text_encoder" / name, root / "text_encoder" / name)

@@ -18,6 +18,7 @@ import onnx
 import torch
 from onnx import numpy_helper
 
+from ..assets import MODEL_DIR
 from ..errors import Pgt2mError
 from .network import ModelConfig, PoseGuidedT2M
 
@@ -88,6 +89,8 @@ def load_exported(folder: str | Path) -> tuple[PoseGuidedT2M, dict]:
     Every parameter of the network must be found with its shape, so a folder from another
     architecture fails with one line instead of training from half-random weights."""
     folder = Path(folder)
+    if not (folder / "model.json").is_file() and (folder / MODEL_DIR / "model.json").is_file():
+        folder = folder / MODEL_DIR  # a model folder from export-model --out, or assets/
     meta = read_model_json(folder)
     model = PoseGuidedT2M(ModelConfig(**meta["config"]["model"]))
     state = {}

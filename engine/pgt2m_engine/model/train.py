@@ -28,8 +28,9 @@ from ..atomic import atomic_path
 from ..corpus.build import Corpus
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
-from ..memory.default import MEMORY_ASSET, load_default_memory
+from ..memory.default import MEMORY_ASSET
 from ..memory.retrieve import Retriever
+from ..memory.store import load_memory
 from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
 from ..text.encoder import TextEncoder
 from .data import Batch, TrainSet, make_batch, prepare
@@ -57,6 +58,8 @@ class TrainConfig:
     checkpoint_every: int = 250
     length_pool: int = 4  # draw this many batches at once and group them by length (1: plain random batches)
     out: str = "runs/default"  # relative: under the cache folder ($PGT2M_CACHE, else the platform's)
+    corpus: str = ""  # corpus folder (pgt2m data build --out); "" = the cached default corpus
+    memory: str = ""  # pose memory file (pgt2m memory build --out); "" = the shipped one
     # ablations (paper Table 5 and the MDM baseline)
     split_text: bool = True  # --no-split: retrieve with the whole caption
     random_selection: bool = True  # --no-random-selection: a fixed pose per cluster
@@ -194,7 +197,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
 
-    corpus = Corpus()
+    corpus = Corpus(os.path.expanduser(tc.corpus) if tc.corpus else None)
     with np.load(corpus.folder / "norm.npz") as norm:
         mean, std = norm["mean"], norm["std"]
     encoder = TextEncoder(threads=tc.threads)
@@ -207,10 +210,13 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
         mean = np.asarray(init_meta["norm_mean"], np.float32)
         std = np.asarray(init_meta["norm_std"], np.float32)
         init_record = {"id": init_meta["id"], "steps": init_meta["steps"], "minutes": init_meta.get("train_minutes") or 0.0}
-    memory_sha = sha256_file(verify_file(MEMORY_ASSET))
+    memory_path = Path(os.path.expanduser(tc.memory)) if tc.memory else verify_file(MEMORY_ASSET)
+    memory_sha = sha256_file(memory_path)
     train_set = prepare(corpus, "train", encoder, memory_sha, mean, std)
     val_set = prepare(corpus, "val", encoder, memory_sha, mean, std)
-    retriever = Retriever(load_default_memory()) if mc.use_pose else None
+    if not len(val_set.features):
+        raise Pgt2mError(f"{corpus.folder}: the val split is empty (too few clips); add clips to the library")
+    retriever = Retriever(load_memory(memory_path, encoder_id=encoder.encoder_id)) if mc.use_pose else None
 
     model = init_model if init_model is not None else PoseGuidedT2M(mc)
     model.train()
