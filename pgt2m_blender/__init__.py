@@ -26,12 +26,13 @@ def register() -> None:
     # user's own guide poses live in Blender's user folder for this extension.
     places.use("assets", BUNDLED_ASSETS if (BUNDLED_ASSETS / "manifest.json").is_file() else None)
     places.use("user", _extension_user_folder())
-    from . import operators, panel, preferences, properties
+    from . import mapping, operators, panel, preferences, properties
 
     preferences.register()
     properties.register()
     operators.register()
     panel.register()
+    mapping.register()
 
 
 def _extension_user_folder() -> str | None:
@@ -45,8 +46,9 @@ def _extension_user_folder() -> str | None:
 
 
 def unregister() -> None:
-    from . import operators, panel, preferences, previews, properties
+    from . import mapping, operators, panel, preferences, previews, properties
 
+    mapping.unregister()
     panel.unregister()
     operators.unregister()
     properties.unregister()

@@ -127,7 +127,7 @@ def _smpl_channels(obj, rot, trans):
     return list(JOINT_NAMES), smpl_to_bone_space(rot, bone_rest_quats(obj)), root_locations(obj, trans)
 
 
-def _retarget_channels(obj, bone_map, rot, trans, rest_offsets):
+def _retarget_channels(obj, bone_map, rot, trans, rest_offsets, scale_root):
     """The same for another rig, through its bone map (see ``retarget``)."""
     bones = sorted(obj.data.bones, key=lambda b: len(b.parent_recursive))  # parents first
     index = {b.name: i for i, b in enumerate(bones)}
@@ -135,7 +135,7 @@ def _retarget_channels(obj, bone_map, rot, trans, rest_offsets):
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
     heads = np.array([tuple(b.head_local) for b in bones])
     basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, heads,
-                                          {j: index[b] for j, b in bone_map.items()})
+                                          {j: index[b] for j, b in bone_map.items()}, scale_root)
     keep = np.flatnonzero(keyed)
     root = index[bone_map["pelvis"]]
     order = [root] + [i for i in keep if i != root]  # the root first: it also gets the location curves
@@ -148,6 +148,8 @@ def bake_clip(
     scene: bpy.types.Scene,
     settings: dict[str, Any] | None = None,
     name: str | None = None,
+    in_place: bool = False,
+    scale_root: bool = True,
 ) -> BakeResult:
     """Write ``clip`` onto the armature ``obj`` as a new active Action.
 
@@ -161,16 +163,21 @@ def bake_clip(
     the scene's (slerp for rotations, linear for the root), and the scene's frame range is set
     to them. An action the armature already had is kept (muted NLA track and fake user).
     ``settings``: generation settings stored on the action with the clip's provenance.
+    ``in_place``: the root stays over its first position on the ground plane (height and
+    rotation kept); ``scale_root``: a mapped rig's root path is scaled to its leg length.
     """
     if obj is None or obj.type != "ARMATURE":
         rig_bone_map(obj)  # the one-line BakeError for that
     with _restored_on_error(obj, scene):
         bone_map = rig_bone_map(obj)
         rot, trans = resample(clip.rotations, clip.root_translation, clip.fps, scene_fps(scene))
+        if in_place:
+            trans = trans.copy()
+            trans[:, :2] = trans[:1, :2]  # Z up: the ground plane is X-Y
         if bone_map is None:
             names, basis, loc = _smpl_channels(obj, rot, trans)
         else:
-            names, basis, loc = _retarget_channels(obj, bone_map, rot, trans, clip.rest_offsets)
+            names, basis, loc = _retarget_channels(obj, bone_map, rot, trans, clip.rest_offsets, scale_root)
         frames = scene.frame_start + np.arange(len(rot), dtype=np.float64)
         return _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map)
 

@@ -426,7 +426,8 @@ class PGT2M_OT_bake(bpy.types.Operator):
             target = armature.create_smpl_armature(context, clip.rest_offsets, mannequin=False)
             level, body_note = armature.add_body(context, target, preferences.smpl_dir(context))
             self.report({level}, body_note)
-        result = bake.bake_clip(target, clip, context.scene, settings)
+        s = _settings(context)
+        result = bake.bake_clip(target, clip, context.scene, settings, in_place=s.bake_in_place, scale_root=s.bake_scale_root)
         for note in result.notes:
             self.report({"WARNING"}, note)
         made = f" onto new armature '{target.name}'" if created else f" onto '{target.name}'"

@@ -110,6 +110,9 @@ class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.enabled = state.SESSION.last is not None
         col.operator(ops.PGT2M_OT_bake.bl_idname, icon="ACTION")
+        row = col.row(align=True)
+        row.prop(context.scene.pgt2m, "bake_in_place", toggle=True)
+        row.prop(context.scene.pgt2m, "bake_scale_root", toggle=True)
         col.operator(ops.PGT2M_OT_save_clip.bl_idname, icon="FILE_TICK")
         row = layout.row(align=True)
         obj = context.active_object

@@ -65,6 +65,11 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     split_prompt: StringProperty(name="Split prompt", description="The prompt the sub-action list was made from")
     use_picks: BoolProperty(name="Use picked poses", default=True,
                             description="Guide the generation with the picked poses (else all are drawn from the memory)")
+    bake_in_place: BoolProperty(name="In place", default=False,
+                                description="Bake without travel on the ground: the root stays over its start (height kept)")
+    bake_scale_root: BoolProperty(name="Scale root to legs", default=True,
+                                  description="On a mapped rig, scale the root's path by its leg length over SMPL's, "
+                                  "so the feet do not slide on a bigger or smaller character")
     status: StringProperty(name="Status")
 
 

@@ -101,6 +101,7 @@ def retarget(
     bone_rest: np.ndarray,
     bone_heads: np.ndarray,
     joint_bone: dict[str, int],
+    scale_root: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pose-bone rotations for a rig from SMPL motion.
 
@@ -110,6 +111,8 @@ def retarget(
         bone_parents: ``(n,)`` parent index per rig bone, -1 for roots, parents first.
         bone_rest: ``(n, 4)`` armature-space rest rotations; bone_heads ``(n, 3)`` rest heads.
         joint_bone: SMPL joint name -> rig bone index (all 22).
+        scale_root: scale the root's path by the rig's leg length over SMPL's (so feet do not
+            slide on a bigger or smaller rig); False keeps the clip's metres.
 
     Returns:
         ``basis (K, n, 4)`` rotation_quaternion values for every bone (identity for unmapped
@@ -145,7 +148,7 @@ def retarget(
             p = bone_parents[p]
 
     root = joint_bone["pelvis"]
-    scale = leg_scale(heads, {j: joint_bone[j] for j in joint_bone}, smpl_rest)
+    scale = leg_scale(heads, {j: joint_bone[j] for j in joint_bone}, smpl_rest) if scale_root else 1.0
     offset = scale * (np.asarray(translation, dtype=np.float64) - smpl_rest[0])
     root_location = qrot(np.broadcast_to(qconj(rest[root]), (k, 4)), offset)
     return basis, root_location, keyed

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blender_helpers import empty_scene, require_bpy, wavy_clip
+from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -217,3 +217,48 @@ def test_bake_picture(make, tmp_path):
     render_frame(bpy, scene, obj, 150, out, size=360, pelvis=json.loads(obj["pgt2m"]["bone_map"])["pelvis"])
     img = np.array(bpy.data.images.load(str(out)).pixels[:]).reshape(360, 360, 4)[..., :3]
     assert img.std() > 0.05  # something is drawn
+
+
+def test_mapping_slots_auto_fill_mirror_and_presets(tmp_path):
+    """The Rig Mapping panel's slots read and write the one stored map; Auto-fill, Mirror, Save
+    and Load work on it, and a preset for another rig is refused in one line."""
+    from pgt2m_blender import mapping
+
+    empty_scene(bpy, fps=20)
+    obj = _unreal()
+    assert bpy.ops.pgt2m.map_auto_fill() == {"FINISHED"}
+    slots = obj.pgt2m_bones
+    assert slots.left_wrist == "hand_l" and slots.pelvis == "pelvis"
+    assert json.loads(obj["pgt2m"]["bone_map"])["left_wrist"] == "hand_l"  # one source of truth
+    slots.right_wrist = ""
+    slots.right_elbow = "lowerarm_l"  # a slip the mirror repairs
+    assert bpy.ops.pgt2m.map_mirror() == {"FINISHED"}
+    assert (slots.right_wrist, slots.right_elbow) == ("hand_r", "lowerarm_r")
+    preset = tmp_path / "unreal.json"
+    assert bpy.ops.pgt2m.map_save(filepath=str(preset)) == {"FINISHED"}
+    saved = json.loads(preset.read_text())["joints"]
+    bpy.ops.pgt2m.map_clear()
+    assert slots.left_wrist == ""
+    assert bpy.ops.pgt2m.map_load(filepath=str(preset)) == {"FINISHED"}
+    assert mapping.stored_map(obj) == saved
+    bake.bake_clip(obj, wavy_clip(frames=3), bpy.context.scene)  # the loaded preset bakes
+    other = _mixamo()
+    with pytest.raises(RuntimeError, match="has no bones .*this preset is for another rig"):
+        bpy.ops.pgt2m.map_load(filepath=str(preset))
+    assert "bone_map" not in other.get("pgt2m", {})
+
+
+def test_in_place_bake_keeps_the_root_over_its_start():
+    scene = empty_scene(bpy, fps=20)
+    clip = wavy_clip(frames=21)
+    clip.root_translation[:, 0] += np.linspace(0, 2, 21)  # it travels 2 m along X
+    obj = _mixamo()
+    bake.bake_clip(obj, clip, scene, in_place=True)
+    heads = []
+    for f in (1, 11, 21):
+        scene.frame_set(f)
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        heads.append(np.array(ev.matrix_world @ ev.pose.bones["mixamorig:Hips"].head))
+    heads = np.array(heads)
+    assert np.abs(heads[:, :2] - heads[0, :2]).max() < 1e-4  # no travel on the ground
+    np.testing.assert_allclose(heads[:, 2], clip.root_translation[[0, 10, 20], 2] * SCALE, atol=2e-3)  # height kept

@@ -117,3 +117,19 @@ def parse_name(name: str) -> NameInfo:
         if digits in _RIGIFY_MIDLINE:
             parts = (_RIGIFY_MIDLINE[digits],)
     return NameInfo(side=side, parts=parts, extra=extra, number=number, tokens=tuple(tokens))
+
+
+# left -> right spellings of a side marker, tried in order (each with its right -> left reverse)
+_MIRRORS = ((r"Left", "Right"), (r"left", "right"), (r"LEFT", "RIGHT"), (r"(?<=[._ ])L(?=$|[._ ])", "R"),
+            (r"(?<=[._ ])l(?=$|[._ ])", "r"), (r"^L(?=[_ .])", "R"), (r"^l(?=[_ .A-Z])", "r"), (r"(?<=:)l(?=[A-Z])", "r"))
+
+
+def mirror_name(name: str, names: set[str] | frozenset[str]) -> str | None:
+    """The other side's bone of ``name`` among ``names`` (``thigh.L`` -> ``thigh.R``,
+    ``mixamorig:LeftArm`` -> ``mixamorig:RightArm``, Daz's ``lShin`` -> ``rShin``), or None."""
+    for left, right in _MIRRORS:
+        for a, b in ((left, right), (right, left)):
+            other, n = re.subn(a, b, name, count=1)
+            if n and other != name and other in names:
+                return other
+    return None
