@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true", help="continue from the run folder's checkpoint")
     p.add_argument("--init", metavar="MODEL_DIR", help="start from an exported model folder (e.g. assets/model): "
                    "fine-tune it with a fresh optimiser and schedule; its own [model] shape is used")
-    p.add_argument("--out", help="run folder (overrides [train] out)")
+    p.add_argument("--out", help="run folder (overrides [train] out; relative to the current folder)")
     p.add_argument("--corpus", help="corpus folder, e.g. your library's (pgt2m data build --bvh DIR --captions FILE --out DIR)")
     p.add_argument("--memory", help="pose memory file to train with (pgt2m memory build --out FILE); default the shipped one")
     p.add_argument("--steps", type=int, help="override [train] steps")
@@ -36,9 +36,10 @@ def run(args: argparse.Namespace) -> int:
 
     config = with_ablation(load_config(args.config), no_pose=args.no_pose, no_split=args.no_split,
                            no_temporal=args.no_temporal_encoder, no_random=args.no_random_selection)
-    pairs = (("out", args.out), ("corpus", args.corpus), ("memory", args.memory), ("steps", args.steps),
-             ("max_minutes", args.max_minutes), ("precision", args.precision), ("threads", args.threads))
-    overrides = {k: v for k, v in pairs if v is not None}
+    # paths given on the command line are the shell's (a config's relative out is under the cache)
+    overrides = {k: str(Path(getattr(args, k)).resolve()) for k in ("out", "corpus", "memory") if getattr(args, k) is not None}
+    overrides.update({k: v for k, v in (("steps", args.steps), ("max_minutes", args.max_minutes),
+                                        ("precision", args.precision), ("threads", args.threads)) if v is not None})
     config = RunConfig(model=config.model, train=replace(config.train, **overrides))
     path = train(config, resume=args.resume, init=Path(args.init) if args.init else None)
     print(f"checkpoint: {path}")
@@ -62,5 +63,8 @@ def _export(args: argparse.Namespace) -> int:
     from ..model.export import export
 
     out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None)
-    print(f"exported to {out}")
+    if args.out:
+        print(f"wrote the model folder {args.out} (generate with it: pgt2m generate ... --model {args.out})")
+    else:
+        print(f"exported to {out}")
     return 0
