@@ -39,8 +39,9 @@ class PGT2M_Preferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
     assets_dir: StringProperty(
-        name="Assets folder", subtype="DIR_PATH", update=_apply,
-        description="A folder with manifest.json, model/, text_encoder/ and pose_memory/ (empty: the bundled assets)")
+        name="Model folder", subtype="DIR_PATH", update=_apply,
+        description="Your own model: a folder made by 'pgt2m export-model CHECKPOINT --out DIR' (manifest.json, model/, "
+                    "text_encoder/, pose_memory/); empty: the bundled default model")
     threads: IntProperty(name="Threads", default=0, min=0, max=64, update=_apply,
                          description="CPU threads for the motion model (0: all cores but one)")
     default_seconds: FloatProperty(
