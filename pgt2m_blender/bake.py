@@ -77,23 +77,23 @@ def armature_skeleton(obj: bpy.types.Object) -> Skeleton:
                     up=np.array([0.0, 0.0, 1.0]), forward=np.array([0.0, -1.0, 0.0]))
 
 
-def detect_bone_map(obj: bpy.types.Object) -> tuple[AutoMap, dict[str, str]]:
-    """The engine's automatic map of ``obj``, and SMPL joint -> bone from it; a one-line
-    :class:`BakeError` when the rig cannot be mapped or lacks a bone for some joint."""
+def detect_bone_map(obj: bpy.types.Object) -> tuple[AutoMap, dict]:
+    """The engine's automatic map of ``obj``, and SMPL joint -> bone (or, for a joint the rig
+    lacks, a point between bones) from it; a one-line :class:`BakeError` when the rig cannot be
+    mapped."""
     try:
         auto = auto_map(armature_skeleton(obj), name=obj.name)
     except JointMapError as exc:
         raise BakeError(f"armature '{obj.name}' cannot be mapped onto SMPL-22: {exc}; "
                         f"give it a bone map in its custom property {PROP_KEY}.bone_map") from None
-    bone_map = {j: spec for j, spec in auto.joint_map.joints.items() if isinstance(spec, str)}
-    missing = [j for j in JOINT_NAMES if j not in bone_map]
-    if missing:
-        raise BakeError(f"armature '{obj.name}' has no bone for {', '.join(missing)}; "
-                        f"map them in its custom property {PROP_KEY}.bone_map")
+    bone_map = dict(auto.joint_map.joints)  # joints the rig lacks: points between its bones
+    if not isinstance(bone_map["pelvis"], str):
+        raise BakeError(f"armature '{obj.name}' has no hip bone to carry the root motion; "
+                        f"map one in its custom property {PROP_KEY}.bone_map")
     return auto, bone_map
 
 
-def rig_bone_map(obj: bpy.types.Object | None) -> dict[str, str] | None:
+def rig_bone_map(obj: bpy.types.Object | None) -> dict | None:
     """How ``obj`` receives SMPL motion: None for an SMPL-22 armature (bone names match, direct
     conversion), else SMPL joint -> bone name for retargeting.
 
@@ -127,15 +127,22 @@ def _smpl_channels(obj, rot, trans):
     return list(JOINT_NAMES), smpl_to_bone_space(rot, bone_rest_quats(obj)), root_locations(obj, trans)
 
 
+def _joint_points(obj, bone_map) -> np.ndarray:
+    """The SMPL joints' rest positions ``(22, 3)`` on ``obj`` (armature space) through its map."""
+    heads = {b.name: np.array(tuple(b.head_local)) for b in obj.data.bones}
+    tails = {b.name: np.array(tuple(b.tail_local)) for b in obj.data.bones}
+    return retarget.joint_points(bone_map, heads, tails)
+
+
 def _retarget_channels(obj, bone_map, rot, trans, rest_offsets, scale_root):
     """The same for another rig, through its bone map (see ``retarget``)."""
     bones = sorted(obj.data.bones, key=lambda b: len(b.parent_recursive))  # parents first
     index = {b.name: i for i, b in enumerate(bones)}
     parents = np.array([index[b.parent.name] if b.parent else -1 for b in bones])
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
-    heads = np.array([tuple(b.head_local) for b in bones])
-    basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, heads,
-                                          {j: index[b] for j, b in bone_map.items()}, scale_root)
+    joint_bone = {j: index[b] for j, b in bone_map.items() if isinstance(b, str)}
+    basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, _joint_points(obj, bone_map),
+                                          joint_bone, scale_root)
     keep = np.flatnonzero(keyed)
     root = index[bone_map["pelvis"]]
     order = [root] + [i for i in keep if i != root]  # the root first: it also gets the location curves
@@ -267,6 +274,9 @@ def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = Non
         bone_map = rig_bone_map(obj)
     except BakeError as exc:
         raise BakeError(f"cannot read an SMPL pose: {exc}") from None
+    lacking = [n for n in JOINT_NAMES if bone_map is not None and not isinstance(bone_map[n], str)]
+    if lacking:
+        raise BakeError(f"cannot read an SMPL pose: armature '{obj.name}' has no bone for {', '.join(lacking)}")
     names = list(JOINT_NAMES) if bone_map is None else [bone_map[n] for n in JOINT_NAMES]
     ev = obj.evaluated_get(depsgraph) if depsgraph is not None else obj
     pose = np.array([np.array(ev.pose.bones[n].matrix.to_3x3()) for n in names])
@@ -274,8 +284,7 @@ def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = Non
     rest = np.array([np.array(obj.data.bones[n].matrix_local.to_3x3()) for n in names])
     if bone_map is None:
         return smpl_from_pose_matrices(pose, rest, PARENTS)
-    heads = np.array([tuple(obj.data.bones[n].head_local) for n in names])
-    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), heads,
+    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), _joint_points(obj, bone_map),
                                        {n: j for j, n in enumerate(JOINT_NAMES)}, REST_OFFSETS)
 
 

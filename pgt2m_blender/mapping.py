@@ -21,22 +21,23 @@ from pgt2m_engine.limits import read_json
 from pgt2m_engine.rig_names import mirror_name
 from pgt2m_engine.skeleton import JOINT_NAMES
 
-from . import bake, errors, rigs
+from . import bake, errors, retarget, rigs
 from .armature import is_smpl_armature
 from .record import PROP_KEY
 
 
-def stored_map(obj: bpy.types.Object) -> dict[str, str]:
-    """The armature's stored bone map (empty when none or unreadable: the bake reports that)."""
+def stored_map(obj: bpy.types.Object) -> dict:
+    """The armature's stored bone map: joint -> bone name, or a point between bones for a joint
+    the rig lacks (empty when none or unreadable: the bake reports that)."""
     record = obj.get(PROP_KEY)
     try:
         data = json.loads(record.get("bone_map") or "{}") if record is not None else {}
     except (TypeError, json.JSONDecodeError):
         return {}
-    return {k: v for k, v in data.items() if isinstance(v, str)} if isinstance(data, dict) else {}
+    return data if isinstance(data, dict) else {}
 
 
-def store_map(obj: bpy.types.Object, bone_map: dict[str, str], rig: str | None = None) -> None:
+def store_map(obj: bpy.types.Object, bone_map: dict, rig: str | None = None) -> None:
     if obj.get(PROP_KEY) is None:
         obj[PROP_KEY] = {}
     record = obj[PROP_KEY]
@@ -50,7 +51,7 @@ def mirrored(bone_map: dict[str, str], bone_names: list[str]) -> tuple[dict[str,
     joints whose mirror bone the rig lacks."""
     names, out, missing = frozenset(bone_names), dict(bone_map), []
     for joint in JOINT_NAMES:
-        if joint.startswith("left_") and bone_map.get(joint):
+        if joint.startswith("left_") and isinstance(bone_map.get(joint), str) and bone_map[joint]:
             other = mirror_name(bone_map[joint], names)
             if other is None:
                 missing.append(joint)
@@ -61,7 +62,8 @@ def mirrored(bone_map: dict[str, str], bone_names: list[str]) -> tuple[dict[str,
 
 def _slot(joint: str) -> StringProperty:
     def get(self) -> str:
-        return stored_map(self.id_data).get(joint, "")
+        spec = stored_map(self.id_data).get(joint, "")
+        return spec if isinstance(spec, str) else ""  # a point between bones: no bone of its own
 
     def set_(self, value: str) -> None:
         bone_map = stored_map(self.id_data)
@@ -190,14 +192,17 @@ class PGT2M_OT_map_load(bpy.types.Operator, ImportHelper):
         if not isinstance(joints, dict):
             self.report({"ERROR"}, f"{self.filepath}: a mapping preset needs a 'joints' object")
             return {"CANCELLED"}
-        names = {b.name for b in obj.data.bones}
-        plain = {j: b for j, b in joints.items() if j in JOINT_NAMES and isinstance(b, str)}
-        absent = sorted({b for b in plain.values() if b not in names})
-        if absent:
-            self.report({"ERROR"}, f"'{obj.name}' has no bones {', '.join(absent[:3])}: this preset is for another rig")
+        names = [b.name for b in obj.data.bones]
+        entries = {j: b for j, b in joints.items() if j in JOINT_NAMES}
+        problem = retarget.check_bone_map(entries, names)
+        if problem and "lacks:" in problem:
+            self.report({"ERROR"}, f"'{obj.name}': {problem}: this preset is for another rig")
             return {"CANCELLED"}
-        store_map(obj, plain, rig=f"preset {bpy.path.basename(self.filepath)}")
-        self.report({"INFO"}, f"loaded {len(plain)} slots onto '{obj.name}'")
+        if problem:
+            self.report({"ERROR"}, f"{self.filepath}: {problem}")
+            return {"CANCELLED"}
+        store_map(obj, entries, rig=f"preset {bpy.path.basename(self.filepath)}")
+        self.report({"INFO"}, f"loaded {len(entries)} slots onto '{obj.name}'")
         return {"FINISHED"}
 
 

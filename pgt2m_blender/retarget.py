@@ -28,62 +28,93 @@ CHAIN_CHILD = {
 ACROSS = {"pelvis": ("left_hip", "right_hip"), "spine3": ("left_collar", "right_collar")}
 
 
-def check_bone_map(bone_map: dict[str, str], bone_names: list[str]) -> str | None:
-    """A one-line problem with a (user-edited) map, or None when it is usable."""
+def check_bone_map(bone_map: dict, bone_names: list[str]) -> str | None:
+    """A one-line problem with a (user-edited) map, or None when it is usable. An entry is a bone
+    name, or for a joint the rig lacks ``{"between": [A, B], "t": 0..1}`` or ``{"end_site": A}``
+    (the engine's joint-map forms: a point on bones A-B, or A's tail)."""
     unknown = sorted(set(bone_map) - set(JOINT_NAMES))
     if unknown:
         return f"bone map names joints that SMPL-22 lacks: {unknown[:3]}"
     missing = [j for j in JOINT_NAMES if j not in bone_map]
     if missing:
         return f"bone map lacks joints {missing[:3]}"
-    absent = sorted({b for b in bone_map.values() if b not in set(bone_names)})
+    if not isinstance(bone_map["pelvis"], str):
+        return "bone map needs a bone for the pelvis (it carries the root motion)"
+    named = []
+    for joint, spec in bone_map.items():
+        if isinstance(spec, str):
+            named.append(spec)
+        elif isinstance(spec, dict) and isinstance(spec.get("end_site"), str):
+            named.append(spec["end_site"])
+        elif (isinstance(spec, dict) and isinstance(spec.get("between"), list) and len(spec["between"]) == 2
+              and all(isinstance(b, str) for b in spec["between"]) and isinstance(spec.get("t", 0.5), (int, float))):
+            named += spec["between"]
+        else:
+            return f"bone map entry for {joint} is neither a bone name nor a 'between' / 'end_site' point"
+    absent = sorted({b for b in named if b not in set(bone_names)})
     if absent:
         return f"bone map names bones the armature lacks: {absent[:3]}"
     return None
 
 
-def leg_scale(heads: np.ndarray, index: dict[str, int], smpl_rest: np.ndarray) -> float:
-    """Rig leg length over the clip's (hip-knee-ankle, both legs): scales the root's path so the
-    rig's feet cover the clip's stride without sliding."""
+def joint_points(bone_map: dict, heads: dict[str, np.ndarray], tails: dict[str, np.ndarray]) -> np.ndarray:
+    """Rest positions ``(22, 3)`` of the SMPL joints on the rig: a mapped bone's head, or the
+    map's point for a joint the rig lacks (between two heads, or a bone's tail)."""
+    out = np.empty((len(JOINT_NAMES), 3))
+    for j, name in enumerate(JOINT_NAMES):
+        spec = bone_map[name]
+        if isinstance(spec, str):
+            out[j] = heads[spec]
+        elif "end_site" in spec:
+            out[j] = tails[spec["end_site"]]
+        else:
+            a, b = (heads[x] for x in spec["between"])
+            out[j] = a + float(spec.get("t", 0.5)) * (b - a)
+    return out
+
+
+def leg_scale(points: np.ndarray, smpl_rest: np.ndarray) -> float:
+    """Rig leg length over the clip's (hip-knee-ankle, both legs), from joint positions
+    ``(22, 3)`` of each: scales the root's path so the rig's feet cover the clip's stride
+    without sliding."""
     def length(pos):
-        return sum(np.linalg.norm(pos(f"{s}_{b}") - pos(f"{s}_{a}")) for s in ("left", "right")
+        return sum(np.linalg.norm(pos[JOINT_INDEX[f"{s}_{b}"]] - pos[JOINT_INDEX[f"{s}_{a}"]]) for s in ("left", "right")
                    for a, b in (("hip", "knee"), ("knee", "ankle")))
 
-    return float(length(lambda j: heads[index[j]]) / length(lambda j: smpl_rest[JOINT_INDEX[j]]))
+    return float(length(points) / length(smpl_rest))
 
 
-def rest_corrections(smpl_rest: np.ndarray, heads: np.ndarray, joint_bone: dict[str, int]) -> dict[str, np.ndarray]:
+def rest_corrections(smpl_rest: np.ndarray, points: np.ndarray) -> dict[str, np.ndarray]:
     """Per SMPL joint, the rotation ``(4,)`` that turns its rig bone's rest direction (and for the
     pelvis and chest the left-right axis) onto the SMPL T-pose's, from rest joint positions
-    ``smpl_rest (22, 3)`` and rig bone heads ``(n, 3)``."""
+    ``smpl_rest (22, 3)`` and the joints' positions on the rig ``points (22, 3)``."""
     correction = {}
     for j, name in enumerate(JOINT_NAMES):  # parents first, so a leaf can take its parent's
-        b = joint_bone[name]
         child = CHAIN_CHILD.get(name)
         if child is None:
             correction[name] = correction[JOINT_NAMES[PARENTS[j]]]
             continue
-        d_rig = heads[joint_bone[child]] - heads[b]
+        d_rig = points[JOINT_INDEX[child]] - points[j]
         d_smpl = smpl_rest[JOINT_INDEX[child]] - smpl_rest[j]
         if name in ACROSS:
-            left, right = ACROSS[name]
-            correction[name] = quat_from_frames(d_rig, heads[joint_bone[left]] - heads[joint_bone[right]],
-                                                d_smpl, smpl_rest[JOINT_INDEX[left]] - smpl_rest[JOINT_INDEX[right]])
+            left, right = (JOINT_INDEX[x] for x in ACROSS[name])
+            correction[name] = quat_from_frames(d_rig, points[left] - points[right], d_smpl, smpl_rest[left] - smpl_rest[right])
         else:
             correction[name] = quat_between(d_rig, d_smpl)
     return correction
 
 
 def smpl_from_rig_pose(
-    pose_rot: np.ndarray, bone_rest: np.ndarray, bone_heads: np.ndarray, joint_bone: dict[str, int], rest_offsets: np.ndarray
+    pose_rot: np.ndarray, bone_rest: np.ndarray, points: np.ndarray, joint_bone: dict[str, int], rest_offsets: np.ndarray
 ) -> np.ndarray:
     """SMPL local rotations ``(22, 4)`` of a mapped rig's pose: the inverse of :func:`retarget`.
 
     ``pose_rot (n, 4)``: armature-space pose rotations of the rig's bones, ``bone_rest (n, 4)``
-    their rest rotations. A joint's world rotation is ``P_b R_b^-1 C_j^-1`` (``retarget`` writes
+    their rest rotations, ``points (22, 3)`` the joints' rest positions on the rig; every joint
+    needs a bone. A joint's world rotation is ``P_b R_b^-1 C_j^-1`` (``retarget`` writes
     ``P_b = G_j C_j R_b``); the local one is its parent's inverse times it.
     """
-    correction = rest_corrections(rest_positions(rest_offsets, PARENTS), np.asarray(bone_heads, dtype=np.float64), joint_bone)
+    correction = rest_corrections(rest_positions(rest_offsets, PARENTS), np.asarray(points, dtype=np.float64))
     pose, rest = np.asarray(pose_rot, dtype=np.float64), np.asarray(bone_rest, dtype=np.float64)
     glob = np.array([qmul(qmul(pose[joint_bone[n]], qconj(rest[joint_bone[n]])), qconj(correction[n])) for n in JOINT_NAMES])
     local = glob.copy()
@@ -99,7 +130,7 @@ def retarget(
     rest_offsets: np.ndarray,
     bone_parents: np.ndarray,
     bone_rest: np.ndarray,
-    bone_heads: np.ndarray,
+    points: np.ndarray,
     joint_bone: dict[str, int],
     scale_root: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -109,8 +140,11 @@ def retarget(
         rotations: ``(K, 22, 4)`` SMPL local rotations; translation ``(K, 3)`` pelvis positions
             (both already at the scene's rate); rest_offsets: the clip's skeleton.
         bone_parents: ``(n,)`` parent index per rig bone, -1 for roots, parents first.
-        bone_rest: ``(n, 4)`` armature-space rest rotations; bone_heads ``(n, 3)`` rest heads.
-        joint_bone: SMPL joint name -> rig bone index (all 22).
+        bone_rest: ``(n, 4)`` armature-space rest rotations.
+        points: ``(22, 3)`` rest positions of the SMPL joints on the rig (:func:`joint_points`).
+        joint_bone: SMPL joint name -> rig bone index, for the joints the rig has a bone for
+            (the pelvis at least); a joint without one moves nothing itself, its children's
+            bones still get their world rotations.
         scale_root: scale the root's path by the rig's leg length over SMPL's (so feet do not
             slide on a bigger or smaller rig); False keeps the clip's metres.
 
@@ -122,10 +156,10 @@ def retarget(
     k, n = rotations.shape[0], len(bone_parents)
     smpl_rest = rest_positions(rest_offsets, PARENTS)
     glob = global_rotations(rotations, PARENTS)
-    heads = np.asarray(bone_heads, dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64)
     rest = np.asarray(bone_rest, dtype=np.float64)
 
-    correction = rest_corrections(smpl_rest, heads, joint_bone)
+    correction = rest_corrections(smpl_rest, points)
 
     pose = np.empty((k, n, 4))  # armature-space pose rotations
     mapped = np.zeros(n, bool)
@@ -148,7 +182,7 @@ def retarget(
             p = bone_parents[p]
 
     root = joint_bone["pelvis"]
-    scale = leg_scale(heads, {j: joint_bone[j] for j in joint_bone}, smpl_rest) if scale_root else 1.0
+    scale = leg_scale(points, smpl_rest) if scale_root else 1.0
     offset = scale * (np.asarray(translation, dtype=np.float64) - smpl_rest[0])
     root_location = qrot(np.broadcast_to(qconj(rest[root]), (k, 4)), offset)
     return basis, root_location, keyed

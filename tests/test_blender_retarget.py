@@ -243,7 +243,7 @@ def test_mapping_slots_auto_fill_mirror_and_presets(tmp_path):
     assert mapping.stored_map(obj) == saved
     bake.bake_clip(obj, wavy_clip(frames=3), bpy.context.scene)  # the loaded preset bakes
     other = _mixamo()
-    with pytest.raises(RuntimeError, match="has no bones .*this preset is for another rig"):
+    with pytest.raises(RuntimeError, match="names bones the armature lacks.*this preset is for another rig"):
         bpy.ops.pgt2m.map_load(filepath=str(preset))
     assert "bone_map" not in other.get("pgt2m", {})
 
@@ -262,3 +262,32 @@ def test_in_place_bake_keeps_the_root_over_its_start():
     heads = np.array(heads)
     assert np.abs(heads[:, :2] - heads[0, :2]).max() < 1e-4  # no travel on the ground
     np.testing.assert_allclose(heads[:, 2], clip.root_translation[[0, 10, 20], 2] * SCALE, atol=2e-3)  # height kept
+
+
+def test_a_rig_without_collars_or_toes_bakes_with_its_limbs_following():
+    """Sparse rigs: the mapper places the missing collars and toes between bones, the bake sets
+    the world rotation of every bone the rig has, so each limb segment points where the clip's does."""
+    scene = empty_scene(bpy, fps=20)
+    clip = wavy_clip(frames=11)
+    obj = _mixamo()
+    bpy.ops.object.mode_set(mode="EDIT")
+    eb = obj.data.edit_bones
+    for side in ("Left", "Right"):
+        collar, toe = eb[f"mixamorig:{side}Shoulder"], eb[f"mixamorig:{side}ToeBase"]
+        eb[f"mixamorig:{side}Arm"].parent = collar.parent
+        eb.remove(collar)
+        eb.remove(toe)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    bake.bake_clip(obj, clip, scene)
+    bone_map = json.loads(obj["pgt2m"]["bone_map"])
+    assert "between" in bone_map["left_collar"] and "end_site" in bone_map["left_foot"]
+    expected = clip.positions()
+    for i in (0, 5, 10):
+        scene.frame_set(1 + i)
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        for a, b in (("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"), ("right_knee", "right_ankle"),
+                     ("spine3", "neck")):
+            got = np.array(ev.pose.bones[bone_map[b]].head) - np.array(ev.pose.bones[bone_map[a]].head)
+            want = expected[i, JOINT_INDEX[b]] - expected[i, JOINT_INDEX[a]]
+            cos = got @ want / np.linalg.norm(got) / np.linalg.norm(want)
+            assert cos > 0.9999, f"frame {i} {a}->{b}: cos {cos:.5f}"
