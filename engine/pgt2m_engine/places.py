@@ -10,8 +10,10 @@ on Linux, where earlier versions kept them too).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
+from typing import Iterator
 
 import platformdirs
 
@@ -27,6 +29,18 @@ def use(place: str, folder: str | os.PathLike | None) -> None:
         _host.pop(place, None)
     else:
         _host[place] = Path(folder)
+
+
+@contextlib.contextmanager
+def using(place: str, folder: str | os.PathLike | None) -> Iterator[None]:
+    """:func:`use` for the length of a block (a command's ``--model``), then the previous
+    host folder again."""
+    before = _host.get(place)
+    use(place, folder)
+    try:
+        yield
+    finally:
+        use(place, before)
 
 
 def folder(place: str) -> Path:

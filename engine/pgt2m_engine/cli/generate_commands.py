@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -90,21 +91,33 @@ def _folder_exists(path: Path, what: str) -> None:
         raise Pgt2mError(f"{what} {path}: is a folder, not a file")
 
 
-def use_model_folder(folder: Path) -> None:
-    """Generate with the model folder ``folder`` (its model, text encoder and pose memory)."""
+def model_folder(folder: Path | None) -> contextlib.AbstractContextManager:
+    """Generate with the model folder ``folder`` (its model, text encoder and pose memory) inside
+    the block; None: the shipped model."""
     import os
 
     from .. import places
     from ..assets import MANIFEST_NAME
 
+    if folder is None:
+        return contextlib.nullcontext()
     if not (folder / MANIFEST_NAME).is_file() or not (folder / "model" / "model.json").is_file():
         raise Pgt2mError(f"--model {folder}: not a model folder (make one with pgt2m export-model CHECKPOINT --out DIR)")
     if os.environ.get(places.ENV["assets"]):
         raise Pgt2mError(f"--model {folder} and ${places.ENV['assets']} both name the assets: give one")
-    places.use("assets", folder)
+    return places.using("assets", folder)
 
 
 def run(args: argparse.Namespace) -> int:
+    settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
+                        sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
+                        durations=_durations(args.durations), pose_strength=args.pose_strength)
+    settings.check()
+    with model_folder(args.model):
+        return _generate(args, settings)
+
+
+def _generate(args: argparse.Namespace, settings: Settings) -> int:
     from ..atomic import remove_stale_temporaries
     from ..bvh.writer import write_bvh
     from ..clip import save_clip
@@ -114,12 +127,6 @@ def run(args: argparse.Namespace) -> int:
     from ..text.split import clean_prompt
     from .split_commands import read_prompt_file
 
-    settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
-                        sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
-                        durations=_durations(args.durations), pose_strength=args.pose_strength)
-    settings.check()
-    if args.model is not None:
-        use_model_folder(args.model)
     if args.prompts:
         if args.prompt or args.out or args.bvh or args.preview:
             raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")
