@@ -38,6 +38,8 @@ def stored_map(obj: bpy.types.Object) -> dict:
 
 
 def store_map(obj: bpy.types.Object, bone_map: dict, rig: str | None = None) -> None:
+    """Write ``bone_map`` (in SMPL joint order, empty slots left out) as the armature's stored
+    map, and ``rig``, the label of where it came from, when given."""
     if obj.get(PROP_KEY) is None:
         obj[PROP_KEY] = {}
     record = obj[PROP_KEY]
@@ -140,8 +142,9 @@ class PGT2M_OT_map_clear(bpy.types.Operator):
         obj = _armature(self, context)
         if obj is None:
             return {"CANCELLED"}
-        if obj.get(PROP_KEY) is not None and "bone_map" in obj[PROP_KEY]:
-            del obj[PROP_KEY]["bone_map"]
+        for key in ("bone_map", "rig"):
+            if obj.get(PROP_KEY) is not None and key in obj[PROP_KEY]:
+                del obj[PROP_KEY][key]
         return {"FINISHED"}
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pgt2m_engine.joint_map import JointMapError, parse_entry
 from pgt2m_engine.kinematics import global_rotations, rest_positions
 from pgt2m_engine.rotations import qconj, qcontinuous, qmul, qrot, quat_between, quat_from_frames
 from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
@@ -40,17 +41,21 @@ def check_bone_map(bone_map: dict, bone_names: list[str]) -> str | None:
         return f"bone map lacks joints {missing[:3]}"
     if not isinstance(bone_map["pelvis"], str):
         return "bone map needs a bone for the pelvis (it carries the root motion)"
-    named = []
+    named, owner = [], {}
     for joint, spec in bone_map.items():
-        if isinstance(spec, str):
-            named.append(spec)
-        elif isinstance(spec, dict) and isinstance(spec.get("end_site"), str):
-            named.append(spec["end_site"])
-        elif (isinstance(spec, dict) and isinstance(spec.get("between"), list) and len(spec["between"]) == 2
-              and all(isinstance(b, str) for b in spec["between"]) and isinstance(spec.get("t", 0.5), (int, float))):
-            named += spec["between"]
-        else:
-            return f"bone map entry for {joint} is neither a bone name nor a 'between' / 'end_site' point"
+        if isinstance(spec, list):
+            return f"bone map entry for {joint} is a list of candidates: a bake needs one bone or point (pick one)"
+        try:
+            entry = parse_entry(spec, "bone map", joint)
+        except JointMapError as exc:
+            return str(exc)
+        if entry.get("requires"):
+            return f"bone map entry for {joint} has 'requires': a bake needs one bone or point"
+        if entry["kind"] == "joint":
+            if entry["joint"] in owner:
+                return f"bone map puts both {owner[entry['joint']]} and {joint} on bone {entry['joint']!r}"
+            owner[entry["joint"]] = joint
+        named += [entry[k] for k in ("joint", "a", "b") if k in entry]
     absent = sorted({b for b in named if b not in set(bone_names)})
     if absent:
         return f"bone map names bones the armature lacks: {absent[:3]}"

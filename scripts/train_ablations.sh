@@ -16,5 +16,5 @@ for v in no_pose ours no_temporal; do
     resume=; [ "$step" -gt 0 ] && resume=--resume
     .venv/bin/pgt2m train --config configs/default.toml --steps "$STEPS" --max-minutes 0 --out "$run" $flag $resume
   fi
-  [ -f "$cache/eval/models/$v/model.json" ] || .venv/bin/pgt2m export-model "$run/checkpoint.pt" --out "$cache/eval/models/$v"
+  [ -f "$cache/eval/models/$v/model/model.json" ] || .venv/bin/pgt2m export-model "$run/checkpoint.pt" --out "$cache/eval/models/$v"
 done

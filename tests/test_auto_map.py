@@ -139,7 +139,8 @@ def test_two_candidate_wrists_are_reported(tmp_path):
     path = _write(tmp_path / "twohands.bvh", _body(_arm("Left", 1, ("Hand", "Wrist")) + _arm("Right", -1)))
     auto = auto_map_bvh(read_bvh(path))
     assert auto.joint_map.joints["left_wrist"] in ("LeftHand", "LeftWrist")
-    assert any("left_wrist" in w and "LeftHand" in w and "LeftWrist" in w and "--write-map" in w for w in auto.warnings)
+    assert any("left_wrist" in w and "LeftHand" in w and "LeftWrist" in w for w in auto.warnings)
+    assert any("left_wrist" in line and "--write-map" in line for line in auto.lines())  # the CLI's advice
 
 
 def test_import_infers_the_map_and_writes_it_for_editing(tmp_path, capsys):
@@ -157,3 +158,33 @@ def test_import_infers_the_map_and_writes_it_for_editing(tmp_path, capsys):
     assert main(["import", str(path), "--out", str(tmp_path / "d.npz"), "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
     assert record["map_inferred"] and record["map_confidence"] < 1.0 and record["map_guesses"]
+
+
+def test_trailing_joints_a_rig_lacks_are_never_placed_twice(tmp_path):
+    """An arm that ends at the forearm: the wrist is the forearm's End Site, and nothing is used
+    twice (the map resolves)."""
+    arm = lambda side, sign: _joint(f"{side}Arm", (sign * 15, 0, 0), _joint(f"{side}ForeArm", (sign * 28, 0, 0), end=True))
+    path = _write(tmp_path / "short.bvh", _body(arm("Left", 1) + arm("Right", -1)))
+    motion = read_bvh(path)
+    auto = auto_map_bvh(motion)
+    assert auto.joint_map.joints["left_wrist"] == {"end_site": "LeftForeArm"}
+    auto.joint_map.resolve(motion)  # raises if two SMPL joints share a source joint
+
+
+def test_a_rig_without_a_head_joint_in_centimetres(tmp_path):
+    """No Head joint (the neck ends in an End Site): mapped in file units, whatever they are."""
+    text = _body(_arm("Left", 1) + _arm("Right", -1)).replace(
+        "JOINT Head\n{\nOFFSET 0 12 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 -5 5\n}\n}\n",
+        "End Site\n{\nOFFSET 0 12 0\n}\n")
+    assert "Head" not in text
+    auto = auto_map_bvh(read_bvh(_write(tmp_path / "nohead.bvh", text)))
+    assert auto.joint_map.joints["head"] == {"end_site": "Neck"}
+
+
+def test_mirror_names_both_ways():
+    from pgt2m_engine.rig_names import mirror_name
+
+    for a, b in (("thigh.L", "thigh.R"), ("upperarm_l", "upperarm_r"), ("Bip01 L Thigh", "Bip01 R Thigh"),
+                 ("lShin", "rShin"), ("mixamorig:LeftArm", "mixamorig:RightArm"), ("J_Bip_L_Hand", "J_Bip_R_Hand")):
+        assert mirror_name(a, {b}) == b and mirror_name(b, {a}) == a
+    assert mirror_name("Spine", {"Spine1"}) is None

@@ -8,7 +8,8 @@ import pytest
 torch = pytest.importorskip("torch")
 ort = pytest.importorskip("onnxruntime")
 
-from pgt2m_engine.assets import current_encoder_id  # noqa: E402
+from pgt2m_engine.assets import current_encoder_id, sha256_file, verify_file  # noqa: E402
+from pgt2m_engine.memory.default import MEMORY_ASSET  # noqa: E402
 from pgt2m_engine.model.network import ModelConfig, PoseGuidedT2M  # noqa: E402
 from pgt2m_engine.spans import frame_weights  # noqa: E402
 
@@ -24,7 +25,7 @@ def test_onnx_matches_torch(tmp_path, temporal):
     model.load_state_dict(ema)
     torch.save({"model": {k: v * 0 for k, v in ema.items()}, "ema": ema, "config": {"model": cfg.__dict__, "train": {}}, "step": 1,
                 "history": [{"step": 1, "loss": 1.0, "minutes": 0.1, "val_loss": 1.0}], "encoder_id": current_encoder_id(),
-                "memory_sha256": "0", "norm_mean": np.zeros(140), "norm_std": np.ones(140)}, ckpt)
+                "memory_sha256": sha256_file(verify_file(MEMORY_ASSET)), "norm_mean": np.zeros(140), "norm_std": np.ones(140)}, ckpt)
     out = ex.export(ckpt, tmp_path / "folder")
     assert (tmp_path / "folder" / "text_encoder" / "model.int8.onnx").is_file()  # a complete model folder
     meta = json.loads((out / "model.json").read_text())

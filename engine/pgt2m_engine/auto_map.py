@@ -68,7 +68,7 @@ class AutoMap:
     def lines(self) -> list[str]:
         """What an import prints: the confidence, then each guess and warning."""
         return ([f"joint map inferred from the skeleton (confidence {self.confidence:.2f})"]
-                + [f"  guess: {g}" for g in self.guesses] + [f"  warning: {w}" for w in self.warnings])
+                + [f"  guess: {g}" for g in self.guesses] + [f"  warning: {w} (check with --write-map)" for w in self.warnings])
 
 
 def skeleton_of_bvh(motion: BvhMotion, up_axis: str = "Y", frame: int | None = None) -> Skeleton:
@@ -216,6 +216,7 @@ class _Mapper:
         self.height = max(self.top - self.floor, 1e-9)
         self.guesses: list[str] = []
         self.warnings: list[str] = []
+        self.confirmed: set[str] = set()  # SMPL joints whose rig joint is named for their part
 
     def _named(self, part: str) -> list[int]:
         return [j for j, i in enumerate(self.infos) if i.parts == (part,) and not i.extra]
@@ -235,6 +236,8 @@ class _Mapper:
         """Character's left: from sided names where there are any, else up x forward."""
         fwd = np.asarray(self.skel.forward, float)
         fwd = fwd - (fwd @ self.up) * self.up
+        if np.linalg.norm(fwd) < 1e-6:  # names said another axis is up than the hint: any horizontal one
+            fwd = np.cross(self.up, [1.0, 0.0, 0.0]) if abs(self.up[0]) < 0.9 else np.cross(self.up, [0.0, 1.0, 0.0])
         left = np.cross(self.up, fwd)
         left /= np.linalg.norm(left)
         lefts = [j for j, i in enumerate(self.infos) if i.side == "left"]
@@ -318,12 +321,14 @@ class _Mapper:
         chain = [j for j in self.tree.path(start, end)
                  if np.linalg.norm(self.skel.rest[j] - self.skel.rest[self.skel.parents[j]]) > 1e-4 * self.height]
         chosen = _assign(chain, self._arcs(start, chain) / self.arc_height, targets, self.infos, anchors)
+        self._taken, self._ends_used = {c for c in chosen if c is not None}, set()
         specs: dict = {}
         for k, (target, smpl, j) in enumerate(zip(targets, names, chosen)):
             if j is not None:
                 specs[smpl] = self.skel.names[j]
-                info = self.infos[j]
-                if WANTED[target] not in info.parts:
+                if WANTED[target] in self.infos[j].parts:
+                    self.confirmed.add(smpl)
+                else:
                     self.guesses.append(f"{smpl}: {self.skel.names[j]!r} (by its place on the {label})")
                 self._warn_rivals(smpl, target, j, chain, chosen, k)
                 continue
@@ -340,9 +345,10 @@ class _Mapper:
                   and [t for t in self.infos[c].tokens if not t.isdigit()] != words]
         if rivals and not self.infos[j].extra:
             self.warnings.append(f"{smpl}: candidates {self.skel.names[j]!r} and {self.skel.names[rivals[0]]!r}; "
-                                 f"chose {self.skel.names[j]!r} (check with --write-map)")
+                                 f"chose {self.skel.names[j]!r}")
 
-    def _synthesise(self, smpl: str, target: str, k: int, start: int, chain: list[int], chosen: list, targets: tuple) -> dict:
+    def _synthesise(self, smpl: str, target: str, k: int, start: int, chain: list[int], chosen: list,
+                    targets: tuple) -> dict | str:
         """A joint the rig lacks: a point between its neighbours, or the End Site past the last."""
         before = next((chosen[i] for i in range(k - 1, -1, -1) if chosen[i] is not None), start)
         after_k = next((i for i in range(k + 1, len(chosen)) if chosen[i] is not None), None)
@@ -354,13 +360,16 @@ class _Mapper:
             self.guesses.append(f"{smpl}: placed {t:.2f} of the way from {self.skel.names[before]!r} to "
                                 f"{self.skel.names[after]!r} (the rig has no {target} joint)")
             return {"between": [self.skel.names[before], self.skel.names[after]], "t": t}
-        if before in self.skel.ends:
+        # past the chain's last choice: its end point, then joints after it, each used once
+        if before in self.skel.ends and before not in self._ends_used:
+            self._ends_used.add(before)
             self.guesses.append(f"{smpl}: the end of {self.skel.names[before]!r} (the rig has no {target} joint)")
             return {"end_site": self.skel.names[before]}
-        rest = chain[chain.index(before) + 1:] if before in chain else []
-        if rest:
-            self.guesses.append(f"{smpl}: {self.skel.names[rest[0]]!r}, the joint after {self.skel.names[before]!r}")
-            return self.skel.names[rest[0]]
+        spare = [c for c in chain[chain.index(before) + 1:] if c not in self._taken] if before in chain else []
+        if spare:
+            self._taken.add(spare[0])
+            self.guesses.append(f"{smpl}: {self.skel.names[spare[0]]!r}, the joint after {self.skel.names[before]!r}")
+            return self.skel.names[spare[0]]
         raise JointMapError(f"no {target} joint (nor an end site to place it on) after {self.skel.names[before]!r}")
 
     def _check_upright(self, joints: dict) -> None:
@@ -368,7 +377,7 @@ class _Mapper:
         index = {n: j for j, n in enumerate(self.skel.names)}
         h = {k: float(self.skel.rest[index[joints[k]]] @ self.up) for k in ("head", "pelvis", "left_ankle", "right_ankle")
              if isinstance(joints[k], str)}
-        if not h.get("head", 1.0) > h["pelvis"] > max(h.get("left_ankle", -1e9), h.get("right_ankle", -1e9)):
+        if not h.get("head", np.inf) > h["pelvis"] > max(h.get("left_ankle", -np.inf), h.get("right_ankle", -np.inf)):
             raise JointMapError("the skeleton's pose is not upright (head above hips above feet)")
 
     def run(self, name: str) -> AutoMap:
@@ -376,6 +385,7 @@ class _Mapper:
         pelvis = self._pelvis(ends)
         self.arc_height = self._arc_height(pelvis, ends)
         joints: dict = {"pelvis": self.skel.names[pelvis]}
+        self.confirmed.add("pelvis")  # where legs and spine meet: the structure says so, whatever its name
         legs_from = self.tree.lca(ends["left_foot"], ends["right_foot"])
         arms_from = self.tree.lca(ends["left_hand"], ends["right_hand"])
         joints.update(self._chain(pelvis, ends["head"], MIDLINE, MIDLINE, "spine", {"spine3": arms_from}))
@@ -385,8 +395,7 @@ class _Mapper:
         self._check_upright(joints)
         up_axis = "Z" if abs(self.up[2]) > 0.5 else "Y"
         joint_map = parse_map({"name": name, "up_axis": up_axis, "joints": {j: joints[j] for j in JOINT_NAMES}}, f"auto:{name}")
-        named = sum(1 for j in JOINT_NAMES if isinstance(joints[j], str)) - len([g for g in self.guesses if "by its place" in g])
-        confidence = round(named / len(JOINT_NAMES), 2)
+        confidence = round(len(self.confirmed) / len(JOINT_NAMES), 2)
         return AutoMap(joint_map, confidence, self.guesses, self.warnings)
 
 

@@ -107,6 +107,8 @@ class MotionModel:
 
         root = assets_dir()
         folder = folder or root / MODEL_DIR
+        if not (folder / "model.json").exists() and (folder / MODEL_DIR / "model.json").exists():
+            root, folder = folder, folder / MODEL_DIR  # a model folder (export-model --out) with its manifest
         rel = folder.relative_to(root) if folder.is_relative_to(root) else None
         paths = {}
         for name in ("model.json", "denoiser.onnx", "pose_encoder.onnx"):

@@ -55,7 +55,7 @@ class JointMap:
         for smpl in JOINT_NAMES:
             spec = self.joints.get(smpl)
             cands = spec if isinstance(spec, list) else [spec]
-            normal = [_normalise(x, self.source, smpl) for x in cands if x is not None]
+            normal = [parse_entry(x, self.source, smpl) for x in cands if x is not None]
             # among alternatives, a joint sitting exactly on its parent (zero OFFSET, as cgspeed's
             # Neck and LeftShoulder) cannot stand for a distinct joint: prefer the next candidate
             chosen = next((c for k, c in enumerate(normal) if _usable(c, names, motion) and (k == len(normal) - 1 or not _coincides(c, motion))), None)
@@ -87,7 +87,9 @@ class JointMap:
         return True
 
 
-def _normalise(c: object, source: str, smpl: str) -> dict:
+def parse_entry(c: object, source: str, smpl: str) -> dict:
+    """One candidate of a map entry as ``{"kind": "joint"|"between"|"end_site", ...}``, or a
+    :class:`JointMapError` naming ``source`` and the SMPL joint ``smpl``."""
     if isinstance(c, str):
         return {"kind": "joint", "joint": c, "requires": []}
     if isinstance(c, dict):
@@ -144,7 +146,7 @@ def parse_map(data: dict, source: str) -> JointMap:
         raise JointMapError(f"{source}: a joint map needs a 'joints' object")
     for smpl, spec in data["joints"].items():  # every entry checked now, not when a skeleton needs it
         for c in spec if isinstance(spec, list) else [spec]:
-            _normalise(c, source, smpl)
+            parse_entry(c, source, smpl)
     if "name" in data and not isinstance(data["name"], str):
         raise JointMapError(f"{source}: 'name' must be a string")
     unknown = sorted(set(data["joints"]) - set(JOINT_NAMES))

@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _build(args: argparse.Namespace) -> int:
     if (args.bvh is None) != (args.captions is None):
         raise Pgt2mError("--bvh DIR and --captions FILE go together")
+    if sum(x is not None for x in (args.bvh, args.humanml3d, args.data)) > 1:
+        raise Pgt2mError("give one source: --bvh DIR --captions FILE, --humanml3d DIR or --data DIR")
     config = replace(BuildConfig(), seed=args.seed, workers=args.workers)
     library = (args.bvh, args.captions) if args.bvh is not None else None
     stats = build_corpus(args.out, args.data, config, force=args.force, humanml3d=args.humanml3d, library=library)

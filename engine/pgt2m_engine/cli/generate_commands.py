@@ -97,11 +97,11 @@ def model_folder(folder: Path | None) -> contextlib.AbstractContextManager:
     import os
 
     from .. import places
-    from ..assets import MANIFEST_NAME
+    from ..assets import MANIFEST_NAME, MODEL_DIR
 
     if folder is None:
         return contextlib.nullcontext()
-    if not (folder / MANIFEST_NAME).is_file() or not (folder / "model" / "model.json").is_file():
+    if not (folder / MANIFEST_NAME).is_file() or not (folder / MODEL_DIR / "model.json").is_file():
         raise Pgt2mError(f"--model {folder}: not a model folder (make one with pgt2m export-model CHECKPOINT --out DIR)")
     if os.environ.get(places.ENV["assets"]):
         raise Pgt2mError(f"--model {folder} and ${places.ENV['assets']} both name the assets: give one")

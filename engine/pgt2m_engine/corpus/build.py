@@ -134,6 +134,8 @@ def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | t
             result = retarget_bvh(motion, choose_map(motion, src.path)[0])
     except Pgt2mError as exc:
         return src.id, str(exc)
+    except Exception as exc:  # one odd take must not stop a library's build: it is reported
+        return src.id, f"cannot import ({exc.__class__.__name__}: {exc})"
     c = result.clip
     return src.id, c.rotations.astype(np.float32), c.root_translation.astype(np.float32), result.error_mean, result.error_max
 
@@ -151,9 +153,11 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     skipped: list[list[str]] = []
     if library is not None:
         lib_sources, skipped = list_library_sources(*library)
-        inputs = {"library": str(Path(library[0]).resolve()), "captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest(),
-                  "files": {s.id: Path(s.path).stat().st_size for s in lib_sources}}
-        default_name = f"corpus-library-v{CORPUS_VERSION}"
+        where = str(Path(library[0]).resolve())
+        # the motions depend on the files; the captions only on the samples (signature below)
+        inputs = {"library": where, "files": {s.id: [Path(s.path).stat().st_size, Path(s.path).stat().st_mtime_ns]
+                                              for s in lib_sources}}
+        default_name = f"corpus-library-{hashlib.sha1(where.encode()).hexdigest()[:8]}-v{CORPUS_VERSION}"
     elif humanml3d is None:
         data_dir = require_shared_data(data_dir)
         inputs = {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))}
@@ -167,6 +171,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         "config": asdict(config),
         "archives": inputs,
         "captions": _captions_digest(),
+        "library_captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest() if library is not None else None,
     }))
     stamp = out / "build.json"
     if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():
@@ -183,6 +188,9 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
 
     out.mkdir(parents=True, exist_ok=True)
     ids, rots, roots, failed, errors = _imported_motions(out, sources, signature["archives"], config.workers)
+    if not ids:
+        raise Pgt2mError(f"no clip could be imported ({len(failed)} failed, e.g. {failed[0][0]}: {failed[0][1]})" if failed
+                         else "no clip to import")
     failed = skipped + failed
     clip_frames = {cid: len(r) for cid, r in zip(ids, rots)}
 

@@ -39,9 +39,11 @@ def _rows_csv(path: Path) -> list[dict]:
         e = entries.setdefault(r["file"], {"file": r["file"], "captions": [], "sub_actions": []})
         if r.get("start") or r.get("end"):
             try:
-                e["sub_actions"].append({"text": r["caption"], "start": float(r["start"]), "end": float(r["end"])})
+                start, end = float(r.get("start") or ""), float(r.get("end") or "")
             except ValueError:
-                raise Pgt2mError(f"{path}, line {n}: start and end must be seconds (got {r.get('start')!r}, {r.get('end')!r})") from None
+                raise Pgt2mError(f"{path}, line {n}: start and end must both be seconds "
+                                 f"(got {r.get('start')!r}, {r.get('end')!r})") from None
+            e["sub_actions"].append({"text": r["caption"], "start": start, "end": end})
         else:
             e["captions"].append(r["caption"])
     return list(entries.values())
@@ -88,14 +90,21 @@ def list_library_sources(bvh_dir: Path, captions: Path) -> tuple[list[Source], l
     entries = read_captions(captions)
     skipped: list[list[str]] = []
     sources: list[Source] = []
-    named = set()
+    named: set[Path] = set()
     for e in entries:
         path = bvh_dir / e["file"]
+        if path.resolve() in named:
+            skipped.append([e["file"], f"listed twice in {Path(captions).name} (give one entry several captions)"])
+            continue
         named.add(path.resolve())
         if not path.is_file():
             skipped.append([e["file"], f"named in {Path(captions).name} but not found in {bvh_dir}"])
             continue
         subs = sorted(e["sub_actions"], key=lambda s: s["start"])
+        bad = next((sa for sa in subs if not 0 <= sa["start"] < sa["end"]), None)
+        if bad is not None:
+            skipped.append([e["file"], f"sub-action {bad['text']!r} needs 0 <= start < end (got {bad['start']}, {bad['end']})"])
+            continue
         for a, b in zip(subs, subs[1:]):
             if b["start"] < a["end"] - 1e-6:
                 skipped.append([e["file"], f"sub-actions {a['text']!r} and {b['text']!r} overlap"])
@@ -106,7 +115,7 @@ def list_library_sources(bvh_dir: Path, captions: Path) -> tuple[list[Source], l
                 skipped.append([e["file"], "no caption"])
                 continue
             spans = [{"texts": [s["text"]], "span": [round(s["start"] * GENERATED_FPS), round(s["end"] * GENERATED_FPS)]}
-                     for s in subs if s["end"] > s["start"]]
+                     for s in subs]
             sources.append(Source(f"library/{Path(e['file']).with_suffix('').as_posix()}", str(path), "library",
                                   captions=caps, sub_actions=spans))
     for path in sorted(bvh_dir.rglob("*.bvh")):

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..corpus.build import Corpus
+from ..errors import Pgt2mError
 from ..features import encode
 from ..memory.retrieve import Retriever
 from tqdm import tqdm
@@ -58,6 +59,9 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
     key = hashlib.sha1(build + encoder.encoder_id.encode() + memory_sha.encode() + split.encode() + PREPARE_VERSION).hexdigest()[:12]
     cache = corpus.folder / f"train-{split}-{key}.npz"
     samples = [s for s in corpus.samples if s["split"] == split]
+    if not samples:
+        raise Pgt2mError(f"{corpus.folder}: the {split} split has no samples (too few clips: "
+                         "splits are 80/10/10 by clip, so a library needs about ten or more)")
     if cache.is_file():
         with np.load(cache, allow_pickle=False) as z:
             flat, offsets = z["features"], z["offsets"]

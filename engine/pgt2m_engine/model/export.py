@@ -68,7 +68,10 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     shipped = assets_dir()
     root = Path(out) if out is not None else shipped
     if root.resolve() != shipped.resolve():
+        if root.resolve().is_relative_to(shipped.resolve()):
+            raise Pgt2mError(f"--out {out}: inside the shipped assets; leave --out out to replace the shipped model")
         _complete_folder(root, shipped, memory, state)
+        model_id = root.name  # a user's model is not the shipped family
     elif memory is not None:
         raise Pgt2mError("--memory goes with --out: the shipped assets keep their own pose memory")
     out = root / MODEL_DIR
@@ -122,8 +125,17 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
     """Copy the shipped text encoder and a pose memory into ``root`` with their manifest entries,
     after checking the memory was made for the model (the same text encoder)."""
     manifest = read_manifest(shipped)
-    memory_path = Path(memory) if memory is not None else verify_file(MEMORY_ASSET, shipped)
+    trained_with = state["config"]["train"].get("memory")
+    if memory is not None:
+        memory_path = Path(memory)
+    elif trained_with:
+        memory_path = Path(trained_with)
+    else:
+        memory_path = verify_file(MEMORY_ASSET, shipped)
     load_memory(memory_path, encoder_id=state["encoder_id"])  # a one-line error for a foreign memory
+    if sha256_file(memory_path) != state["memory_sha256"]:
+        raise Pgt2mError(f"{memory_path}: not the pose memory this model was trained with "
+                         "(pass that one with --memory)")
     root.mkdir(parents=True, exist_ok=True)
     rels = [r for r in manifest["files"] if r.startswith("text_encoder/")]
     for rel in rels + [MEMORY_ASSET]:
@@ -132,7 +144,7 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
         with atomic_path(root / rel, suffix=Path(rel).suffix) as tmp:
             shutil.copyfile(src, tmp)
         entry = dict(manifest["files"].get(rel, {}))
-        if rel == MEMORY_ASSET and memory is not None:
+        if rel == MEMORY_ASSET and memory_path != verify_file(MEMORY_ASSET, shipped):
             entry = {"made_by": f"copied from {memory_path}", "licence": "as the data it was built from"}
         entry.update(sha256=sha256_file(root / rel), bytes=(root / rel).stat().st_size)
         update_manifest("files", rel, entry, root)

@@ -75,6 +75,7 @@ def graph_weights(path: Path) -> dict[str, np.ndarray]:
 
 
 def read_model_json(folder: Path) -> dict:
+    """A model folder's ``model.json`` (config, normalisation, ids), or a one-line error."""
     try:
         return json.loads((folder / "model.json").read_text(encoding="utf-8"))
     except FileNotFoundError:

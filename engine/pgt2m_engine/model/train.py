@@ -129,7 +129,8 @@ def learning_rate(step: int, tc: TrainConfig) -> float:
 
 
 def length_sorted_batches(lengths: np.ndarray, batch: int, pool: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """``pool`` batches of uniformly drawn sample ids, grouped by length, in random order.
+    """``pool`` batches ``(batch,)`` of uniformly drawn sample ids, grouped by their ``lengths (N,)``
+    (frames after cropping), in random order.
 
     Each sample is drawn as often as with plain random batches, but a batch's members have
     similar lengths, so it pads less: a third fewer frames per step on the corpus (random batches
@@ -183,8 +184,15 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     weights, config and normalisation; a fresh optimiser and schedule), ignored when resuming."""
     rank, world = _ddp()
     tc, mc = config.train, config.model
+    if tc.length_pool < 1:
+        raise Pgt2mError(f"[train] length_pool must be 1 or more, got {tc.length_pool}")
+    ckpt_path = run_folder(tc.out) / "checkpoint.pt"
+    # a resumed run keeps the shape and normalisation it started with (from --init or the config)
+    state = torch.load(ckpt_path, map_location="cpu", weights_only=False) if resume and ckpt_path.is_file() else None
     init_model, init_meta = None, None
-    if init is not None and not (resume and (run_folder(tc.out) / "checkpoint.pt").is_file()):
+    if state is not None:
+        mc = ModelConfig(**state["config"]["model"])
+    elif init is not None:
         init_model, init_meta = load_exported(init)
         if init_model.cfg != mc:
             log(f"--init {init}: the model's own shape is used, not the config's [model]")
@@ -193,9 +201,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     torch.set_num_threads(tc.threads)
     torch.manual_seed(tc.seed + rank)
     rng = np.random.default_rng(tc.seed + 1000 * rank)
-    out = run_folder(tc.out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
+    ckpt_path.parent.mkdir(parents=True, exist_ok=True)
 
     corpus = Corpus(os.path.expanduser(tc.corpus) if tc.corpus else None)
     with np.load(corpus.folder / "norm.npz") as norm:
@@ -210,12 +216,12 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
         mean = np.asarray(init_meta["norm_mean"], np.float32)
         std = np.asarray(init_meta["norm_std"], np.float32)
         init_record = {"id": init_meta["id"], "steps": init_meta["steps"], "minutes": init_meta.get("train_minutes") or 0.0}
+    if state is not None:
+        mean, std = np.asarray(state["norm_mean"], np.float32), np.asarray(state["norm_std"], np.float32)
     memory_path = Path(os.path.expanduser(tc.memory)) if tc.memory else verify_file(MEMORY_ASSET)
     memory_sha = sha256_file(memory_path)
     train_set = prepare(corpus, "train", encoder, memory_sha, mean, std)
     val_set = prepare(corpus, "val", encoder, memory_sha, mean, std)
-    if not len(val_set.features):
-        raise Pgt2mError(f"{corpus.folder}: the val split is empty (too few clips); add clips to the library")
     retriever = Retriever(load_memory(memory_path, encoder_id=encoder.encoder_id)) if mc.use_pose else None
 
     model = init_model if init_model is not None else PoseGuidedT2M(mc)
@@ -223,8 +229,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, fused=True)
     ema = EMA(model, tc.ema) if tc.ema > 0 else None
     step, history = 0, []
-    if resume and ckpt_path.is_file():
-        state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    if state is not None:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         step, history = state["step"], state["history"]
