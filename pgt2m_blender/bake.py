@@ -54,6 +54,12 @@ def scene_fps(scene: bpy.types.Scene) -> float:
     return scene.render.fps / scene.render.fps_base
 
 
+def is_control_rig(obj: bpy.types.Object) -> bool:
+    """A generated Rigify-style rig: mechanism (MCH-) and original (ORG-) bones beside the deform ones."""
+    names = [b.name for b in obj.data.bones]
+    return any(n.startswith("MCH-") for n in names) and any(n.startswith("ORG-") for n in names)
+
+
 def armature_skeleton(obj: bpy.types.Object) -> Skeleton:
     """The armature as the engine's mapper sees it: bone heads in armature space (Z up, the
     character facing -Y), tails as end points. Where the rig has control bones (a generated
@@ -69,7 +75,18 @@ def armature_skeleton(obj: bpy.types.Object) -> Skeleton:
         p = b.parent
         while p is not None and p.name not in index:
             p = p.parent
-        return index[p.name] if p is not None else -1
+        if p is not None:
+            return index[p.name]
+        # a generated Rigify rig parents DEF-x under mechanism bones: follow its ORG-x original's
+        # parents instead (ORG- mirrors the metarig), or DEF-x's first segment for DEF-x.001
+        org = obj.data.bones.get("ORG-" + b.name[4:]) if b.name.startswith("DEF-") else None
+        while org is not None and org.parent is not None:
+            org = org.parent
+            twin = "DEF-" + org.name[4:] if org.name.startswith("ORG-") else None
+            if twin in index:
+                return index[twin]
+        first = b.name.rsplit(".", 1)[0]
+        return index[first] if b.name[-4:-3] == "." and b.name[-3:].isdigit() and first in index else -1
 
     return Skeleton(names=[b.name for b in bones], parents=np.array([parent_of(b) for b in bones]),
                     rest=np.array([tuple(b.head_local) for b in bones]),
@@ -259,6 +276,9 @@ def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, b
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
     if bone_map is not None:
         notes.append(f"retargeted onto '{obj.name}' through its bone map ({PROP_KEY}.bone_map)")
+        if is_control_rig(obj):
+            notes.append(f"'{obj.name}' is a generated control rig (ORG-/MCH- bones): its controls drive the deform "
+                         "bones and override these keys; bake onto its metarig or deform skeleton instead")
     return BakeResult(action, int(frames[0]), int(frames[-1]), notes)
 
 

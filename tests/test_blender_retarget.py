@@ -291,3 +291,22 @@ def test_a_rig_without_collars_or_toes_bakes_with_its_limbs_following():
             want = expected[i, JOINT_INDEX[b]] - expected[i, JOINT_INDEX[a]]
             cos = got @ want / np.linalg.norm(got) / np.linalg.norm(want)
             assert cos > 0.9999, f"frame {i} {a}->{b}: cos {cos:.5f}"
+
+
+def test_a_generated_rigify_rig_bakes_its_deform_bones_and_says_the_controls_override_them():
+    """A real generated Rigify rig (Blender's own rigify add-on): the mapper finds its DEF bones
+    among ~700 control and mechanism bones, and the bake tells the user the controls win."""
+    import addon_utils
+
+    scene = empty_scene(bpy, fps=20)
+    addon_utils.enable("rigify", default_set=True)
+    try:
+        bpy.ops.object.armature_human_metarig_add()
+        bpy.ops.pose.rigify_generate()
+    except (AttributeError, RuntimeError) as exc:
+        pytest.skip(f"rigify cannot generate here: {exc}")
+    rig = bpy.context.active_object
+    result = bake.bake_clip(rig, wavy_clip(frames=3), scene)
+    bone_map = json.loads(rig["pgt2m"]["bone_map"])
+    assert bone_map["left_elbow"] == "DEF-forearm.L" and bone_map["pelvis"] == "DEF-spine"
+    assert any("generated control rig" in n for n in result.notes)

@@ -112,8 +112,11 @@ class _Tree:
             if p >= 0:
                 self.children[p].append(j)
         self.depth = np.zeros(len(parents), int)
-        for j in range(len(parents)):  # BVH and Blender list parents before children
-            self.depth[j] = self.depth[parents[j]] + 1 if parents[j] >= 0 else 0
+        for j in range(len(parents)):  # any order: a rig's re-linked deform bones need not be sorted
+            p = parents[j]
+            while p >= 0:
+                self.depth[j] += 1
+                p = parents[p]
 
     def ancestors(self, j: int) -> list[int]:
         """``j`` and its ancestors, ``j`` first."""
