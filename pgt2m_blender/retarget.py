@@ -56,7 +56,8 @@ def check_bone_map(bone_map: dict, bone_names: list[str]) -> str | None:
                 return f"bone map puts both {owner[entry['joint']]} and {joint} on bone {entry['joint']!r}"
             owner[entry["joint"]] = joint
         named += [entry[k] for k in ("joint", "a", "b") if k in entry]
-    absent = sorted({b for b in named if b not in set(bone_names)})
+    present = set(bone_names)
+    absent = sorted({b for b in named if b not in present})
     if absent:
         return f"bone map names bones the armature lacks: {absent[:3]}"
     return None

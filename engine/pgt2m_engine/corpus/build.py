@@ -155,8 +155,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         lib_sources, skipped = list_library_sources(*library)
         where = str(Path(library[0]).resolve())
         # the motions depend on the files; the captions only on the samples (signature below)
-        inputs = {"library": where, "files": {s.id: [Path(s.path).stat().st_size, Path(s.path).stat().st_mtime_ns]
-                                              for s in lib_sources}}
+        file_stats = {s.id: Path(s.path).stat() for s in lib_sources}
+        inputs = {"library": where, "files": {cid: [st.st_size, st.st_mtime_ns] for cid, st in file_stats.items()}}
         default_name = f"corpus-library-{hashlib.sha1(where.encode()).hexdigest()[:8]}-v{CORPUS_VERSION}"
     elif humanml3d is None:
         data_dir = require_shared_data(data_dir)

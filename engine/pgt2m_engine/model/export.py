@@ -126,12 +126,8 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
     after checking the memory was made for the model (the same text encoder)."""
     manifest = read_manifest(shipped)
     trained_with = state["config"]["train"].get("memory")
-    if memory is not None:
-        memory_path = Path(memory)
-    elif trained_with:
-        memory_path = Path(trained_with)
-    else:
-        memory_path = verify_file(MEMORY_ASSET, shipped)
+    shipped_memory = verify_file(MEMORY_ASSET, shipped)
+    memory_path = Path(memory) if memory is not None else Path(trained_with) if trained_with else shipped_memory
     load_memory(memory_path, encoder_id=state["encoder_id"])  # a one-line error for a foreign memory
     if sha256_file(memory_path) != state["memory_sha256"]:
         raise Pgt2mError(f"{memory_path}: not the pose memory this model was trained with "
@@ -144,7 +140,7 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
         with atomic_path(root / rel, suffix=Path(rel).suffix) as tmp:
             shutil.copyfile(src, tmp)
         entry = dict(manifest["files"].get(rel, {}))
-        if rel == MEMORY_ASSET and memory_path != verify_file(MEMORY_ASSET, shipped):
+        if rel == MEMORY_ASSET and memory_path != shipped_memory:
             entry = {"made_by": f"copied from {memory_path}", "licence": "as the data it was built from"}
         entry.update(sha256=sha256_file(root / rel), bytes=(root / rel).stat().st_size)
         update_manifest("files", rel, entry, root)
