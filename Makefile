@@ -57,12 +57,15 @@ system-deps:
 demo: system-deps $(VENV)/.installed-run
 	$(BIN)/pgt2m demo --out $(OUT)
 
+# each add-on suite runs ~2 minutes: a hung Blender fails the run instead of holding CI
+bpy_test = timeout --kill-after=30 1200 $(1)/bin/python -m pytest -q tests/test_blender_*.py
+
 test: system-deps $(VENV)/.installed-test $(VENV_BPY)/.installed $(BPY_OTHERS:%=$(VENV_BPY)-%/.installed)
 	./scripts/fetch-test-data.sh
 	$(BIN)/python -m pytest -q
 	@echo "add-on tests on bpy 4.5.15:"
-	$(VENV_BPY)/bin/python -m pytest -q tests/test_blender_*.py
-	for v in $(BPY_OTHERS); do echo "add-on tests on bpy $$v:"; $(VENV_BPY)-$$v/bin/python -m pytest -q tests/test_blender_*.py || exit 1; done
+	$(call bpy_test,$(VENV_BPY))
+	for v in $(BPY_OTHERS); do echo "add-on tests on bpy $$v:"; $(call bpy_test,$(VENV_BPY)-$$v) || exit 1; done
 
 # dist/pgt2m-<version>-<platform>.zip: the Blender extension with the engine, assets and wheels
 extension: $(VENV_BPY)/.installed
