@@ -15,14 +15,15 @@ from typing import Any, Iterator
 
 import bpy
 import numpy as np
+from mathutils import Quaternion
 
 from pgt2m_engine.auto_map import AutoMap, Skeleton, auto_map
 from pgt2m_engine.clip import MotionClip
 from pgt2m_engine.joint_map import JointMapError
-from pgt2m_engine.rotations import quat_from_matrix
+from pgt2m_engine.rotations import qcontinuous, quat_from_matrix
 from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 
-from . import actions, retarget
+from . import actions, control_rig, retarget
 from .armature import bone_rest_quats, is_smpl_armature
 from .errors import BakeError
 from .record import PROP_KEY, action_name_for, generation_record
@@ -52,12 +53,6 @@ def root_locations(obj: bpy.types.Object, translation: np.ndarray) -> np.ndarray
 def scene_fps(scene: bpy.types.Scene) -> float:
     """The scene's frame rate, including ``fps_base`` (29.97 is 30 / 1.001)."""
     return scene.render.fps / scene.render.fps_base
-
-
-def is_control_rig(obj: bpy.types.Object) -> bool:
-    """A generated Rigify-style rig: mechanism (MCH-) and original (ORG-) bones beside the deform ones."""
-    names = [b.name for b in obj.data.bones]
-    return any(n.startswith("MCH-") for n in names) and any(n.startswith("ORG-") for n in names)
 
 
 def armature_skeleton(obj: bpy.types.Object) -> Skeleton:
@@ -166,6 +161,22 @@ def _retarget_channels(obj, bone_map, rot, trans, rest_offsets, scale_root):
     return [bones[i].name for i in order], basis[:, order], loc
 
 
+def _control_channels(obj, rig, bone_map, rot, trans, rest_offsets, scale_root):
+    """The same for a control rig's FK controls (see ``control_rig``): the deform bones' targets
+    come from the retarget, the control values from solving the rig towards them."""
+    bones = list(obj.data.bones)
+    index = {b.name: i for i, b in enumerate(bones)}
+    rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
+    points = _joint_points(obj, bone_map)
+    joint_bone = {j: index[d] for level in rig.levels for j, _, d in level}
+    by_bone = retarget.target_rotations(rot, rest_offsets, rest, points, joint_bone)
+    targets = {j: by_bone[b] for j, b in joint_bone.items()}
+    heads = np.array(tuple(bones[joint_bone["pelvis"]].head_local)) + retarget.root_offset(trans, rest_offsets, points,
+                                                                                           scale_root)
+    names, values, loc = control_rig.solve(obj, rig, targets, heads)
+    return names, qcontinuous(values, axis=0), loc
+
+
 def bake_clip(
     obj: bpy.types.Object,
     clip: MotionClip,
@@ -178,7 +189,8 @@ def bake_clip(
     """Write ``clip`` onto the armature ``obj`` as a new active Action.
 
     An SMPL-22 armature takes the rotations directly (converted into each bone's rest frame);
-    another rig is retargeted through its bone map (:func:`rig_bone_map`). The clip's world
+    another rig is retargeted through its bone map (:func:`rig_bone_map`); a generated Rigify
+    control rig gets the keys on its FK controls (:mod:`.control_rig`). The clip's world
     frame is the armature object's space: at the origin without transform the bone heads land
     on the clip's joints; a moved or rotated armature carries the motion along, just as moving
     it after the bake would.
@@ -198,12 +210,26 @@ def bake_clip(
         if in_place:
             trans = trans.copy()
             trans[:, :2] = trans[:1, :2]  # Z up: the ground plane is X-Y
+        kept = actions.keep_existing_action(obj)  # first: a control rig is solved without it
+        notes = [kept] if kept else []
+        rig = control_rig.find_controls(obj, bone_map) if bone_map is not None else None
         if bone_map is None:
             names, basis, loc = _smpl_channels(obj, rot, trans)
-        else:
+        elif rig is None:
             names, basis, loc = _retarget_channels(obj, bone_map, rot, trans, clip.rest_offsets, scale_root)
+        else:
+            names, basis, loc = _control_channels(obj, rig, bone_map, rot, trans, clip.rest_offsets, scale_root)
         frames = scene.frame_start + np.arange(len(rot), dtype=np.float64)
-        return _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map)
+        result = _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, rig)
+        if bone_map is not None:
+            notes.append(f"retargeted onto '{obj.name}' through its bone map ({PROP_KEY}.bone_map)")
+        if rig is not None:
+            notes.append(f"'{obj.name}' is a control rig: keyed on its FK controls, IK/FK switches set to FK")
+        elif bone_map is not None and control_rig.is_control_rig(obj):
+            notes.append(f"'{obj.name}' is a generated control rig (ORG-/MCH- bones) without FK controls for every "
+                         "mapped bone: its controls override these keys; bake onto its metarig or deform skeleton instead")
+        result.notes[:0] = notes
+        return result
 
 
 @contextlib.contextmanager
@@ -247,26 +273,27 @@ def _as_plain(value: Any) -> Any:
     return value.to_dict() if hasattr(value, "to_dict") else value
 
 
-def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, bone_map) -> BakeResult:
-    notes = []
-    kept = actions.keep_existing_action(obj)
-    if kept:
-        notes.append(kept)
+def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, rig) -> BakeResult:
     channels = actions.new_action_for(obj, name or action_name_for(clip))
     for j, bone_name in enumerate(names):
         pb = obj.pose.bones[bone_name]
-        pb.rotation_mode = "QUATERNION"
         # Unkeyed channels left over from posing would offset the bake: only rotations (and the
         # root's location) are animated.
         pb.scale = (1.0, 1.0, 1.0)
         if j:
             pb.location = (0.0, 0.0, 0.0)
-        path = pb.path_from_id("rotation_quaternion")
-        for i in range(4):
-            actions.write_keys(channels.fcurve(path, i, bone_name), frames, basis[:, j, i])
+        if pb.rotation_mode in ("QUATERNION", "AXIS_ANGLE"):
+            pb.rotation_mode, path, values = "QUATERNION", pb.path_from_id("rotation_quaternion"), basis[:, j]
+        else:  # an Euler bone stays Euler (its other actions key Euler angles), without flips
+            path, values = pb.path_from_id("rotation_euler"), _eulers(basis[:, j], pb.rotation_mode)
+        for i in range(values.shape[1]):
+            actions.write_keys(channels.fcurve(path, i, bone_name), frames, values[:, i])
     root_path = obj.pose.bones[names[0]].path_from_id("location")
     for i in range(3):
         actions.write_keys(channels.fcurve(root_path, i, names[0]), frames, loc[:, i])
+    for bone_name in rig.switches if rig is not None else []:
+        path = obj.pose.bones[bone_name].path_from_id(f'["{control_rig.FK_SWITCH}"]')
+        actions.write_keys(channels.fcurve(path, 0, bone_name), frames[:1], np.ones(1))
 
     action = channels.action
     action[PROP_KEY] = generation_record(clip, settings)
@@ -274,12 +301,17 @@ def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, b
     action.frame_start, action.frame_end = frames[0], frames[-1]
     actions.assign_action(obj, channels)
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
-    if bone_map is not None:
-        notes.append(f"retargeted onto '{obj.name}' through its bone map ({PROP_KEY}.bone_map)")
-        if is_control_rig(obj):
-            notes.append(f"'{obj.name}' is a generated control rig (ORG-/MCH- bones): its controls drive the deform "
-                         "bones and override these keys; bake onto its metarig or deform skeleton instead")
-    return BakeResult(action, int(frames[0]), int(frames[-1]), notes)
+    return BakeResult(action, int(frames[0]), int(frames[-1]))
+
+
+def _eulers(quats: np.ndarray, mode: str) -> np.ndarray:
+    """Quaternions ``(K, 4)`` as Euler angles ``(K, 3)`` in ``mode``, each frame's the closest to
+    the previous frame's."""
+    out, previous = np.empty((len(quats), 3)), None
+    for i, q in enumerate(quats):
+        e = Quaternion(q).to_euler(mode) if previous is None else Quaternion(q).to_euler(mode, previous)
+        out[i], previous = tuple(e), e
+    return out
 
 
 def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = None) -> np.ndarray:

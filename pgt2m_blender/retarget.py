@@ -130,6 +130,27 @@ def smpl_from_rig_pose(
     return local
 
 
+def target_rotations(
+    rotations: np.ndarray, rest_offsets: np.ndarray, bone_rest: np.ndarray, points: np.ndarray, joint_bone: dict[str, int]
+) -> dict[int, np.ndarray]:
+    """Armature-space pose rotations ``(K, 4)`` per mapped rig bone (by index): its joint's world
+    rotation after the rest correction, ``G_j C_j R_b``. ``rotations (K, 22, 4)``: SMPL local
+    rotations; ``bone_rest (n, 4)``: the rig bones' rest rotations; ``points``: as :func:`retarget`."""
+    glob = global_rotations(rotations, PARENTS)
+    correction = rest_corrections(rest_positions(rest_offsets, PARENTS), np.asarray(points, dtype=np.float64))
+    rest = np.asarray(bone_rest, dtype=np.float64)
+    return {b: qmul(glob[:, JOINT_INDEX[name]], qmul(correction[name], rest[b])) for name, b in joint_bone.items()}
+
+
+def root_offset(translation: np.ndarray, rest_offsets: np.ndarray, points: np.ndarray, scale_root: bool = True) -> np.ndarray:
+    """The root bone head's displacement from its rest position ``(K, 3)`` (armature space), from
+    the clip's pelvis positions ``translation (K, 3)``; scaled by the leg-length ratio unless
+    ``scale_root`` is False."""
+    smpl_rest = rest_positions(rest_offsets, PARENTS)
+    scale = leg_scale(np.asarray(points, dtype=np.float64), smpl_rest) if scale_root else 1.0
+    return scale * (np.asarray(translation, dtype=np.float64) - smpl_rest[0])
+
+
 def retarget(
     rotations: np.ndarray,
     translation: np.ndarray,
@@ -160,17 +181,11 @@ def retarget(
         bones and the bones between them, whose rest basis the result relies on.
     """
     k, n = rotations.shape[0], len(bone_parents)
-    smpl_rest = rest_positions(rest_offsets, PARENTS)
-    glob = global_rotations(rotations, PARENTS)
-    points = np.asarray(points, dtype=np.float64)
     rest = np.asarray(bone_rest, dtype=np.float64)
-
-    correction = rest_corrections(smpl_rest, points)
-
     pose = np.empty((k, n, 4))  # armature-space pose rotations
     mapped = np.zeros(n, bool)
-    for name, b in joint_bone.items():
-        pose[:, b] = qmul(glob[:, JOINT_INDEX[name]], qmul(correction[name], rest[b]))
+    for b, rot in target_rotations(rotations, rest_offsets, rest, points, joint_bone).items():
+        pose[:, b] = rot
         mapped[b] = True
     basis = np.empty((k, n, 4))
     for b, p in enumerate(bone_parents):
@@ -188,7 +203,7 @@ def retarget(
             p = bone_parents[p]
 
     root = joint_bone["pelvis"]
-    scale = leg_scale(points, smpl_rest) if scale_root else 1.0
-    offset = scale * (np.asarray(translation, dtype=np.float64) - smpl_rest[0])
+    offset = root_offset(translation, rest_offsets, points, scale_root)
     root_location = qrot(np.broadcast_to(qconj(rest[root]), (k, 4)), offset)
     return basis, root_location, keyed
+

@@ -4,6 +4,7 @@ A-pose, random bone rolls, extra bones between and below the mapped ones."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -174,12 +175,13 @@ def test_read_pose_refuses_a_rig_without_a_map():
         bake.read_pose(obj)
 
 
-def _capsules(rig: bpy.types.Object) -> None:
-    """A cylinder on every bone, parented to it, so renders show the rig's pose (bones never render)."""
+def _capsules(rig: bpy.types.Object, bones=None) -> None:
+    """A cylinder on every bone (or on ``bones``), parented to it, so renders show the rig's pose
+    (bones never render)."""
     import bmesh
     from mathutils import Matrix
 
-    for bone in rig.data.bones:
+    for bone in rig.data.bones if bones is None else bones:
         mesh = bpy.data.meshes.new(f"{bone.name} shape")
         bm = bmesh.new()
         radius = 0.05 if any(k in bone.name.lower() for k in ("spine", "pelvis", "hips", "neck")) else 0.032
@@ -293,20 +295,76 @@ def test_a_rig_without_collars_or_toes_bakes_with_its_limbs_following():
             assert cos > 0.9999, f"frame {i} {a}->{b}: cos {cos:.5f}"
 
 
-def test_a_generated_rigify_rig_bakes_its_deform_bones_and_says_the_controls_override_them():
-    """A real generated Rigify rig (Blender's own rigify add-on): the mapper finds its DEF bones
-    among ~700 control and mechanism bones, and the bake tells the user the controls win."""
+def _generated_rigify() -> bpy.types.Object:
+    """A real generated Rigify rig (Blender's own rigify add-on, ~700 control, mechanism and
+    deform bones) from its human metarig."""
     import addon_utils
 
-    scene = empty_scene(bpy, fps=20)
     addon_utils.enable("rigify", default_set=True)
     try:
         bpy.ops.object.armature_human_metarig_add()
         bpy.ops.pose.rigify_generate()
     except (AttributeError, RuntimeError) as exc:
         pytest.skip(f"rigify cannot generate here: {exc}")
-    rig = bpy.context.active_object
-    result = bake.bake_clip(rig, wavy_clip(frames=3), scene)
+    return bpy.context.active_object
+
+
+def test_a_generated_rigify_rig_gets_the_motion_on_its_fk_controls():
+    """The mapper finds the rig's DEF bones; the bake keys its FK controls (each in its own
+    rotation mode) and its IK/FK switches, so the deform bones then follow the clip's bone
+    directions and root path as on a plain rig."""
+    from pgt2m_blender import actions
+
+    scene = empty_scene(bpy, fps=20)
+    rig = _generated_rigify()
+    clip = wavy_clip(frames=11)
+    result = bake.bake_clip(rig, clip, scene)
     bone_map = json.loads(rig["pgt2m"]["bone_map"])
     assert bone_map["left_elbow"] == "DEF-forearm.L" and bone_map["pelvis"] == "DEF-spine"
-    assert any("generated control rig" in n for n in result.notes)
+    assert any("keyed on its FK controls" in n for n in result.notes)
+    paths = {fc.data_path for fc in actions.action_fcurves(rig)}
+    assert {'pose.bones["upper_arm_fk.L"].rotation_quaternion', 'pose.bones["torso"].location',
+            'pose.bones["shoulder.L"].rotation_euler', 'pose.bones["thigh_parent.R"]["IK_FK"]'} <= paths
+    assert not [p for p in paths if "DEF-" in p or "ORG-" in p]
+    assert rig.pose.bones["shoulder.L"].rotation_mode == "YXZ"  # Rigify's choice, kept
+
+    expected = clip.positions()
+    points = bake._joint_points(rig, bone_map)
+    scale = retarget.leg_scale(points, rest_positions(clip.rest_offsets, PARENTS))
+    pelvis = []
+    for i in (0, 5, 10):
+        scene.frame_set(1 + i)
+        ev = rig.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        assert ev.pose.bones["upper_arm_parent.L"]["IK_FK"] == 1.0
+        for a, b in retarget.CHAIN_CHILD.items():
+            got = np.array(ev.pose.bones[bone_map[b]].head) - np.array(ev.pose.bones[bone_map[a]].head)
+            want = expected[i, JOINT_INDEX[b]] - expected[i, JOINT_INDEX[a]]
+            cos = got @ want / np.linalg.norm(got) / np.linalg.norm(want)
+            assert cos > 0.9999, f"frame {i} {a}->{b}: cos {cos:.5f}"
+        pelvis.append(np.array(ev.pose.bones[bone_map["pelvis"]].head))
+    moved = clip.root_translation[[5, 10]] - clip.root_translation[0]
+    assert np.allclose(np.array(pelvis[1:]) - pelvis[0], scale * moved, atol=1e-3)
+
+
+@pytest.mark.slow
+def test_rigify_control_rig_picture(tmp_path):
+    """The docs' picture of a generated motion on a Rigify control rig (PGT2M_DOCS=docs ... -k picture)."""
+    import os
+
+    from blender_helpers import render_frame
+
+    from pgt2m_engine.generate import Generator, Settings
+
+    scene = empty_scene(bpy, fps=30)
+    rig = _generated_rigify()
+    clip = Generator().generate("a person walks forward, then waves with the right hand", Settings(seconds=6.0, seed=0)).clip
+    bake.bake_clip(rig, clip, scene)
+    def chain(name: str) -> str:  # DEF-upper_arm.L.001 and DEF-spine.005 belong to mapped chains
+        return re.sub(r"\.\d{3}$", "", name)
+
+    mapped = {chain(b) for b in json.loads(rig["pgt2m"]["bone_map"]).values() if isinstance(b, str)}
+    _capsules(rig, [b for b in rig.data.bones if b.use_deform and chain(b.name) in mapped])  # no face or fingers
+    out = Path(os.environ.get("PGT2M_DOCS", tmp_path)) / "blender-bake-rigify-control.png"
+    render_frame(bpy, scene, rig, 150, out, size=360, pelvis="DEF-spine")
+    img = np.array(bpy.data.images.load(str(out)).pixels[:]).reshape(360, 360, 4)[..., :3]
+    assert img.std() > 0.05
