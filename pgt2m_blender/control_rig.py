@@ -109,7 +109,9 @@ def _levels(obj: bpy.types.Object, entries: list[tuple[str, str, str]]) -> list[
 
     def rank_of(control: str) -> int:
         if control not in rank:
-            rank[control] = 1 + max((rank_of(c) for c in depends_on(control) if c in solved), default=-1)
+            rank[control] = 0  # a cycle through constraints ends here
+            rank[control] = 1 + max((rank_of(c) for c in depends_on(control) if c in solved and c != control),
+                                    default=-1)
         return rank[control]
 
     ranks = [rank_of(e[1]) for e in entries]
