@@ -4,8 +4,8 @@ bones that the controls override.
 A control drives its deform bone through mechanism bones and constraints (``DEF-upper_arm.L``
 follows ``ORG-upper_arm.L``, which copies ``upper_arm_fk.L`` in FK mode; the arm's FK parent
 may isolate rotation from the torso), so the controls are solved on the evaluated rig, one level
-of the SMPL tree at a time: each control moves rigidly by what its deform bone still lacks
-(``C' = T D^-1 C``: target, deform and control matrices, armature space), then the rig is
+of their dependency order at a time: each control moves rigidly by what its deform bone still
+lacks (``C' = T D^-1 C``: target, deform and control matrices, armature space), then the rig is
 evaluated once for the next level. The limbs' IK/FK switches are set to FK and keyed, so the
 keys show.
 """
@@ -52,19 +52,23 @@ def is_control_rig(obj: bpy.types.Object) -> bool:
     return any(n.startswith("MCH-") for n in names) and any(n.startswith("ORG-") for n in names)
 
 
-def _control_for(names: set[str], joint: str, deform: str) -> str | None:
+def _fk_control(names: set[str], deform: str) -> str | None:
     """``upper_arm_fk.L`` for ``DEF-upper_arm.L``, ``spine_fk.001`` for ``DEF-spine.001``, else the
-    bone's own name (``shoulder.L``) or the part's control (``neck``)."""
-    if joint == "pelvis":
-        return ROOT_CONTROL if ROOT_CONTROL in names else None
+    bone's own control (``shoulder.L`` for ``DEF-shoulder.L``)."""
     if not deform.startswith("DEF-"):
         return None
     base = deform[4:]
     stem, dot, suffix = base.partition(".")
-    for candidate in (f"{stem}_fk{dot}{suffix}", base, PART_CONTROLS.get(joint)):
-        if candidate in names:
-            return candidate
-    return None
+    return next((c for c in (f"{stem}_fk{dot}{suffix}", base) if c in names), None)
+
+
+def _control_for(names: set[str], joint: str, deform: str) -> str | None:
+    """The control that carries ``joint``: the root control for the pelvis, else the deform
+    bone's FK control, else the part's control (``neck`` for ``DEF-spine.004``)."""
+    if joint == "pelvis":
+        return ROOT_CONTROL if ROOT_CONTROL in names else None
+    part = PART_CONTROLS.get(joint)
+    return _fk_control(names, deform) or (part if part in names else None)
 
 
 def find_controls(obj: bpy.types.Object, bone_map: dict) -> ControlRig | None:
@@ -82,7 +86,7 @@ def find_controls(obj: bpy.types.Object, bone_map: dict) -> ControlRig | None:
         if control is None:
             return None
         entries.append((joint, control, deform))
-        if joint == "pelvis" and (fk := _control_for(names, "", deform)) is not None:
+        if joint == "pelvis" and (fk := _fk_control(names, deform)) is not None:
             entries.append((joint, fk, deform))
     switches = [pb.name for pb in obj.pose.bones if FK_SWITCH in pb.keys()]
     return ControlRig(_levels(obj, entries), switches)
@@ -154,29 +158,30 @@ def _solve(obj, rig, rotations, root_heads):
     for name in rig.switches:
         bones[name][FK_SWITCH] = 1.0
     names = rig.controls
-    root, pelvis = ROOT_CONTROL, rig.levels[0][0][2]
+    root, pelvis = bones[ROOT_CONTROL], bones[rig.levels[0][0][2]]
+    levels = [[(joint, bones[control], bones[deform]) for joint, control, deform in level] for level in rig.levels]
+    keyed = [bones[name] for name in names]
     k = len(root_heads)
     values, location = np.empty((k, len(names), 4)), np.empty((k, 3))
     layer = bpy.context.view_layer
     layer.update()
     for f in range(k):
         head = Vector(root_heads[f])
-        for level in rig.levels:  # one evaluation per level: a level's controls see their parents placed
-            for joint, control, deform in level:
-                pb = bones[control]
-                current, driven = _rigid(pb.matrix), _rigid(bones[deform].matrix)
-                target = Matrix.LocRotScale(head if control == root else driven.translation,
+        for level in levels:  # one evaluation per level: a level's controls see their parents placed
+            for joint, pb, deform in level:
+                current, driven = _rigid(pb.matrix), _rigid(deform.matrix)
+                target = Matrix.LocRotScale(head if pb == root else driven.translation,
                                             Quaternion(rotations[joint][f]), None)
                 moved = target @ driven.inverted() @ current
-                if control == root:
+                if pb == root:
                     pb.matrix = moved
                 else:  # the other controls only turn: their heads stay on their parents
                     pb.matrix = Matrix.LocRotScale(current.translation, moved.to_quaternion(), None)
                     pb.location = (0.0, 0.0, 0.0)
             layer.update()
         # later levels may have swung the pelvis about a pivot: the root control carries it back
-        bones[root].matrix = Matrix.Translation(head - bones[pelvis].matrix.translation) @ bones[root].matrix
-        for i, name in enumerate(names):
-            values[f, i] = bones[name].matrix_basis.to_quaternion()
-        location[f] = bones[root].location
+        root.matrix = Matrix.Translation(head - pelvis.matrix.translation) @ root.matrix
+        for i, pb in enumerate(keyed):
+            values[f, i] = pb.matrix_basis.to_quaternion()
+        location[f] = root.location
     return names, values, location

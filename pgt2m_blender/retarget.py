@@ -206,4 +206,3 @@ def retarget(
     offset = root_offset(translation, rest_offsets, points, scale_root)
     root_location = qrot(np.broadcast_to(qconj(rest[root]), (k, 4)), offset)
     return basis, root_location, keyed
-

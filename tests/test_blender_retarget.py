@@ -359,6 +359,7 @@ def test_rigify_control_rig_picture(tmp_path):
     rig = _generated_rigify()
     clip = Generator().generate("a person walks forward, then waves with the right hand", Settings(seconds=6.0, seed=0)).clip
     bake.bake_clip(rig, clip, scene)
+
     def chain(name: str) -> str:  # DEF-upper_arm.L.001 and DEF-spine.005 belong to mapped chains
         return re.sub(r"\.\d{3}$", "", name)
 
