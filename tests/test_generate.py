@@ -24,7 +24,7 @@ def run(argv, capsys):
 @pytest.mark.parametrize("argv, problem", [
     (["   ", "--out", "{d}/a.npz"], "empty"),
     (["a person walks", "--out", "{d}/a.npz", "--seconds", "0.5"], "out of range"),
-    (["a person walks", "--out", "{d}/a.npz", "--seconds", "11"], "out of range"),
+    (["a person walks", "--out", "{d}/a.npz", "--seconds", "121"], "out of range"),
     (["a person walks", "--out", "{d}/a.npz", "--steps", "0"], "steps"),
     (["a person walks", "--out", "{d}/missing/a.npz"], "does not exist"),
     (["a person walks", "--out", "{d}/a.txt"], ".npz"),

@@ -38,6 +38,44 @@ def resample(rotations: np.ndarray, root: np.ndarray, src_fps: float, dst_fps: f
     return out_rot, out_root
 
 
+def at_fps(clip: MotionClip, fps: float) -> MotionClip:
+    """The clip resampled to ``fps``: slerp for rotations, linear for the root, as the bake does."""
+    if abs(clip.fps - fps) < 1e-9:
+        return clip
+    rot, root = resample(clip.rotations, clip.root_translation, clip.fps, fps)
+    return replace(clip, rotations=rot, root_translation=root, fps=fps)
+
+
+def in_place(clip: MotionClip) -> MotionClip:
+    """The clip with its ground-plane root motion removed (the pelvis stays above where it starts)
+    and kept as ``extra["root_motion"] (F, 2)``, metres from the start, for engines that apply
+    root motion themselves."""
+    root = clip.root_translation.copy()
+    motion = root[:, :2] - root[:1, :2]
+    root[:, :2] = root[:1, :2]
+    return replace(clip, root_translation=root, extra=dict(clip.extra) | {"root_motion": motion.astype(np.float32)})
+
+
+def close_cycle(clip: MotionClip, offset: np.ndarray) -> MotionClip:
+    """A loop's clip with its first frame appended again, moved by the cycle's ground ``offset (2,)``
+    (or ``(3,)``; its height is ignored): the last frame then runs into the next cycle's first, and
+    the F-curve Cycles modifier (with offset on the root location) repeats it without a seam."""
+    root = clip.root_translation[:1].copy()
+    root[0, :2] += np.asarray(offset)[:2]
+    return replace(clip, rotations=np.concatenate([clip.rotations, clip.rotations[:1]]),
+                   root_translation=np.concatenate([clip.root_translation, root]))
+
+
+def blend_towards(clip: MotionClip, other: MotionClip, weights: np.ndarray) -> MotionClip:
+    """``clip`` moved towards ``other`` (same frames) by ``weights (F,)`` in 0..1 per frame:
+    slerp for rotations, lerp for the root."""
+    w = np.asarray(weights, np.float64)
+    b = np.where(np.sum(clip.rotations * other.rotations, axis=-1, keepdims=True) < 0, -other.rotations, other.rotations)
+    rot = qslerp(clip.rotations, b, np.broadcast_to(w[:, None], clip.rotations.shape[:2]))
+    root = clip.root_translation * (1 - w[:, None]) + other.root_translation * w[:, None]
+    return replace(clip, rotations=rot, root_translation=root)
+
+
 def facing_angle(positions: np.ndarray) -> np.ndarray:
     """Heading of the body in radians, ``(F, 22, 3)`` -> ``(F,)``: the angle of the forward
     direction in the ground plane (``-pi/2`` means facing -Y)."""

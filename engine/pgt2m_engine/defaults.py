@@ -2,10 +2,11 @@
 them, so a changed default changes everywhere (and the docs test compares them with README)."""
 
 SECONDS = 6.0
-MIN_SECONDS, MAX_SECONDS = 1.0, 10.0
+MIN_SECONDS, MAX_SECONDS = 1.0, 120.0  # past one window (10 s) in overlapping windows, linear in time
 SAMPLER = "ddim"
 STEPS = 20
 GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
 POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
 MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED
+FPS_CHOICES = (20, 24, 25, 30, 50, 60)  # frame rates a clip is written at (generated at 20)

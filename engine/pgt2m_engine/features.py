@@ -67,17 +67,20 @@ def encode(clip: MotionClip) -> np.ndarray:
     return feats.astype(np.float32)
 
 
-def decode(features: np.ndarray, fps: float = 20.0) -> MotionClip:
+def decode(features: np.ndarray, fps: float = 20.0, start_xy: np.ndarray | None = None, start_heading: float = -np.pi / 2) -> MotionClip:
     """A clip from feature vectors ``(F, 140)``: heading and ground path integrated from the
-    velocities, starting at the origin facing -Y (conventions.md)."""
+    velocities, starting at ``start_xy`` (default the origin) facing ``start_heading`` (default
+    -Y, conventions.md)."""
     f = np.asarray(features, dtype=np.float64)
     F = f.shape[0]
-    heading = -np.pi / 2 + np.concatenate([[0.0], np.cumsum(f[:-1, 3])])
+    heading = start_heading + np.concatenate([[0.0], np.cumsum(f[:-1, 3])])
     to_world = yaw_quat(np.pi / 2 + heading)
     local_vel = np.stack([f[:, 1], -f[:, 2], np.zeros(F)], axis=-1)
     vel = qrot(to_world, local_vel)
     root = np.zeros((F, 3))
     root[1:, :2] = np.cumsum(vel[:-1, :2], axis=0)
+    if start_xy is not None:
+        root[:, :2] += start_xy
     root[:, 2] = f[:, 0]
     rot = quat_from_sixd(f[:, ROTATION_FEATURES].reshape(F, NUM_JOINTS, 6))
     rot[:, 0] = qmul(to_world, rot[:, 0])

@@ -9,8 +9,9 @@ pose encoder -> denoiser sampled with DDIM, classifier-free guidance and guide-p
 from __future__ import annotations
 
 import json
+import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,17 +20,21 @@ from . import defaults
 from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
 from .cleanup import detect_contacts, fix_feet
 from .clip import GENERATED_FPS, MotionClip
-from .clip_ops import on_ground
+from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
+from .constraints import START_HEADING, Placement
+from .control import Constraints
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, ROTATION_FEATURES, decode
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
-from .sampling.guidance import PoseTarget, impute
+from .sampling.guidance import PoseTarget, impute, key_weights
+from .sampling.windows import Window, blend, plan_windows
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
 from .text.split import SubAction, split_prompt
+from .timeline import Timeline, TimelineEntry
 
 
 
@@ -52,11 +57,25 @@ class Settings:
     # cluster's first pose instead of a random one
     split_text: bool = True
     random_selection: bool = True
+    loop: bool = False  # a cycle: the last frame runs into the first (plus one closing frame)
+    in_place: bool = False  # ground-plane root motion removed, kept as the clip's root_motion channel
+    fps: float = GENERATED_FPS  # frame rate of the written clip (generated at 20 fps, then resampled)
+
+    def frames(self) -> int:
+        """Frames generated at 20 fps; a loop's count is rounded up so its closing frame falls on a
+        frame of ``fps`` too."""
+        n = round(self.seconds * GENERATED_FPS)
+        if self.loop:
+            rate = int(GENERATED_FPS)
+            step = rate // math.gcd(rate, round(self.fps))
+            n = -(-n // step) * step
+        return n
 
     def provenance(self) -> dict:
         """What a clip records of how it was sampled."""
         return {"sampler": self.sampler, "steps": self.steps, "guidance": self.guidance, "pose_strength": self.pose_strength,
-                "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection}
+                "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection,
+                "loop": self.loop, "in_place": self.in_place, "fps": self.fps}
 
     def check(self) -> None:
         """The one validation of generation settings (the CLI and the add-on both call it);
@@ -73,6 +92,8 @@ class Settings:
             raise GenerationError(f"seed must be a whole number 0..{defaults.MAX_SEED}, got {self.seed}")
         if not np.isfinite(self.pose_strength) or not 0 <= self.pose_strength <= 1:
             raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
+        if self.fps not in defaults.FPS_CHOICES:
+            raise GenerationError(f"fps must be one of {', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)}, got {self.fps:g}")
         if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):
             raise GenerationError(f"durations must be positive seconds, got {', '.join(f'{d:g}' for d in self.durations)}")
 
@@ -97,6 +118,7 @@ class Result:
     spans: list[tuple[int, int]]  # frames of each sub-action
     guide_frames: list[int]  # the frame each guide pose was placed at
     warnings: list[str]  # e.g. a sub-action outside what the model was trained on
+    timeline: Timeline  # the sub-actions' layout in seconds (editable, pgt2m generate --timeline)
 
 
 class MotionModel:
@@ -124,6 +146,7 @@ class MotionModel:
         self.std = np.array(self.meta["norm_std"], np.float32)
         mc = self.meta["config"]["model"]
         self.d_model, self.slots, self.use_pose = mc["d_model"], mc["guide_slots"], mc["use_pose"]
+        self.max_frames = mc["max_frames"]  # the longest window the denoiser takes
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
@@ -139,18 +162,24 @@ class MotionModel:
         return self.pose_encoder.run(None, {"poses": poses.astype(np.float32), "slot_mask": slot_mask.astype(np.float32)})[0]
 
     def predict_x0(self, x_t: np.ndarray, t: int, cond: dict[str, np.ndarray], guidance: float) -> np.ndarray:
-        """Guided x0 prediction for ``x_t (1, N, 140)``: conditional and unconditional in one
-        batch. ``cond``: ``f_text (1, E)``, ``sub_text (1, S, E)``, ``f_pose (1, S, d)``,
-        ``frame_sub (1, N, S)``."""
-        feeds = {name: np.repeat(value, 2, axis=0).astype(np.float32) for name, value in cond.items()}
-        feeds |= {"x_t": np.repeat(x_t, 2, axis=0).astype(np.float32), "t": np.full(2, t, np.int64),
-                  "keep": np.array([1.0, 0.0], np.float32)}
-        cond_x0, uncond_x0 = self.denoiser.run(None, feeds)[0]
-        return (uncond_x0 + guidance * (cond_x0 - uncond_x0))[None]
+        """Guided x0 prediction for ``x_t (K, W, 140)``, one row per window, conditional and
+        unconditional in one batch. ``cond``: ``f_text (K, E)``, ``sub_text (K, S, E)``,
+        ``f_pose (K, S, d)``, ``frame_sub (K, W, S)``."""
+        k = x_t.shape[0]
+        feeds = {name: np.concatenate([value, value]).astype(np.float32) for name, value in cond.items()}
+        feeds |= {"x_t": np.concatenate([x_t, x_t]).astype(np.float32), "t": np.full(2 * k, t, np.int64),
+                  "keep": np.repeat(np.array([1.0, 0.0], np.float32), k)}
+        out = self.denoiser.run(None, feeds)[0]
+        cond_x0, uncond_x0 = out[:k], out[k:]
+        return uncond_x0 + guidance * (cond_x0 - uncond_x0)
 
-    def normalise_pose(self, pose: np.ndarray) -> np.ndarray:
-        """A guide pose ``(132,)`` in the standardised units of the rotation features."""
-        return (pose - self.mean[ROTATION_FEATURES]) / self.std[ROTATION_FEATURES]
+    def normalise(self, values: np.ndarray, columns: slice | np.ndarray = ROTATION_FEATURES) -> np.ndarray:
+        """Feature ``values`` of ``columns`` (default a guide pose's 132 rotation features) in the
+        model's standardised units."""
+        return (values - self.mean[columns]) / self.std[columns]
+
+    def denormalise(self, x: np.ndarray) -> np.ndarray:
+        return x * self.std + self.mean
 
 
 class Generator:
@@ -176,36 +205,27 @@ class Generator:
     def _plan(self, prompt: str) -> tuple[list[SubAction], np.ndarray, list[SubActionPlan]]:
         """Sub-actions, embeddings ``(1 + n, E)`` of the prompt and each sub-action, and plans."""
         subs = split_prompt(prompt)
-        if len(subs) > self.model.slots:
-            raise GenerationError(f"the prompt has {len(subs)} sub-actions; the model takes at most {self.model.slots}")
         emb = self.encoder.encode([prompt] + [s.text for s in subs])
-        clusters = self.retriever.nearest_clusters(emb[1:])[0][:, 0]
-        known = nearest_known(self.retriever.memory, [s.text for s in subs], emb[1:])
-        plans = [SubActionPlan(s.text, float(self.retriever.memory.cluster_seconds[c]), s.simultaneous_with,
-                               None if k.known else k.warning()) for s, c, k in zip(subs, clusters, known)]
-        return subs, emb, plans
+        return subs, emb, self._plans([s.text for s in subs], emb[1:], [s.simultaneous_with for s in subs])
 
-    def generate(self, prompt: str, settings: Settings = Settings()) -> Result:
+    def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
+        clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
+        known = nearest_known(self.retriever.memory, texts, emb)
+        return [SubActionPlan(t, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning())
+                for t, c, j, k in zip(texts, clusters, simultaneous_with, known)]
+
+    def timeline(self, prompt: str, settings: Settings = Settings()) -> Timeline:
+        """The prompt laid out over ``settings.seconds`` by the duration model (or
+        ``settings.durations``): the layout :meth:`generate` uses, for a user to edit."""
         settings.check()
-        times: dict[str, float] = {}
-        t0 = time.perf_counter()
-        subs, emb, plans = self._plan(prompt)
-        times["split_encode"] = time.perf_counter() - t0
-        warnings = [p.warning for p in plans if p.warning]
+        return self._layout(prompt, settings)[0]
 
-        t0 = time.perf_counter()
-        rng = np.random.default_rng(settings.seed)
+    def _layout(self, prompt: str, settings: Settings) -> tuple[Timeline, np.ndarray, list[SubActionPlan]]:
+        subs, emb, plans = self._plan(prompt)
         if not settings.split_text:  # the no-split ablation: one sub-action, the whole prompt
             subs, emb = [SubAction(prompt, "", (0, len(prompt)))], emb[[0, 0]]
             plans = [SubActionPlan(prompt, settings.seconds, None, None)]
-        guides = self.retriever.draw(emb[1:], rng, fixed=not settings.random_selection)
-        for i, pose_id in settings.picks.items():
-            if not 0 <= i < len(guides):
-                raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(guides)} sub-actions")
-            guides[i] = self.retriever.guide(pose_id)
-        times["retrieve"] = time.perf_counter() - t0
-
-        n = int(round(settings.seconds * GENERATED_FPS))
+        n = settings.frames()
         durations = settings.durations or [p.seconds for p in plans]
         if len(durations) != len(subs):
             raise GenerationError(f"{len(durations)} durations for {len(subs)} sub-actions ({'; '.join(s.text for s in subs)})")
@@ -213,40 +233,142 @@ class Generator:
             spans = layout_spans(durations, [s.simultaneous_with for s in subs], n)
         except SpanError as exc:
             raise GenerationError(str(exc)) from None
-        k, slots = len(subs), self.model.slots
-        sub_text = np.zeros((1, slots, emb.shape[1]), np.float32)
-        sub_text[0, :k] = emb[1 : k + 1]
-        poses = np.zeros((1, slots, guides[0].pose.shape[0]), np.float32)
-        poses[0, :k] = [g.pose for g in guides]
-        slot_mask = (np.arange(slots) < k)[None].astype(np.float32)
-        guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
-        targets = [PoseTarget(f, self.model.normalise_pose(g.pose)) for g, f in zip(guides, guide_frames)]
+        seconds = n / GENERATED_FPS
+        entries = tuple(TimelineEntry(s.text, a / GENERATED_FPS, b / GENERATED_FPS, settings.picks.get(i), s.simultaneous_with is not None)
+                        for i, (s, (a, b)) in enumerate(zip(subs, spans)))
+        for i in settings.picks:
+            if not 0 <= i < len(subs):
+                raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(subs)} sub-actions")
+        return Timeline(entries, seconds), emb, plans
+
+    def generate(self, prompt: str, settings: Settings = Settings(), constraints: Constraints | None = None) -> Result:
+        """Motion for ``prompt`` over ``settings.seconds``, meeting ``constraints``."""
+        settings.check()
+        t0 = time.perf_counter()
+        timeline, emb, plans = self._layout(prompt, settings)
+        times = {"split_encode": time.perf_counter() - t0}
+        return self._sample(timeline, emb[1:], plans, settings, constraints or Constraints(), times, prompt, emb[0])
+
+    def generate_timeline(self, timeline: Timeline, settings: Settings = Settings(), constraints: Constraints | None = None) -> Result:
+        """Motion for a timeline of sub-actions (its own length; ``settings.seconds`` is unused)."""
+        settings = replace(settings, seconds=timeline.seconds)
+        settings.check()
+        t0 = time.perf_counter()
+        texts = [e.text for e in timeline.entries]
+        emb = self.encoder.encode(texts)
+        plans = self._plans(texts, emb, [0 if e.simultaneous else None for e in timeline.entries])
+        times = {"split_encode": time.perf_counter() - t0}
+        return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None)
+
+    def _sample(self, timeline: Timeline, emb: np.ndarray, plans: list[SubActionPlan], settings: Settings,
+                constraints: Constraints, times: dict[str, float], prompt: str | None, prompt_emb: np.ndarray | None) -> Result:
+        """Sample a timeline: ``emb (k, E)`` its sub-actions' embeddings; ``prompt_emb (E,)`` the
+        whole prompt's, the text of a window that holds every sub-action."""
+        warnings = [p.warning for p in plans if p.warning]
+        model = self.model
+        n = round(timeline.seconds * GENERATED_FPS)
+        spans = timeline.spans(GENERATED_FPS)
+        constraints.check(n, settings.loop, settings.in_place)
+        warnings += constraints.warnings()
 
         t0 = time.perf_counter()
-        cond = {"f_text": emb[:1], "sub_text": sub_text, "f_pose": self.model.pose_feature(poses, slot_mask),
-                "frame_sub": frame_weights(spans, n, slots)[None]}
+        rng = np.random.default_rng(settings.seed)
+        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection)
+        for i, e in enumerate(timeline.entries):
+            if e.pose is not None:
+                guides[i] = self.retriever.guide(e.pose)
+        picked = {i for i, e in enumerate(timeline.entries) if e.pose is not None}
+        times["retrieve"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        windows = plan_windows(n, model.max_frames, loop=settings.loop)
+        cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
+        guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
+        targets = [PoseTarget(f, model.normalise(g.pose), strength=settings.pose_strength) for g, f in zip(guides, guide_frames)]
+        targets += constraints.pose_targets(model.normalise)
+        times["condition"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
         sampler = SAMPLERS[settings.sampler]()
         sampler.set_timesteps(settings.steps)
         x = rng.standard_normal((1, n, FEATURE_DIM)).astype(np.float32)
+        window_frames = np.stack([w.frames for w in windows])
+        placement, overshoot = Placement(np.zeros(2), START_HEADING), 0.0
         for t in sampler.timesteps:
-            x0 = impute(self.model.predict_x0(x, int(t), cond, settings.guidance), targets, settings.pose_strength)
-            x = sampler.step(x0, int(t), x, rng)
+            x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
+            x0 = impute(x0, targets)
+            feats, placement, overshoot = constraints.fit(model.denormalise(x0[0]), settings.loop)
+            x = sampler.step(model.normalise(feats, slice(None))[None].astype(np.float32), int(t), x, rng)
         times["denoise"] = time.perf_counter() - t0
+        if overshoot > 0.05:
+            warnings.append(f"the motion covers {overshoot:.1f} m more than the path is long: past its end the character "
+                            "goes on straight (give a longer path, fewer seconds or times)")
 
         t0 = time.perf_counter()
-        feats = x[0] * self.model.std + self.model.mean
-        clip = on_ground(decode(feats, GENERATED_FPS))  # the predicted root height drifts by a few cm
+        feats = model.denormalise(x[0])
+        if settings.loop:  # the frame after the last is the first again: decode it to learn the cycle's offset
+            feats = np.concatenate([feats, feats[:1]])
+        clip = decode(feats, GENERATED_FPS, placement.xy, placement.heading)
+        if not constraints.fixes_height():
+            clip = on_ground(clip)  # the predicted root height drifts by a few cm
         times["decode"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
         if settings.cleanup:
-            clip = fix_feet(clip, detect_contacts(clip.positions(), feats[:, -4:]))
+            body = clip.slice(0, n) if settings.loop else clip
+            fixed = fix_feet(body, detect_contacts(body.positions(), feats[:n, -4:]))
+            if constraints.keys:  # keyed frames are the keys, not the cleanup's variant of them
+                fixed = blend_towards(fixed, body, key_weights([k.frame for k in constraints.keys], n))
+            clip = close_cycle(fixed, clip.root_translation[n] - clip.root_translation[0]) if settings.loop else fixed
         times["cleanup"] = time.perf_counter() - t0
-        clip.text = prompt
-        clip.sub_actions = [s.text for s in subs]
-        clip.guides = [g.as_record() | {"picked": i in settings.picks, "frames": list(span), "guide_frame": f}
-                       for i, (g, span, f) in enumerate(zip(guides, spans, guide_frames))]
+        clip = at_fps(clip, settings.fps)
+        if settings.in_place:
+            clip = in_place(clip)
+
+        scale = settings.fps / GENERATED_FPS
+        clip.text = prompt if prompt is not None else "; ".join(e.text for e in timeline.entries)
+        clip.sub_actions = [e.text for e in timeline.entries]
+        clip.guides = [g.as_record() | {"picked": i in picked, "frames": [round(a * scale), round(b * scale)], "guide_frame": round(f * scale)}
+                       for i, (g, (a, b), f) in enumerate(zip(guides, spans, guide_frames))]
         clip.seed = settings.seed
-        clip.model = self.model.id
-        clip.generation = settings.provenance() | {"durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans]}
-        return Result(clip, guides, times, spans, guide_frames, warnings)
+        clip.model = model.id
+        clip.generation = settings.provenance() | constraints.provenance() | {
+            "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows)}
+        return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
+
+    def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,
+                           guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:
+        """The denoiser's condition for each window ``(K, ...)``: the sub-actions it overlaps, in
+        order of start, fill its slots; its text is the whole prompt when it holds all of them,
+        else its sub-actions' texts joined."""
+        k, slots, n = len(spans), self.model.slots, max(b for _, b in spans)
+        inside = np.zeros((k, n), bool)
+        for i, (a, b) in enumerate(spans):
+            inside[i, a:b] = True
+        weights = frame_weights(spans, n, k)
+        members = [sorted(np.flatnonzero(inside[:, w.frames].any(axis=1)), key=lambda i: spans[i][0]) for w in windows]
+        for m in members:
+            if len(m) > slots:
+                raise GenerationError(f"{len(m)} sub-actions ({timeline.entries[m[0]].text!r} ... {timeline.entries[m[-1]].text!r}) "
+                                      f"fall within {self.model.max_frames / GENERATED_FPS:g} s; the model takes at most {slots} at once")
+        texts = [", then ".join(timeline.entries[i].text for i in m) for m in members]
+        whole = [prompt_emb is not None and len(m) == k for m in members]
+        encoded = self.encoder.encode([t for t, w in zip(texts, whole) if not w]) if not all(whole) else None
+        f_text, j = [], 0
+        for w in whole:
+            if w:
+                f_text.append(prompt_emb)
+            else:
+                f_text.append(encoded[j])
+                j += 1
+        length = len(windows[0].frames)
+        sub_text = np.zeros((len(windows), slots, emb.shape[1]), np.float32)
+        poses = np.zeros((len(windows), slots, guides[0].pose.shape[0]), np.float32)
+        frame_sub = np.zeros((len(windows), length, slots), np.float32)
+        for w, (window, m) in enumerate(zip(windows, members)):
+            sub_text[w, : len(m)] = emb[m]
+            poses[w, : len(m)] = [guides[i].pose for i in m]
+            frame_sub[w, :, : len(m)] = weights[window.frames][:, m]
+        slot_mask = (np.arange(slots)[None] < np.array([len(m) for m in members])[:, None]).astype(np.float32)
+        return {"f_text": np.stack(f_text).astype(np.float32), "sub_text": sub_text,
+                "f_pose": self.model.pose_feature(poses, slot_mask), "frame_sub": frame_sub}

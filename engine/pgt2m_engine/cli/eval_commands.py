@@ -43,9 +43,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=20, help="how many picks (default 20)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=_picks)
+    p = esub.add_parser("control", help="seams, keyed frames, paths and loops of controlled generation",
+                        description="Generate a 40 s timeline, a continued clip, loops, a walk along an S-shaped path and "
+                        "in-betweens of real test-clip poses; report velocity jumps at seams (against the corpus's 99th "
+                        "percentile), errors at keyed frames and the distance to the path (docs/timeline.md).")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per case (default 3)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=_control)
     from .metric_commands import register_metrics
 
     register_metrics(esub)
+
+
+def _control(args: argparse.Namespace) -> int:
+    from ..evaluation.control import format_rows, run_control
+    from ..generate import Generator
+
+    rows = run_control(Generator(), seeds=tuple(range(args.seeds)))
+    print(json.dumps(rows, indent=1) if args.json else format_rows(rows))
+    return 0
 
 
 def _probes(args: argparse.Namespace) -> int:

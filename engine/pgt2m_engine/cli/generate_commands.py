@@ -9,8 +9,12 @@ import sys
 from pathlib import Path
 
 from .. import defaults
+from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
+from ..control import Constraints, load_path
 from ..generate import Settings
+from ..keys import load_keys, start_key
+from ..timeline import load_timeline, to_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,6 +30,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preview", type=Path, help="also write a contact sheet .png (single form)")
     p.add_argument("--seconds", type=float, default=defaults.SECONDS,
                    help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g})")
+    p.add_argument("--timeline", type=Path, metavar="FILE.json", help="generate this timeline of sub-actions (texts, start/end "
+                   "seconds, optional guide pose ids; docs/timeline.md) instead of a prompt")
+    p.add_argument("--start-pose", metavar="CLIP.npz[:FRAME]", help="start from this pose (default the clip's last frame): "
+                   "the new motion continues that clip without a pop")
+    p.add_argument("--keys", type=Path, metavar="FILE.npz", help="keyed poses and/or root positions the motion passes through "
+                   "at their times (in-betweening; docs/timeline.md)")
+    p.add_argument("--path", type=Path, metavar="FILE.json", help="ground path the root follows: {\"points\": [[x, y], ...], "
+                   "\"times\": [...]} (times optional: without them the text decides the speed)")
+    p.add_argument("--loop", action="store_true", help="a cycle: the last frame runs into the first (one closing frame "
+                   "equal to the first is added, for the F-curve Cycles modifier)")
+    p.add_argument("--in-place", action="store_true", help="remove the root's ground motion (kept in the clip as root_motion)")
+    p.add_argument("--fps", type=float, default=GENERATED_FPS, help="frame rate of the written clip and BVH: "
+                   f"{', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)} (default {GENERATED_FPS:g})")
     p.add_argument("--seed", type=int, default=0, help="random seed: the same seed and settings give the same motion (default 0)")
     p.add_argument("--steps", type=int, default=defaults.STEPS, help=f"sampling steps (default {defaults.STEPS})")
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help=f"classifier-free guidance scale (default {defaults.GUIDANCE:g})")
@@ -73,11 +90,11 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
     if as_json:
         print(json.dumps({"written": {k: str(v) for k, v in paths.items()}, "frames": clip.num_frames, "seconds": clip.seconds,
                           "seed": clip.seed, "model": clip.model, "generation": clip.generation,
-                          "sub_actions": [{"text": s, "guide": g.text, "pose": g.pose_id, "frames": list(span)}
-                                          for s, g, span in zip(clip.sub_actions, result.guides, result.spans)],
-                          "warnings": result.warnings}))
+                          "sub_actions": [{"text": s, "guide": g.text, "pose": g.pose_id, "frames": rec["frames"]}
+                                          for s, g, rec in zip(clip.sub_actions, result.guides, clip.guides)],
+                          "timeline": to_json(result.timeline), "warnings": result.warnings}))
     else:
-        subs = "; ".join(f"{s} [{g.text}, {(b - a) / clip.fps:.1f} s]" for s, g, (a, b) in zip(clip.sub_actions, result.guides, result.spans))
+        subs = "; ".join(f"{e.text} [{g.text}, {e.start:.1f}-{e.end:.1f} s]" for e, g in zip(result.timeline.entries, result.guides))
         print(f"wrote {paths['clip']}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} steps; sub-actions: {subs}")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -111,10 +128,20 @@ def model_folder(folder: Path | None) -> contextlib.AbstractContextManager:
 def run(args: argparse.Namespace) -> int:
     settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
-                        durations=_durations(args.durations), pose_strength=args.pose_strength)
+                        durations=_durations(args.durations), pose_strength=args.pose_strength,
+                        loop=args.loop, in_place=args.in_place, fps=args.fps)
     settings.check()
     with model_folder(args.model):
         return _generate(args, settings)
+
+
+def _constraints(args: argparse.Namespace) -> Constraints:
+    """The keys and path the options name, read and checked before the model loads."""
+    keys = load_keys(args.keys) if args.keys else []
+    if args.start_pose:
+        start = start_key(args.start_pose)
+        keys = [start] + [k for k in keys if k.frame != 0]
+    return Constraints(keys, load_path(str(args.path)) if args.path else None)
 
 
 def _generate(args: argparse.Namespace, settings: Settings) -> int:
@@ -127,6 +154,9 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
     from ..text.split import clean_prompt
     from .split_commands import read_prompt_file
 
+    constraints = _constraints(args)
+    if args.timeline and (args.prompt or args.prompts):
+        raise Pgt2mError("--timeline replaces the prompt: give one of PROMPT, --prompts, --timeline")
     if args.prompts:
         if args.prompt or args.out or args.bvh or args.preview:
             raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")
@@ -141,20 +171,24 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
             remove_stale_temporaries(target)  # left by a run that was killed
             if args.skip_existing and target.is_file():
                 continue
-            result = gen.generate(p, settings)
+            result = gen.generate(p, settings, constraints)
             save_clip(result.clip, target)
             _report(result, {"clip": target}, args.json)
         return 0
-    if not args.prompt or not args.out:
-        raise Pgt2mError("give PROMPT and --out FILE.npz (or --prompts FILE --out-dir DIR)")
+    if not (args.prompt or args.timeline) or not args.out:
+        raise Pgt2mError("give PROMPT (or --timeline FILE.json) and --out FILE.npz (or --prompts FILE --out-dir DIR)")
     for path, what, suffix in ((args.out, "--out", ".npz"), (args.bvh, "--bvh", ".bvh"), (args.preview, "--preview", ".png")):
         if path is not None and path.suffix.lower() != suffix:
             raise Pgt2mError(f"{what} {path}: must end in {suffix}")
     for path, what in ((args.out, "--out"), (args.bvh, "--bvh"), (args.preview, "--preview")):
         if path is not None:
             _folder_exists(path, what)
-    clean_prompt(args.prompt)  # a bad prompt is reported before the model loads
-    result = Generator().generate(args.prompt, settings)
+    if args.timeline:
+        timeline = load_timeline(args.timeline)  # a bad timeline is reported before the model loads
+        result = Generator().generate_timeline(timeline, settings, constraints)
+    else:
+        clean_prompt(args.prompt)  # a bad prompt is reported before the model loads
+        result = Generator().generate(args.prompt, settings, constraints)
     save_clip(result.clip, args.out)
     if args.bvh:
         write_bvh(result.clip, args.bvh)

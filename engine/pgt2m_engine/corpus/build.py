@@ -370,6 +370,10 @@ class Corpus:
         self.samples = [json.loads(l) for l in (self.folder / "samples.jsonl").read_text().splitlines() if l]
         self.blend_frames = int(json.loads((self.folder / "corpus.json").read_text())["blend_frames"])
 
+    def clip_ids(self) -> list[str]:
+        """Every source clip's id, in the order stored."""
+        return list(self._index)
+
     def clip(self, clip_id: str, start: int = 0, stop: int | None = None) -> MotionClip:
         a, b = self._index[clip_id]
         stop = b - a if stop is None else stop

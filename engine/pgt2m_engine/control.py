@@ -1,0 +1,106 @@
+"""What a user fixes about a motion besides its text: keyed poses (a start pose, an animator's
+keys) and a ground path. :class:`Constraints` is checked once, before sampling, and applied to
+every x0 estimate inside the sampling loop (poses by imputation, the root by projection).
+
+A path file (``--path FILE.json``) is ``{"points": [[x, y], ...], "times": [t, ...]}``: world
+metres, Z up as in Blender, ``times`` (seconds, optional) when the root passes each point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .clip import GENERATED_FPS
+from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, close_loop, fit_root, follow_path
+from .features import ROTATION_FEATURES
+from .keys import Key, check_keys, key_warnings
+from .limits import read_json
+from .sampling.guidance import PoseTarget
+
+HEIGHT_AND_ROTATIONS = np.r_[0, 4:136]  # feature columns a keyed pose with a position fixes
+HEIGHT = np.array([0])
+MAX_PATH_POINTS = 100_000
+
+
+def load_path(path: str) -> GroundPath:
+    """A ground path from its JSON file (module docstring); one line naming the file on error."""
+    data = read_json(path, "path")
+    if not isinstance(data, dict) or not isinstance(data.get("points"), list):
+        raise ConstraintError(f"{path}: expected an object with \"points\": [[x, y], ...]")
+    points, times = data["points"], data.get("times")
+    if len(points) > MAX_PATH_POINTS:
+        raise ConstraintError(f"{path}: {len(points)} points; the limit is {MAX_PATH_POINTS}")
+    if len(points) < 2:
+        raise ConstraintError(f"{path}: a path needs at least two points, got {len(points)}")
+    try:
+        xy = np.array(points, dtype=np.float64)
+        t = None if times is None else np.array(times, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConstraintError(f"{path}: points must be [x, y] pairs of numbers and times numbers") from None
+    try:
+        return GroundPath(xy, t)
+    except ConstraintError as exc:
+        raise ConstraintError(f"{path}: {exc}") from None
+
+
+@dataclass
+class Constraints:
+    """Keys (frames at 20 fps) and an optional ground path. With a path, the path places the
+    root on the ground and keys fix the body pose and the root height only."""
+
+    keys: list[Key] = field(default_factory=list)
+    path: GroundPath | None = None
+
+    def check(self, n_frames: int, loop: bool, in_place: bool) -> None:
+        """One line for constraints that cannot apply to a clip of ``n_frames``."""
+        check_keys(self.keys, n_frames)
+        if loop and (self.keys or self.path is not None):
+            raise ConstraintError("a loop cannot also have keys, a start pose or a path: it has no fixed start or end")
+        if self.path is not None:
+            if in_place:
+                raise ConstraintError("--in-place removes the root motion that --path asks for: give one of them")
+            end = (n_frames - 1) / GENERATED_FPS
+            if self.path.times is not None and self.path.times[-1] > end + 1e-6:
+                raise ConstraintError(f"the path's last point is at {self.path.times[-1]:g} s, after the clip ends ({end:g} s)")
+
+    def warnings(self) -> list[str]:
+        return key_warnings(self.keys)
+
+    def pose_targets(self, normalise: Callable[[np.ndarray, slice | np.ndarray], np.ndarray]) -> list[PoseTarget]:
+        """Imputation targets for the keyed poses (and root heights), in the model's units."""
+        out = []
+        for key in self.keys:
+            if key.rotations is None:
+                cols = HEIGHT
+            elif key.root is None:
+                cols = ROTATION_FEATURES
+            else:
+                cols = HEIGHT_AND_ROTATIONS
+            out.append(PoseTarget(key.frame, normalise(key.features()[cols], cols), cols))
+        return out
+
+    def fit(self, features: np.ndarray, loop: bool) -> tuple[np.ndarray, Placement, float]:
+        """Denormalised ``features (N, 140)`` with the root meeting the path or keyed positions,
+        where decoding starts, and how far (m) the motion runs past the path's end."""
+        if self.path is not None:
+            return follow_path(features, self.path, GENERATED_FPS)
+        roots = [k.root_key() for k in self.keys if k.root is not None]
+        if roots:
+            f, placement = fit_root(features, roots)
+            return f, placement, 0.0
+        return (close_loop(features) if loop else features), Placement(np.zeros(2), START_HEADING), 0.0
+
+    def fixes_height(self) -> bool:
+        """Whether keys give the root's height (then the motion is not moved onto the ground)."""
+        return any(k.root is not None for k in self.keys)
+
+    def provenance(self) -> dict:
+        out = {}
+        if self.keys:
+            out["keys"] = len(self.keys)
+        if self.path is not None:
+            out["path_points"] = len(self.path.points)
+        return out

@@ -1,0 +1,163 @@
+"""Measures of controlled generation (``pgt2m eval control``): pops at seams, errors at keyed
+frames, distance to a path.
+
+A *pop* is a jump in joint velocity: at frame ``t`` the largest, over the joints, of
+``|p(t+1) - 2 p(t) + p(t-1)| * fps`` (m/s gained or lost in one frame). A seam (where two
+windows meet, where a clip continues another, where a loop wraps) has no pop when its largest
+jump is within the 99th percentile of the same quantity over every frame of the corpus.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..clip import MotionClip
+from ..clip_ops import facing_angle
+from ..constraints import GroundPath
+from ..corpus.build import Corpus
+from ..kinematics import forward_kinematics
+from ..keys import Key
+from ..skeleton import PARENTS
+
+SEAM_REACH = 3  # frames either side of a seam whose jumps count as the seam's
+
+
+def velocity_jumps(positions: np.ndarray, fps: float) -> np.ndarray:
+    """``(F - 2,)`` largest joint velocity jump (m/s) at frames 1..F-2 of ``positions (F, J, 3)``."""
+    acc = positions[2:] - 2 * positions[1:-1] + positions[:-2]
+    return np.linalg.norm(acc, axis=-1).max(axis=1) * fps
+
+
+def corpus_jump_percentile(corpus: Corpus | None = None, q: float = 99.0) -> float:
+    """The ``q``-th percentile of :func:`velocity_jumps` over every corpus clip's frames."""
+    corpus = corpus or Corpus()
+    jumps = []
+    for clip_id in corpus.clip_ids():
+        clip = corpus.clip(clip_id)
+        if clip.num_frames > 2:
+            jumps.append(velocity_jumps(clip.positions(), clip.fps))
+    return float(np.percentile(np.concatenate(jumps), q))
+
+
+def seam_jump(positions: np.ndarray, fps: float, seam: int) -> float:
+    """The largest velocity jump within ``SEAM_REACH`` frames of frame ``seam``."""
+    jumps = velocity_jumps(positions, fps)
+    lo, hi = max(seam - 1 - SEAM_REACH, 0), min(seam - 1 + SEAM_REACH + 1, len(jumps))
+    return float(jumps[lo:hi].max())
+
+
+def loop_positions(clip: MotionClip, cycles: int = 2) -> np.ndarray:
+    """Joint positions ``(cycles * (F - 1) + 1, 22, 3)`` of a loop clip (its last frame is the
+    next cycle's first, moved by the cycle's offset) played ``cycles`` times."""
+    pos = clip.positions()
+    offset = pos[-1, 0] - pos[0, 0]
+    offset[2] = 0.0
+    parts = [pos[:-1] + k * offset for k in range(cycles)] + [pos[-1:] + (cycles - 1) * offset]
+    return np.concatenate(parts)
+
+
+def key_errors(clip: MotionClip, keys: list[Key]) -> dict[str, float]:
+    """Worst, over the keys, of the mean joint error (pose keys with a position), the root error
+    (keys with a position) and the heading error in degrees (keys with both), at the key's frame."""
+    pos = clip.positions()
+    joint, root, heading = [0.0], [0.0], [0.0]
+    for key in keys:
+        f = key.frame
+        if key.root is not None:
+            root.append(float(np.linalg.norm(clip.root_translation[f] - key.root)))
+        if key.rotations is not None and key.root is not None:
+            want, _ = forward_kinematics(key.rotations[None], key.root[None], clip.rest_offsets, PARENTS)
+            joint.append(float(np.linalg.norm(pos[f] - want[0], axis=-1).mean()))
+            d = facing_angle(pos[f : f + 1])[0] - facing_angle(want)[0]
+            heading.append(float(np.degrees(abs((d + np.pi) % (2 * np.pi) - np.pi))))
+    return {"joint_m": max(joint), "root_m": max(root), "heading_deg": max(heading)}
+
+
+def path_distance(clip: MotionClip, path: GroundPath) -> float:
+    """Mean distance (m) of the pelvis's ground position from the path's polyline."""
+    p = clip.root_translation[:, None, :2]
+    a, b = path.points[None, :-1], path.points[None, 1:]
+    d = b - a
+    t = np.clip(((p - a) * d).sum(-1) / (d * d).sum(-1), 0.0, 1.0)
+    return float(np.linalg.norm(a + t[..., None] * d - p, axis=-1).min(axis=1).mean())
+
+
+# one S, 10 m across and 3 m wide (11.9 m of arc): an 8 s walk at the corpus's ~1.3 m/s fits on it
+S_PATH = GroundPath(np.stack([np.linspace(0.0, 10.0, 101), -1.5 * np.sin(np.linspace(0.0, 2 * np.pi, 101))], axis=1))
+TIMELINE_40S = ((  # (text, start, end): five sub-actions over 40 s
+    "a person walks forward", 0, 10), ("a person waves with the right hand", 10, 16), ("a person jogs in a circle", 16, 26),
+    ("a person bows", 26, 32), ("a person kicks with the right leg", 32, 40))
+
+
+def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None = None) -> list[dict]:
+    """Every measure of ``docs/timeline.md`` over ``seeds``: one row each, with the worst value
+    over the seeds, its target and whether it is met. ``gen``: a :class:`~pgt2m_engine.generate.Generator`."""
+    from ..control import Constraints
+    from ..generate import Settings
+    from ..keys import key_from_clip
+    from ..sampling.windows import plan_windows
+    from ..timeline import Timeline, TimelineEntry
+
+    corpus = corpus or Corpus()
+    p99 = corpus_jump_percentile(corpus)
+    rows: list[dict] = []
+
+    def row(what: str, values: list[float], target: float, unit: str) -> None:
+        rows.append({"what": what, "worst": max(values), "mean": float(np.mean(values)), "target": target, "unit": unit,
+                     "ok": max(values) <= target})
+
+    timeline = Timeline(tuple(TimelineEntry(t, a, b) for t, a, b in TIMELINE_40S), 40.0)
+    seams, elsewhere, fits, cont, loops = [], [], [], [], []
+    for seed in seeds:
+        r = gen.generate_timeline(timeline, Settings(seed=seed))
+        pos = r.clip.positions()
+        windows = plan_windows(r.clip.num_frames, gen.model.max_frames)
+        edges = sorted({int(w.frames[0]) for w in windows[1:]} | {int(w.frames[-1]) for w in windows[:-1]})
+        seams.append(max(seam_jump(pos, r.clip.fps, e) for e in edges))
+        jumps, near = velocity_jumps(pos, r.clip.fps), np.zeros(len(pos) - 2, bool)
+        for e in edges:
+            near[max(e - 1 - SEAM_REACH, 0) : e + SEAM_REACH] = True
+        elsewhere.append(float(jumps[~near].max()))
+        first = gen.generate("a person walks forward", Settings(seconds=6.0, seed=seed)).clip
+        nxt = gen.generate("a person waves with the right hand", Settings(seconds=5.0, seed=seed),
+                           Constraints([key_from_clip(first, -1)])).clip
+        both = np.concatenate([first.positions()[:-1], nxt.positions()])
+        cont.append(seam_jump(both, first.fps, first.num_frames - 1))
+        walk = gen.generate("a person walks forward", Settings(seconds=8.0, seed=seed), Constraints(path=S_PATH)).clip
+        fits.append(path_distance(walk, S_PATH))
+        for prompt in ("a person walks forward", "a person waves with the right hand"):
+            clip = gen.generate(prompt, Settings(seconds=4.0, seed=seed, loop=True)).clip
+            loops.append(seam_jump(loop_positions(clip), clip.fps, clip.num_frames - 1))
+    row("velocity jump where windows meet (40 s timeline)", seams, p99, "m/s")
+    row("velocity jump of the same clips away from window seams (for comparison)", elsewhere, p99, "m/s")
+    row("velocity jump where a clip continues another", cont, p99, "m/s")
+    row("velocity jump at a loop's seam (walk, wave)", loops, p99, "m/s")
+    row("mean distance to an S-shaped path (8 s walk)", fits, 0.10, "m")
+
+    # in-betweening: two poses 3 s apart from real test clips, the clip's caption as the prompt
+    errors: dict[str, list[float]] = {"joint_m": [], "root_m": [], "heading_deg": []}
+    samples = [s for s in corpus.samples if s["split"] == "test" and s["kind"] == "single" and not s["mirror"] and s["frames"] > 60]
+    count = 3 * len(seeds)
+    for k in range(count):  # spread over the (sorted) test clips: different actions
+        sample = samples[k * len(samples) // count]
+        real = corpus.materialize(sample)
+        keys = [key_from_clip(real, 0, 0), key_from_clip(real, 60, 60)]
+        r = gen.generate(sample["captions"][0], Settings(seconds=4.0, seed=seeds[k % len(seeds)]), Constraints(keys))
+        for name, value in key_errors(r.clip, keys).items():
+            errors[name].append(value)
+    row("keyed pose, mean joint error (in-between of test-clip poses)", errors["joint_m"], 0.02, "m")
+    row("keyed root position error", errors["root_m"], 0.05, "m")
+    row("keyed heading error", errors["heading_deg"], 5.0, "deg")
+    rows.append({"what": "corpus 99th percentile of frame-to-frame velocity jumps", "worst": p99, "mean": p99,
+                 "target": None, "unit": "m/s", "ok": True})
+    return rows
+
+
+def format_rows(rows: list[dict]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| measure | worst | mean | target | met |", "|---|---|---|---|---|"]
+    for r in rows:
+        target = "" if r["target"] is None else f"<= {r['target']:.3g} {r['unit']}"
+        lines.append(f"| {r['what']} | {r['worst']:.3g} {r['unit']} | {r['mean']:.3g} {r['unit']} | {target} | "
+                     f"{'yes' if r['ok'] else 'no'} |")
+    return "\n".join(lines)

@@ -1,0 +1,147 @@
+"""Keyed poses a generated motion must pass through: the start pose of a continued clip, an
+animator's keys (in-betweening), the frames kept when one sub-action is regenerated.
+
+A key fixes, at one frame, the body pose (local rotations) and/or the root position; with both,
+also the heading. ``--keys FILE.npz`` holds ``rotations (K, 22, 4)`` and/or ``root_translation
+(K, 3)`` as in a clip file (``conventions.md``) and either ``times (K,)`` in seconds or ``frames
+(K,)`` with ``fps``. Keys land on the nearest frame of the 20 fps generation grid.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .clip import GENERATED_FPS, MotionClip, load_clip
+from .clip_ops import facing_angle
+from .constraints import ConstraintError, RootKey
+from .features import encode
+from .kinematics import forward_kinematics
+from .limits import check_file_size, npz_member_shapes
+from .rotations import qnormalize
+from .skeleton import NUM_JOINTS, PARENTS, REST_OFFSETS
+
+MAX_KEYS = 10_000
+# Beyond these a pair of keys asks for the impossible (a sprint is ~10 m/s; a fast punch's
+# joints ~10 m/s): it is still generated, with a warning naming the frames.
+MAX_ROOT_SPEED = 8.0  # m/s
+MAX_JOINT_SPEED = 12.0  # m/s, mean over the joints, relative to the root
+
+
+@dataclass(frozen=True)
+class Key:
+    """At ``frame`` (20 fps): ``rotations (22, 4)`` (the pelvis's global) and/or the pelvis's
+    world position ``root (3,)``; None leaves that part free."""
+
+    frame: int
+    rotations: np.ndarray | None = None
+    root: np.ndarray | None = None
+
+    def features(self) -> np.ndarray:
+        """The key's feature vector ``(140,)`` (velocities zero): its root height and its
+        rotations with the heading removed, as the model sees them."""
+        root = self.root if self.root is not None else REST_OFFSETS[0]
+        rot = self.rotations if self.rotations is not None else np.tile([1.0, 0, 0, 0], (NUM_JOINTS, 1))
+        return encode(MotionClip(rotations=rot[None], root_translation=np.asarray(root, np.float64)[None], fps=GENERATED_FPS))[0]
+
+    def heading(self) -> float | None:
+        """The body's facing angle when both pose and position are keyed, else None."""
+        if self.rotations is None or self.root is None:
+            return None
+        pos, _ = forward_kinematics(self.rotations[None], np.asarray(self.root)[None], REST_OFFSETS, PARENTS)
+        return float(facing_angle(pos)[0])
+
+    def root_key(self) -> RootKey | None:
+        if self.root is None:
+            return None
+        return RootKey(self.frame, np.asarray(self.root[:2], np.float64), self.heading())
+
+
+def key_from_clip(clip: MotionClip, frame: int, at: int = 0) -> Key:
+    """The pose and position of ``clip`` at ``frame`` as a key at frame ``at``."""
+    if not -clip.num_frames <= frame < clip.num_frames:
+        raise ConstraintError(f"frame {frame} is outside the clip's {clip.num_frames} frames")
+    return Key(at, clip.rotations[frame].astype(np.float64), clip.root_translation[frame].astype(np.float64))
+
+
+def start_key(spec: str) -> Key:
+    """``CLIP.npz[:FRAME]`` (default the last frame): the pose a new clip starts from."""
+    path, frame = spec, -1
+    head, sep, tail = spec.rpartition(":")
+    if sep and tail.lstrip("-").isdigit():
+        path, frame = head, int(tail)
+    try:
+        return key_from_clip(load_clip(path), frame)
+    except ConstraintError as exc:
+        raise ConstraintError(f"--start-pose {spec}: {exc}") from None
+
+
+def load_keys(path: str | os.PathLike) -> list[Key]:
+    """Keys from an ``.npz`` (module docstring); one-line errors name the file and the array."""
+    where = str(path)
+    try:
+        check_file_size(path, what="keys file")
+        shapes = npz_member_shapes(path, ("rotations", "root_translation", "times", "frames", "fps"))
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.asarray(data[k]) for k in shapes}
+    except (OSError, ValueError) as exc:
+        raise ConstraintError(f"{where}: cannot read the keys file ({exc})") from None
+    rot, root = arrays.get("rotations"), arrays.get("root_translation")
+    if rot is None and root is None:
+        raise ConstraintError(f"{where}: a keys file needs 'rotations' (K, 22, 4) and/or 'root_translation' (K, 3)")
+    if "times" in arrays:
+        times = arrays["times"].astype(np.float64)
+    elif "frames" in arrays:
+        fps = float(arrays.get("fps", np.array(GENERATED_FPS)))
+        if not np.isfinite(fps) or fps <= 0:
+            raise ConstraintError(f"{where}: 'fps' must be a positive number, got {fps}")
+        times = arrays["frames"].astype(np.float64) / fps
+    else:
+        raise ConstraintError(f"{where}: a keys file needs 'times' (K,) in seconds or 'frames' (K,) with 'fps'")
+    k = times.shape[0] if times.ndim == 1 else -1
+    if k < 1 or k > MAX_KEYS or not np.all(np.isfinite(times)):
+        raise ConstraintError(f"{where}: 'times'/'frames' must be 1..{MAX_KEYS} finite numbers, got shape {times.shape}")
+    for name, arr, shape in (("rotations", rot, (k, NUM_JOINTS, 4)), ("root_translation", root, (k, 3))):
+        if arr is not None and (arr.shape != shape or not np.all(np.isfinite(arr))):
+            raise ConstraintError(f"{where}: '{name}' must be finite numbers of shape {shape}, got {arr.shape}")
+    if rot is not None:
+        if np.any(np.linalg.norm(rot, axis=-1) < 1e-6):
+            raise ConstraintError(f"{where}: 'rotations' holds a zero quaternion")
+        rot = qnormalize(rot.astype(np.float64))
+    frames = np.round(times * GENERATED_FPS).astype(int)
+    if len(set(frames.tolist())) < k:
+        raise ConstraintError(f"{where}: two keys fall on the same frame (keys are placed on a 0.05 s grid)")
+    return [Key(int(f), None if rot is None else rot[i], None if root is None else root[i].astype(np.float64))
+            for i, f in enumerate(frames)]
+
+
+def check_keys(keys: list[Key], n_frames: int) -> None:
+    """Every key inside the clip's ``n_frames``: else one line naming the key."""
+    for key in keys:
+        if not 0 <= key.frame < n_frames:
+            raise ConstraintError(f"a key at {key.frame / GENERATED_FPS:g} s is outside the clip "
+                                  f"(0..{(n_frames - 1) / GENERATED_FPS:g} s)")
+
+
+def key_warnings(keys: list[Key]) -> list[str]:
+    """One line per pair of consecutive keys too far apart for the time between them."""
+    out = []
+    ordered = sorted(keys, key=lambda k: k.frame)
+    for a, b in zip(ordered, ordered[1:]):
+        dt = (b.frame - a.frame) / GENERATED_FPS
+        if a.root is not None and b.root is not None:
+            dist = float(np.linalg.norm(np.asarray(b.root[:2]) - np.asarray(a.root[:2])))
+            if dist / dt > MAX_ROOT_SPEED:
+                out.append(f"keys at frames {a.frame} and {b.frame} are {dist:.2f} m apart in {dt:.2f} s "
+                           f"({dist / dt:.0f} m/s): generated as well as possible")
+                continue
+        if a.rotations is not None and b.rotations is not None:
+            pa, pb = (forward_kinematics(k.rotations[None], np.zeros((1, 3)), REST_OFFSETS, PARENTS)[0][0] for k in (a, b))
+            move = float(np.linalg.norm(pb - pa, axis=-1).mean())
+            if move / dt > MAX_JOINT_SPEED:
+                out.append(f"the poses keyed at frames {a.frame} and {b.frame} differ by {move:.2f} m per joint in "
+                           f"{dt:.2f} s: generated as well as possible")
+    return out
+
