@@ -139,7 +139,7 @@ def _smpl_channels(obj, rot, trans):
     return list(JOINT_NAMES), smpl_to_bone_space(rot, bone_rest_quats(obj)), root_locations(obj, trans)
 
 
-def _joint_points(obj, bone_map) -> np.ndarray:
+def joint_points(obj, bone_map) -> np.ndarray:
     """The SMPL joints' rest positions ``(22, 3)`` on ``obj`` (armature space) through its map."""
     heads = {b.name: np.array(tuple(b.head_local)) for b in obj.data.bones}
     tails = {b.name: np.array(tuple(b.tail_local)) for b in obj.data.bones}
@@ -153,7 +153,7 @@ def _retarget_channels(obj, bone_map, rot, trans, rest_offsets, scale_root):
     parents = np.array([index[b.parent.name] if b.parent else -1 for b in bones])
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
     joint_bone = {j: index[b] for j, b in bone_map.items() if isinstance(b, str)}
-    basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, _joint_points(obj, bone_map),
+    basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, joint_points(obj, bone_map),
                                           joint_bone, scale_root)
     keep = np.flatnonzero(keyed)
     root = index[bone_map["pelvis"]]
@@ -167,7 +167,7 @@ def _control_channels(obj, rig, bone_map, rot, trans, rest_offsets, scale_root):
     bones = list(obj.data.bones)
     index = {b.name: i for i, b in enumerate(bones)}
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
-    points = _joint_points(obj, bone_map)
+    points = joint_points(obj, bone_map)
     joint_bone = {j: index[d] for level in rig.levels for j, _, d in level}
     by_bone = retarget.target_rotations(rot, rest_offsets, rest, points, joint_bone)
     targets = {j: by_bone[b] for j, b in joint_bone.items()}
@@ -295,6 +295,8 @@ def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, r
         path = obj.pose.bones[bone_name].path_from_id(f'["{control_rig.FK_SWITCH}"]')
         actions.write_keys(channels.fcurve(path, 0, bone_name), frames[:1], np.ones(1))
 
+    if clip.generation.get("loop"):
+        _make_cyclic(channels, root_path)
     action = channels.action
     action[PROP_KEY] = generation_record(clip, settings)
     action.use_frame_range = True
@@ -302,6 +304,16 @@ def _write_action(obj, clip, scene, settings, name, names, basis, loc, frames, r
     actions.assign_action(obj, channels)
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
     return BakeResult(action, int(frames[0]), int(frames[-1]))
+
+
+def _make_cyclic(channels: actions.ActionChannels, root_path: str) -> None:
+    """A loop's F-curves repeat forever (Cycles modifier); the root's location carries on from
+    each cycle's end (repeat with offset), so a walk cycle keeps walking. A loop's closing frame
+    has its first frame's height, so only the ground travel accumulates."""
+    for fc in channels.fcurves:
+        mod = fc.modifiers.new("CYCLES")
+        if fc.data_path == root_path:
+            mod.mode_before = mod.mode_after = "REPEAT_OFFSET"
 
 
 def _eulers(quats: np.ndarray, mode: str) -> np.ndarray:
@@ -336,7 +348,7 @@ def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = Non
     rest = np.array([np.array(obj.data.bones[n].matrix_local.to_3x3()) for n in names])
     if bone_map is None:
         return smpl_from_pose_matrices(pose, rest, PARENTS)
-    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), _joint_points(obj, bone_map),
+    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), joint_points(obj, bone_map),
                                        {n: j for j, n in enumerate(JOINT_NAMES)}, REST_OFFSETS)
 
 

@@ -15,7 +15,7 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.text.split import clean_prompt
 
-from . import armature, bake, errors, preferences, previews, record, restore, rigs, state
+from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
 
 POLL_SECONDS = 0.2
 # In background mode no event loop runs timers, so jobs run at once unless a benchmark that
@@ -242,7 +242,7 @@ def _generation_settings(settings) -> tuple[Settings, list[str]]:
     split_current = settings.split_prompt.strip() == settings.prompt.strip()
     durations = [s.seconds for s in settings.sub_actions] if split_current and len(settings.sub_actions) else None
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps,
-                    guidance=settings.guidance, picks=picks, durations=durations), notes
+                    guidance=settings.guidance, picks=picks, durations=durations, loop=settings.loop), notes
 
 
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:
@@ -353,12 +353,40 @@ class PGT2M_OT_generate(bpy.types.Operator):
             clean_prompt(settings.prompt)
             engine_settings, notes = _generation_settings(settings)
             engine_settings.check()
-        except Pgt2mError as exc:
+            constraints, more = rig_keys.scene_constraints(context, settings, rigs.active_rig(context))
+        except (Pgt2mError, errors.BakeError) as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
-        for note in notes:
-            self.report({"WARNING"}, note)
-        return start_job(self, context, state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name))
+        for note in notes + more:
+            self.report({"WARNING" if note in notes else "INFO"}, note)
+        job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name, constraints)
+        return start_job(self, context, job)
+
+
+class PGT2M_OT_regenerate_sub_action(_SubActionOperator, bpy.types.Operator):
+    """Generate this sub-action's frames anew (a new seed), keeping the rest of the motion as it is"""
+
+    bl_idname = "pgt2m.regenerate_sub_action"
+    bl_label = "Regenerate This Part"
+
+    @classmethod
+    def poll(cls, context):
+        if state.SESSION.last is None:
+            cls.poll_message_set("generate a motion first")
+            return False
+        return _idle() and _has_sub_actions(context)
+
+    def execute(self, context):
+        settings = _settings(context)
+        last = state.SESSION.last
+        if last is None or not 0 <= self.sub_action < len(last.spans):
+            self.report({"ERROR"}, "no generated motion with that sub-action: press Generate first")
+            return {"CANCELLED"}
+        settings.seed = random.randrange(0, 2**31 - 1)
+        engine_settings, _ = _generation_settings(settings)
+        job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name,
+                                  regenerate=(last, self.sub_action))
+        return start_job(self, context, job)
 
 
 class PGT2M_OT_cancel(bpy.types.Operator):
@@ -513,7 +541,7 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 
 CLASSES = (
     PGT2M_OT_split, PGT2M_OT_another_pose, PGT2M_OT_other_clusters, PGT2M_OT_pick_pose,
-    PGT2M_OT_use_current_pose, PGT2M_OT_generate, PGT2M_OT_cancel, PGT2M_OT_random_seed,
+    PGT2M_OT_use_current_pose, PGT2M_OT_generate, PGT2M_OT_regenerate_sub_action, PGT2M_OT_cancel, PGT2M_OT_random_seed,
     PGT2M_OT_bake, PGT2M_OT_save_clip, PGT2M_OT_load_from_action, PGT2M_OT_report,
 )
 

@@ -80,7 +80,11 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         if not 0 <= i < len(s.sub_actions):
             return
         sub = s.sub_actions[i]
-        layout.prop(sub, "seconds", text="Duration")
+        row = layout.row(align=True)
+        start = _start_seconds(s, i)
+        if start is not None:
+            row.label(text=f"Starts {start:.1f} s")
+        row.prop(sub, "seconds", text="Duration")
         if sub.warning:
             layout.label(text=sub.warning, icon="ERROR")
         grid = layout.grid_flow(columns=3, even_columns=True, even_rows=True, align=True)
@@ -98,6 +102,32 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         if sub.pick >= 0:
             op = layout.operator(ops.PGT2M_OT_pick_pose.bl_idname, text=f"Clear pick (pose {sub.pick}, {sub.pick_source})", icon="X")
             op.sub_action, op.candidate = i, -1
+        layout.operator(ops.PGT2M_OT_regenerate_sub_action.bl_idname, icon="FILE_REFRESH").sub_action = i
+
+
+def _start_seconds(s, index: int) -> float | None:
+    """When sub-action ``index`` started in the last generation (durations scaled to fill the
+    clip), while the list is the one it used; else None."""
+    last = state.SESSION.last
+    if last is not None and [e.text for e in last.timeline.entries] == [sub.text for sub in s.sub_actions]:
+        return last.timeline.entries[index].start
+    return None
+
+
+class PGT2M_PT_control(_SidebarPanel, bpy.types.Panel):
+    bl_label = "Timing & Constraints"
+    bl_idname = "PGT2M_PT_control"
+    bl_parent_id = "PGT2M_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        s = context.scene.pgt2m
+        col = layout.column(align=True)
+        col.prop(s, "continue_from_pose")
+        col.prop(s, "use_keys")
+        col.prop(s, "loop")
+        layout.prop(s, "path_object")
 
 
 class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
@@ -121,7 +151,7 @@ class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
         row.operator("export_scene.fbx", text="FBX", icon="EXPORT")
 
 
-CLASSES = (PGT2M_UL_sub_actions, PGT2M_PT_main, PGT2M_PT_guides, PGT2M_PT_output)
+CLASSES = (PGT2M_UL_sub_actions, PGT2M_PT_main, PGT2M_PT_guides, PGT2M_PT_control, PGT2M_PT_output)
 
 
 def register() -> None:

@@ -70,6 +70,17 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     bake_scale_root: BoolProperty(name="Scale root to legs", default=True,
                                   description="On a mapped rig, scale the root's path by its leg length over SMPL's, "
                                   "so the feet do not slide on a bigger or smaller character")
+    loop: BoolProperty(name="Loop", default=False,
+                       description="A cycle: the last frame runs into the first; the bake adds Cycles modifiers, so it "
+                       "repeats seamlessly (the root's travel carries on from cycle to cycle)")
+    continue_from_pose: BoolProperty(name="Continue from current pose", default=False,
+                                     description="Start from the rig's pose at the scene's start frame, so the new "
+                                     "motion chains onto the one before without a pop")
+    use_keys: BoolProperty(name="Use my keys", default=False,
+                           description="The poses keyed on the rig within the clip's frames are kept at their frames: "
+                           "the motion fills in between them (in-betweening), following the prompt")
+    path_object: PointerProperty(name="Path", type=bpy.types.Object, poll=lambda self, obj: obj.type == "CURVE",
+                                 description="A curve the character walks along (on the ground; the prompt sets the speed)")
     status: StringProperty(name="Status")
 
 

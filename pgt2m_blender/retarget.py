@@ -142,6 +142,14 @@ def target_rotations(
     return {b: qmul(glob[:, JOINT_INDEX[name]], qmul(correction[name], rest[b])) for name, b in joint_bone.items()}
 
 
+def clip_root(offset: np.ndarray, rest_offsets: np.ndarray, points: np.ndarray, scale_root: bool = True) -> np.ndarray:
+    """The clip's pelvis position ``(3,)`` for a root bone head displaced by ``offset (3,)`` from
+    its rest position: the inverse of :func:`root_offset`."""
+    smpl_rest = rest_positions(rest_offsets, PARENTS)
+    scale = leg_scale(np.asarray(points, dtype=np.float64), smpl_rest) if scale_root else 1.0
+    return smpl_rest[0] + np.asarray(offset, dtype=np.float64) / scale
+
+
 def root_offset(translation: np.ndarray, rest_offsets: np.ndarray, points: np.ndarray, scale_root: bool = True) -> np.ndarray:
     """The root bone head's displacement from its rest position ``(K, 3)`` (armature space), from
     the clip's pelvis positions ``translation (K, 3)``; scaled by the leg-length ratio unless

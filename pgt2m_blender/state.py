@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from pgt2m_engine.control import Constraints
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Generator, MotionModel, Result, Settings, SubActionPlan
 from pgt2m_engine.memory.default import open_retriever
@@ -195,17 +196,22 @@ class GenerationJob(Job):
     label = "Generating"
     noun = "generation"
 
-    def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "") -> None:
+    def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "",
+                 constraints: Constraints | None = None, regenerate: tuple[Result, int] | None = None) -> None:
         super().__init__(session, scene_name)
         self.prompt = prompt
         self.settings = settings
+        self.constraints = constraints
+        self.regenerate = regenerate  # (the result, which sub-action): vary one part, keep the rest
         self.total_steps = settings.steps
 
     def work(self) -> Result:
         base = self.session.generator()
         gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
         gen.model = _ObservedModel(base.model, self)
-        return gen.generate(self.prompt, self.settings)
+        if self.regenerate is not None:
+            return gen.regenerate(*self.regenerate, self.settings)
+        return gen.generate(self.prompt, self.settings, self.constraints)
 
 
 @dataclass

@@ -9,11 +9,11 @@ import json
 
 import pytest
 
-from pgt2m_engine.cli import bench_commands, main
+from pgt2m_engine.cli import bench_commands, blender_runner, main
 
 
 def test_bench_bake_without_a_bpy_python_says_what_is_missing(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(bench_commands, "REPO", tmp_path)  # a checkout without .venv-bpy
+    monkeypatch.setattr(blender_runner, "REPO", tmp_path)  # a checkout without .venv-bpy
     assert main(["bench", "bake"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and ".venv-bpy/bin/python does not exist" in err and "--python" in err

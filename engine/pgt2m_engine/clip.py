@@ -43,6 +43,9 @@ class MotionClip:
         text, sub_actions, guides, seed, model: provenance (see conventions.md).
         generation: how a generated clip was sampled (sampler, steps, guidance, pose strength,
             durations), stored as the JSON key ``generation``; empty for imported data.
+        root_motion: ``(F, 2)`` the ground-plane root motion an in-place clip had removed
+            (metres from its first frame), for engines that apply root motion; optional key
+            ``root_motion`` of the file.
         extra: further arrays written to the file (names must not clash); the loader reads only
             the format's own keys, so they are not read back.
     """
@@ -57,6 +60,7 @@ class MotionClip:
     seed: int = -1
     model: str = ""
     generation: dict = field(default_factory=dict)
+    root_motion: np.ndarray | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -80,7 +84,9 @@ class MotionClip:
 
     def slice(self, start: int, stop: int) -> "MotionClip":
         """Frames ``[start, stop)`` as a new clip with the same provenance."""
-        return replace(self, rotations=self.rotations[start:stop], root_translation=self.root_translation[start:stop])
+        motion = None if self.root_motion is None else self.root_motion[start:stop]
+        return replace(self, rotations=self.rotations[start:stop], root_translation=self.root_translation[start:stop],
+                       root_motion=motion)
 
 
 def _check_shapes(rot: np.ndarray, trans: np.ndarray, rest: np.ndarray, where: str) -> None:
@@ -98,7 +104,7 @@ def _check_shapes(rot: np.ndarray, trans: np.ndarray, rest: np.ndarray, where: s
 
 
 _REQUIRED = ("format", "fps", "joint_names", "parents", "rest_offsets", "rotations", "root_translation", "positions")
-_STANDARD = _REQUIRED + ("text", "sub_actions", "guides", "seed", "model", "generation")
+_STANDARD = _REQUIRED + ("text", "sub_actions", "guides", "seed", "model", "generation", "root_motion")
 
 
 def save_clip(clip: MotionClip, path: str | os.PathLike) -> Path:
@@ -124,6 +130,8 @@ def save_clip(clip: MotionClip, path: str | os.PathLike) -> Path:
         "generation": np.array(json.dumps(clip.generation)),
         **{k: np.asarray(v) for k, v in clip.extra.items()},
     }
+    if clip.root_motion is not None:
+        arrays["root_motion"] = np.asarray(clip.root_motion, np.float32)
     with atomic_path(path, suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
@@ -161,7 +169,7 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
         raise ClipError(f"{where}: a key has the wrong type ({exc.__class__.__name__}: {exc})") from None
 
 
-_NUMERIC = ("fps", "parents", "rest_offsets", "rotations", "root_translation", "positions", "seed")
+_NUMERIC = ("fps", "parents", "rest_offsets", "rotations", "root_translation", "positions", "seed", "root_motion")
 
 
 def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype]], where: str) -> None:
@@ -204,6 +212,9 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
         raise ClipError(f"{where}: 'positions' contains NaN or infinite values")
     guides = _json_key(data, "guides", list, where)
     generation = _json_key(data, "generation", dict, where)
+    motion = data.get("root_motion")
+    if motion is not None and (motion.shape != (len(rot), 2) or not np.all(np.isfinite(motion))):
+        raise ClipError(f"{where}: 'root_motion' must be finite numbers of shape {(len(rot), 2)}, got {motion.shape}")
     clip = MotionClip(
         rotations=rot,
         root_translation=trans,
@@ -215,6 +226,7 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
         generation=generation,
         seed=int(data.get("seed", -1)),
         model=str(data.get("model", "")),
+        root_motion=None if motion is None else motion.astype(np.float64),
     )
     err = np.max(np.abs(clip.positions() - pos)) if clip.num_frames else 0.0
     if err > FK_TOLERANCE * 10:  # stored float32 positions: allow rounding

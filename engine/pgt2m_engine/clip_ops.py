@@ -48,12 +48,12 @@ def at_fps(clip: MotionClip, fps: float) -> MotionClip:
 
 def in_place(clip: MotionClip) -> MotionClip:
     """The clip with its ground-plane root motion removed (the pelvis stays above where it starts)
-    and kept as ``extra["root_motion"] (F, 2)``, metres from the start, for engines that apply
-    root motion themselves."""
+    and kept as ``root_motion (F, 2)``, metres from the start, for engines that apply root motion
+    themselves."""
     root = clip.root_translation.copy()
     motion = root[:, :2] - root[:1, :2]
     root[:, :2] = root[:1, :2]
-    return replace(clip, root_translation=root, extra=dict(clip.extra) | {"root_motion": motion.astype(np.float32)})
+    return replace(clip, root_translation=root, root_motion=motion)
 
 
 def close_cycle(clip: MotionClip, offset: np.ndarray) -> MotionClip:

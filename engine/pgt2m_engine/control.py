@@ -10,13 +10,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from .clip import GENERATED_FPS
-from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, close_loop, fit_root, follow_path
+from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
 from .features import ROTATION_FEATURES
-from .keys import Key, check_keys, key_warnings
+from .keys import Key, check_keys, key_features, key_warnings, root_keys
 from .limits import read_json
 from .sampling.guidance import PoseTarget
 
@@ -72,24 +73,27 @@ class Constraints:
     def pose_targets(self, normalise: Callable[[np.ndarray, slice | np.ndarray], np.ndarray]) -> list[PoseTarget]:
         """Imputation targets for the keyed poses (and root heights), in the model's units."""
         out = []
-        for key in self.keys:
+        for key, values in zip(self.keys, key_features(self.keys)):
             if key.rotations is None:
                 cols = HEIGHT
             elif key.root is None:
                 cols = ROTATION_FEATURES
             else:
                 cols = HEIGHT_AND_ROTATIONS
-            out.append(PoseTarget(key.frame, normalise(key.features()[cols], cols), cols))
+            out.append(PoseTarget(key.frame, normalise(values[cols], cols), cols))
         return out
+
+    @cached_property
+    def _root_keys(self) -> list[RootKey]:
+        return root_keys(self.keys)
 
     def fit(self, features: np.ndarray, loop: bool) -> tuple[np.ndarray, Placement, float]:
         """Denormalised ``features (N, 140)`` with the root meeting the path or keyed positions,
         where decoding starts, and how far (m) the motion runs past the path's end."""
         if self.path is not None:
             return follow_path(features, self.path, GENERATED_FPS)
-        roots = [k.root_key() for k in self.keys if k.root is not None]
-        if roots:
-            f, placement = fit_root(features, roots)
+        if self._root_keys:
+            f, placement = fit_root(features, self._root_keys)
             return f, placement, 0.0
         return (close_loop(features) if loop else features), Placement(np.zeros(2), START_HEADING), 0.0
 

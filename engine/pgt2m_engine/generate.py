@@ -23,6 +23,7 @@ from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement
 from .control import Constraints
+from .keys import keys_outside
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, ROTATION_FEATURES, decode
 from .memory.coverage import nearest_known
@@ -259,6 +260,16 @@ class Generator:
         plans = self._plans(texts, emb, [0 if e.simultaneous else None for e in timeline.entries])
         times = {"split_encode": time.perf_counter() - t0}
         return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None)
+
+    def regenerate(self, result: Result, index: int, settings: Settings) -> Result:
+        """``result`` with sub-action ``index``'s frames generated anew (``settings.seed``), every
+        other frame kept as it was: a variation of one part of a motion."""
+        if not 0 <= index < len(result.spans):
+            raise GenerationError(f"sub-action {index + 1}: the motion has {len(result.spans)} sub-actions")
+        if result.clip.fps != GENERATED_FPS or result.clip.generation.get("loop") or result.clip.generation.get("in_place"):
+            raise GenerationError("only a plain 20 fps motion can have one sub-action regenerated (not a loop, in place or resampled)")
+        return self.generate_timeline(result.timeline, replace(settings, fps=GENERATED_FPS, loop=False, in_place=False),
+                                      Constraints(keys_outside(result.clip, result.spans[index])))
 
     def _sample(self, timeline: Timeline, emb: np.ndarray, plans: list[SubActionPlan], settings: Settings,
                 constraints: Constraints, times: dict[str, float], prompt: str | None, prompt_emb: np.ndarray | None) -> Result:

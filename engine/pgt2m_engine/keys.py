@@ -39,24 +39,28 @@ class Key:
     rotations: np.ndarray | None = None
     root: np.ndarray | None = None
 
-    def features(self) -> np.ndarray:
-        """The key's feature vector ``(140,)`` (velocities zero): its root height and its
-        rotations with the heading removed, as the model sees them."""
-        root = self.root if self.root is not None else REST_OFFSETS[0]
-        rot = self.rotations if self.rotations is not None else np.tile([1.0, 0, 0, 0], (NUM_JOINTS, 1))
-        return encode(MotionClip(rotations=rot[None], root_translation=np.asarray(root, np.float64)[None], fps=GENERATED_FPS))[0]
 
-    def heading(self) -> float | None:
-        """The body's facing angle when both pose and position are keyed, else None."""
-        if self.rotations is None or self.root is None:
-            return None
-        pos, _ = forward_kinematics(self.rotations[None], np.asarray(self.root)[None], REST_OFFSETS, PARENTS)
-        return float(facing_angle(pos)[0])
+def _as_clip(keys: list[Key]) -> MotionClip:
+    """The keys' poses as the frames of one clip (free parts: rest rotations, rest pelvis)."""
+    rot = np.array([k.rotations if k.rotations is not None else np.tile([1.0, 0, 0, 0], (NUM_JOINTS, 1)) for k in keys])
+    root = np.array([k.root if k.root is not None else REST_OFFSETS[0] for k in keys], np.float64)
+    return MotionClip(rotations=rot, root_translation=root, fps=GENERATED_FPS)
 
-    def root_key(self) -> RootKey | None:
-        if self.root is None:
-            return None
-        return RootKey(self.frame, np.asarray(self.root[:2], np.float64), self.heading())
+
+def key_features(keys: list[Key]) -> np.ndarray:
+    """Feature vectors ``(K, 140)`` of the keys' poses as the model sees them (root height,
+    rotations with the heading removed; their velocity columns mean nothing)."""
+    return encode(_as_clip(keys)) if keys else np.zeros((0, 140), np.float32)
+
+
+def root_keys(keys: list[Key]) -> list[RootKey]:
+    """The keys that fix the root: position, and heading where the pose is keyed too."""
+    placed = [k for k in keys if k.root is not None]
+    if not placed:
+        return []
+    heading = facing_angle(_as_clip(placed).positions())
+    return [RootKey(k.frame, np.asarray(k.root[:2], np.float64), float(h) if k.rotations is not None else None)
+            for k, h in zip(placed, heading)]
 
 
 def key_from_clip(clip: MotionClip, frame: int, at: int = 0) -> Key:
@@ -64,6 +68,13 @@ def key_from_clip(clip: MotionClip, frame: int, at: int = 0) -> Key:
     if not -clip.num_frames <= frame < clip.num_frames:
         raise ConstraintError(f"frame {frame} is outside the clip's {clip.num_frames} frames")
     return Key(at, clip.rotations[frame].astype(np.float64), clip.root_translation[frame].astype(np.float64))
+
+
+def keys_outside(clip: MotionClip, span: tuple[int, int]) -> list[Key]:
+    """Every frame of a 20 fps ``clip`` outside ``span = [start, stop)`` as a key: regenerating
+    that span keeps the rest of the motion as it is."""
+    a, b = span
+    return [key_from_clip(clip, f, f) for f in range(clip.num_frames) if not a <= f < b]
 
 
 def start_key(spec: str) -> Key:

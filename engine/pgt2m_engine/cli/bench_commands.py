@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -15,13 +13,12 @@ import numpy as np
 from ..defaults import SECONDS, STEPS
 from ..errors import Pgt2mError
 from ..memory.pose import POSE_DIM
+from .blender_runner import REPO, run_addon
 
 BENCH_PROMPT = "a person walks forward, then kicks with the right leg, turns around and waves with the left hand"
 PAPER_K, PAPER_M_T, PAPER_M_P = 2048, 16, 12
 TEXT_PROMPT = "a person walks forward slowly, then turns around to the left and waves with the right hand while smiling happily"
 GENERATE_PROMPT = "a person walks forward, then waves with the right hand"
-# The checkout this engine runs from (engine/pgt2m_engine/cli/ -> repo): the add-on and .venv-bpy live there.
-REPO = Path(__file__).resolve().parents[3]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -380,38 +377,8 @@ def _cosine_vs_float(enc, texts: list[str]) -> dict | None:
     return {"n": len(texts), "min": float(cos.min()), "mean": float(cos.mean())}
 
 
-def bpy_python(given: Path | None) -> Path:
-    """The interpreter to run the Blender bench in: ``given``, else the checkout's .venv-bpy."""
-    default = REPO / ".venv-bpy" / "bin" / "python"
-    path = given if given is not None else default
-    if not path.is_file():
-        if given is not None:
-            raise Pgt2mError(f"--python {given}: no such file (give a Python that has the bpy module)")
-        raise Pgt2mError(f"no Python with bpy: {default} does not exist; pass --python PATH "
-                         "(e.g. after python3 -m venv .venv-bpy && .venv-bpy/bin/pip install bpy==4.5.15)")
-    return path
-
-
-def _addon_bench(python_arg: Path | None, what: str, *bench_args: str) -> dict:
-    """Run the add-on's bench (``python -m pgt2m_blender.bench ARGS --json``) in a Python with bpy."""
-    python = bpy_python(python_arg)
-    if not (REPO / "pgt2m_blender" / "bench.py").is_file():
-        raise Pgt2mError(f"the add-on's bench is not beside this engine ({REPO / 'pgt2m_blender'}): run from a checkout")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
-    cmd = [str(python), "-m", "pgt2m_blender.bench", "--json", *bench_args]
-    proc = subprocess.run(cmd, env=env, cwd=REPO, capture_output=True, text=True)
-    if proc.returncode != 0:
-        lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
-        last = lines[-1] if lines else f"exit status {proc.returncode}"
-        if "No module named 'bpy'" in proc.stderr:
-            raise Pgt2mError(f"{python} has no bpy module: pass --python PATH to a Python with bpy installed")
-        raise Pgt2mError(f"the {what} bench failed in {python}: {last.removeprefix('bench: error: ')}")
-    # bpy may print its own lines on stdout: the result is the last line.
-    return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
 def _bench_ui(args: argparse.Namespace) -> int:
-    result = _addon_bench(args.python, "ui", "--ui")
+    result = run_addon(args.python, "bench", "the ui bench", "--json", "--ui")
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
@@ -422,7 +389,7 @@ def _bench_ui(args: argparse.Namespace) -> int:
 
 
 def _bench_bake(args: argparse.Namespace) -> int:
-    result = _addon_bench(args.python, "bake", "--repeat", str(args.repeat), "--seconds", str(args.seconds))
+    result = run_addon(args.python, "bench", "the bake bench", "--json", "--repeat", str(args.repeat), "--seconds", str(args.seconds))
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

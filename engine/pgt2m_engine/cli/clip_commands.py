@@ -10,6 +10,7 @@ from ..bvh.writer import UNIT_SCALE, write_bvh
 from ..atomic import write_text
 from ..clip import load_clip, save_clip
 from ..errors import Pgt2mError
+from ..export_names import NAMINGS
 from ..importers import import_motion
 
 
@@ -25,10 +26,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object (paths written, frames, seconds, map, errors)")
     p.set_defaults(func=_import)
 
-    p = sub.add_parser("export", help="export a clip as BVH", description="Write a clip as a BVH file (Y up).")
+    p = sub.add_parser("export", help="export a clip as BVH, FBX or glTF binary",
+                       description="Write a clip as a BVH file (Y up), or as FBX / GLB through Blender's own exporters "
+                       "(a Python with the bpy module: --python, default .venv-bpy in the checkout).")
     p.add_argument("clip", help="input clip .npz")
-    p.add_argument("--bvh", required=True, help="output .bvh")
+    out = p.add_mutually_exclusive_group(required=True)
+    out.add_argument("--bvh", help="output .bvh")
+    out.add_argument("--fbx", help="output .fbx (armature, mannequin mesh and the action)")
+    out.add_argument("--glb", help="output .glb (glTF binary: armature, mannequin mesh and the animation)")
     p.add_argument("--unit", choices=sorted(UNIT_SCALE), default="cm", help="length unit of the BVH (default cm)")
+    p.add_argument("--rig", choices=sorted(NAMINGS), default="smpl", help="FBX/GLB bone names: smpl, mixamo "
+                   "(mixamorig:Hips, ...) or unreal (pelvis, thigh_l, ..., under a root bone) (default smpl)")
+    p.add_argument("--python", type=Path, help="FBX/GLB: a Python with the bpy module (default .venv-bpy/bin/python)")
     p.add_argument("--json", action="store_true", help="print one JSON object (path written, frames, seconds)")
     p.set_defaults(func=_export)
 
@@ -69,6 +78,8 @@ def _import(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    if args.bvh is None:
+        return _export_blender(args)
     if Path(args.bvh).suffix.lower() != ".bvh":
         raise Pgt2mError(f"{args.bvh}: the output must end in .bvh")
     clip = load_clip(args.clip)
@@ -78,4 +89,24 @@ def _export(args: argparse.Namespace) -> int:
                           "fps": clip.fps, "unit": args.unit, "warnings": []}))
         return 0
     print(f"wrote {args.bvh}: {clip.num_frames} frames at {clip.fps:g} fps")
+    return 0
+
+
+def _export_blender(args: argparse.Namespace) -> int:
+    """FBX / GLB: the add-on's exporter in a Python with bpy (this engine never imports bpy)."""
+    from .blender_runner import run_addon
+
+    out, suffix = (args.fbx, ".fbx") if args.fbx else (args.glb, ".glb")
+    if Path(out).suffix.lower() != suffix:
+        raise Pgt2mError(f"{out}: the output must end in {suffix}")
+    if not Path(out).resolve().parent.is_dir():
+        raise Pgt2mError(f"{out}: folder {Path(out).parent} does not exist")
+    clip = load_clip(args.clip)  # a bad clip is reported before Blender starts
+    info = run_addon(args.python, "export_file", f"{suffix[1:].upper()} export",
+                     str(Path(args.clip).resolve()), str(Path(out).resolve()), "--rig", args.rig)
+    if args.json:
+        print(json.dumps({"written": {suffix[1:]: str(out)}, "frames": clip.num_frames, "seconds": clip.seconds,
+                          "fps": clip.fps, "rig": args.rig, "blender": info["blender"], "warnings": []}))
+        return 0
+    print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps, {args.rig} bone names (Blender {info['blender']})")
     return 0
