@@ -19,6 +19,7 @@ BENCH_PROMPT = "a person walks forward, then kicks with the right leg, turns aro
 PAPER_K, PAPER_M_T, PAPER_M_P = 2048, 16, 12
 TEXT_PROMPT = "a person walks forward slowly, then turns around to the left and waves with the right hand while smiling happily"
 GENERATE_PROMPT = "a person walks forward, then waves with the right hand"
+LONG_PROMPT = "a person walks forward, then waves with the right hand, then jogs, then bows, then kicks with the right leg"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(median of --repeats), its breakdown, cold start, peak RSS, the denoiser's FLOP/s against a "
                         "sgemm rate measured in the same run, and the same denoiser in torch eager (if torch is installed).")
     p.add_argument("--repeats", type=int, default=5, help="timed generations (default 5; the median is reported)")
+    p.add_argument("--seconds", type=float, default=SECONDS, help=f"motion length (default {SECONDS:g}; past 10 s "
+                   "in overlapping windows, a 5-sub-action prompt)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_generate)
     p = bsub.add_parser("bake", help="Blender bake: bulk F-curve writes vs keyframe_insert (needs a Python with bpy)",
@@ -225,19 +228,23 @@ def _bench_generate(args: argparse.Namespace) -> int:
 
     t = time.perf_counter()
     gen = Generator()
-    settings = Settings(seconds=SECONDS)
-    gen.generate(GENERATE_PROMPT, settings)
+    seconds = args.seconds
+    prompt = GENERATE_PROMPT if seconds <= SECONDS else LONG_PROMPT
+    settings = Settings(seconds=seconds)
+    gen.generate(prompt, settings)
     cold = time.perf_counter() - t
-    runs = [gen.generate(GENERATE_PROMPT, settings) for _ in range(args.repeats)]
+    runs = [gen.generate(prompt, settings) for _ in range(args.repeats)]
     total = [sum(r.timings.values()) for r in runs]
     best = runs[int(np.argsort(total)[len(total) // 2])]
-    frames = int(round(SECONDS * 20))
-    flops = denoiser_flops(gen.model.meta["config"]["model"], frames) * STEPS
+    frames, windows = int(round(seconds * 20)), best.clip.generation["windows"]
+    cfg = gen.model.meta["config"]["model"]
+    window = min(frames, cfg["max_frames"])
+    flops = denoiser_flops(cfg, window) * STEPS * windows
     gemm = sgemm_gflops()
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before torch is imported below
-    eager = _torch_eager_seconds(gen.model.meta["config"]["model"], STEPS, frames)
+    eager = _torch_eager_seconds(cfg, STEPS, frames) if windows == 1 else None
     result = {
-        "prompt": GENERATE_PROMPT, "model": gen.model.id, "motion_s": SECONDS, "steps": STEPS,
+        "prompt": prompt, "model": gen.model.id, "motion_s": seconds, "steps": STEPS, "windows": windows,
         "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
         "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9,
         "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm,
@@ -247,7 +254,7 @@ def _bench_generate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"{SECONDS:g} s of motion, {STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
+    print(f"{seconds:g} s of motion ({windows} window{'s' if windows > 1 else ''}), {STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
           f"cold start {cold:.2f} s; peak RSS {result['rss_mb']:.0f} MB")
     print("  " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in best.timings.items()))
     print(f"  denoiser {result['denoiser_gflops']:.1f} GFLOP/s = {result['denoiser_fraction_of_sgemm']:.0%} of sgemm {gemm:.1f} GFLOP/s")
