@@ -329,7 +329,7 @@ def test_a_generated_rigify_rig_gets_the_motion_on_its_fk_controls():
     assert rig.pose.bones["shoulder.L"].rotation_mode == "YXZ"  # Rigify's choice, kept
 
     expected = clip.positions()
-    points = bake._joint_points(rig, bone_map)
+    points = bake.joint_points(rig, bone_map)
     scale = retarget.leg_scale(points, rest_positions(clip.rest_offsets, PARENTS))
     pelvis = []
     for i in (0, 5, 10):
