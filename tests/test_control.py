@@ -211,6 +211,7 @@ def test_a_path_is_followed_and_regenerating_one_part_keeps_the_rest(gen):
     (["--loop", "--path", "{d}/p2.json"], "loop"),
     (["--fps", "23"], "fps must be one of"),
     (["--start-pose", "{d}/missing.npz"], "no such file"),
+    (["--timeline", "{d}/p2.json"], "replaces the prompt"),
 ])
 def test_bad_constraints_on_the_command_line_are_one_line_and_write_nothing(tmp_path, capsys, extra, problem):
     np.savez(tmp_path / "k.npz", times=np.array([30.0]), root_translation=np.zeros((1, 3)))
@@ -231,3 +232,19 @@ def test_export_fbx_without_a_bpy_python_is_one_clear_line(tmp_path, capsys, mon
     assert main(["export", str(tmp_path / "c.npz"), "--fbx", str(tmp_path / "c.fbx")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no Python with bpy" in err and not (tmp_path / "c.fbx").exists()
+
+
+@needs_model
+def test_generate_a_timeline_file_and_continue_it_from_the_command_line(tmp_path, capsys):
+    doc = {"sub_actions": [{"text": "a person walks forward", "start": 0, "end": 7},
+                           {"text": "a person waves with the right hand", "start": 7, "end": 12}]}
+    (tmp_path / "t.json").write_text(json.dumps(doc))
+    assert main(["generate", "--timeline", str(tmp_path / "t.json"), "--steps", "2", "--fps", "30",
+                 "--out", str(tmp_path / "a.npz"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames"] == 12 * 30 - 1 and out["generation"]["windows"] == 2
+    assert [e["text"] for e in out["timeline"]["sub_actions"]] == [e["text"] for e in doc["sub_actions"]]
+    assert main(["generate", "a person bows", "--seconds", "2", "--steps", "2", "--start-pose", str(tmp_path / "a.npz"),
+                 "--out", str(tmp_path / "b.npz")]) == 0
+    a, b = load_clip(tmp_path / "a.npz"), load_clip(tmp_path / "b.npz")
+    assert np.linalg.norm(b.positions()[0] - a.positions()[-1], axis=-1).mean() < 0.02

@@ -349,29 +349,25 @@ class Generator:
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,
                            guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:
-        """The denoiser's condition for each window ``(K, ...)``: the sub-actions it overlaps, in
-        order of start, fill its slots; its text is the whole prompt when it holds all of them,
-        else its sub-actions' texts joined."""
+        """The denoiser's condition for each window ``(K, ...)``: the sub-actions it overlaps fill its
+        slots, in the timeline's order (as training fills them); its text is the whole prompt when
+        it holds all of them, else its sub-actions' texts joined."""
         k, slots, n = len(spans), self.model.slots, max(b for _, b in spans)
         inside = np.zeros((k, n), bool)
         for i, (a, b) in enumerate(spans):
             inside[i, a:b] = True
         weights = frame_weights(spans, n, k)
-        members = [sorted(np.flatnonzero(inside[:, w.frames].any(axis=1)), key=lambda i: spans[i][0]) for w in windows]
+        members = [np.flatnonzero(inside[:, w.frames].any(axis=1)) for w in windows]
         for m in members:
             if len(m) > slots:
                 raise GenerationError(f"{len(m)} sub-actions ({timeline.entries[m[0]].text!r} ... {timeline.entries[m[-1]].text!r}) "
                                       f"fall within {self.model.max_frames / GENERATED_FPS:g} s; the model takes at most {slots} at once")
-        texts = [", then ".join(timeline.entries[i].text for i in m) for m in members]
-        whole = [prompt_emb is not None and len(m) == k for m in members]
-        encoded = self.encoder.encode([t for t, w in zip(texts, whole) if not w]) if not all(whole) else None
-        f_text, j = [], 0
-        for w in whole:
-            if w:
-                f_text.append(prompt_emb)
-            else:
-                f_text.append(encoded[j])
-                j += 1
+        f_text = np.zeros((len(windows), emb.shape[1]), np.float32)
+        if prompt_emb is not None:
+            f_text[:] = prompt_emb
+        own = [w for w, m in enumerate(members) if prompt_emb is None or len(m) < k]
+        if own:
+            f_text[own] = self.encoder.encode([", then ".join(timeline.entries[i].text for i in members[w]) for w in own])
         length = len(windows[0].frames)
         sub_text = np.zeros((len(windows), slots, emb.shape[1]), np.float32)
         poses = np.zeros((len(windows), slots, guides[0].pose.shape[0]), np.float32)
@@ -381,5 +377,5 @@ class Generator:
             poses[w, : len(m)] = [guides[i].pose for i in m]
             frame_sub[w, :, : len(m)] = weights[window.frames][:, m]
         slot_mask = (np.arange(slots)[None] < np.array([len(m) for m in members])[:, None]).astype(np.float32)
-        return {"f_text": np.stack(f_text).astype(np.float32), "sub_text": sub_text,
+        return {"f_text": f_text, "sub_text": sub_text,
                 "f_pose": self.model.pose_feature(poses, slot_mask), "frame_sub": frame_sub}

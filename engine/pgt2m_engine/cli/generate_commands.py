@@ -157,6 +157,8 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
     constraints = _constraints(args)
     if args.timeline and (args.prompt or args.prompts):
         raise Pgt2mError("--timeline replaces the prompt: give one of PROMPT, --prompts, --timeline")
+    if args.timeline and (args.durations or args.pick):
+        raise Pgt2mError("--timeline gives each sub-action its times and pose: --durations and --pick do not apply")
     if args.prompts:
         if args.prompt or args.out or args.bvh or args.preview:
             raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")
