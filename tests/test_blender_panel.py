@@ -91,6 +91,21 @@ def test_sub_action_list_rows(scene):
     assert rows[1]["text"] == "2. a person sits down" and rows[1].get("icon") == "PINNED"  # no icons in background
 
 
+def test_timing_panel_and_each_sub_actions_start_and_regenerate(scene):
+    props = [c[1][1] for c in draw(panel.PGT2M_PT_control).find("prop")]
+    assert props == ["continue_from_pose", "use_keys", "loop", "path_object"]
+    s = scene.pgt2m
+    s.prompt, s.seconds, s.steps = "a person walks forward, then waves with the right hand", 4.0, 2
+    bpy.ops.pgt2m.split()
+    s.active_sub_action = 1
+    assert not any(t.startswith("Starts") for t in draw(panel.PGT2M_PT_guides).labels())  # unknown before Generate
+    bpy.ops.pgt2m.generate()
+    layout = draw(panel.PGT2M_PT_guides)
+    start = state.SESSION.last.timeline.entries[1].start
+    assert f"Starts {start:.1f} s" in layout.labels() and start > 0
+    assert "pgt2m.regenerate_sub_action" in [n for n, _ in layout.operators()]
+
+
 def test_output_panel_enabled_only_with_a_result():
     layout = draw(panel.PGT2M_PT_output)
     col = layout.find("column")[0][3]
@@ -128,6 +143,7 @@ def panel_picture(scene) -> "np.ndarray":
         px = np.array(previews._previews()[f"pose{cand.pose_id}"].image_pixels_float[:]).reshape(96, 96, 4)
         icons.append((px[::-1] * 255).round().astype(np.uint8))
     return layout_image(bpy, [("PG-T2M", draw(panel.PGT2M_PT_main)), ("Guide Poses", draw(panel.PGT2M_PT_guides)),
+                              ("Timing & Constraints", draw(panel.PGT2M_PT_control)),
                               ("Bake & Export", draw(panel.PGT2M_PT_output))], icons=icons)
 
 
