@@ -248,3 +248,16 @@ def test_generate_a_timeline_file_and_continue_it_from_the_command_line(tmp_path
                  "--out", str(tmp_path / "b.npz")]) == 0
     a, b = load_clip(tmp_path / "a.npz"), load_clip(tmp_path / "b.npz")
     assert np.linalg.norm(b.positions()[0] - a.positions()[-1], axis=-1).mean() < 0.02
+
+
+def test_export_glb_runs_blenders_exporter_in_the_bpy_venv(tmp_path, capsys):
+    from pgt2m_engine.cli import blender_runner
+
+    python = blender_runner.REPO / ".venv-bpy" / "bin" / "python"
+    if not python.is_file():
+        pytest.skip(f"{python} not found (a venv with the bpy wheel)")
+    save_clip(_clip(), tmp_path / "c.npz")
+    assert main(["export", str(tmp_path / "c.npz"), "--glb", str(tmp_path / "c.glb"), "--rig", "mixamo", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rig"] == "mixamo" and out["frames"] == 30
+    assert (tmp_path / "c.glb").read_bytes()[:4] == b"glTF"
