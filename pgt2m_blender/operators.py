@@ -10,7 +10,8 @@ import bpy
 from bpy.props import IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
-from pgt2m_engine.clip import load_clip, save_clip
+from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
+from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.text.split import clean_prompt
@@ -232,8 +233,10 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
         return {"FINISHED"}
 
 
-def _generation_settings(settings) -> tuple[Settings, list[str]]:
-    """Engine settings from the scene's, with the picks that still apply, and notes for the user."""
+def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
+    """Engine settings from the scene's, with the picks that still apply, and notes for the user.
+    A loop is made at the scene's frame rate (when the engine writes it), so its closing frame
+    lands on a scene frame and the Cycles modifier repeats it exactly."""
     notes = []
     picks = {i: s.pick for i, s in enumerate(settings.sub_actions) if s.pick >= 0} if settings.use_picks else {}
     if picks and settings.split_prompt.strip() != settings.prompt.strip():
@@ -241,8 +244,11 @@ def _generation_settings(settings) -> tuple[Settings, list[str]]:
         picks = {}
     split_current = settings.split_prompt.strip() == settings.prompt.strip()
     durations = [s.seconds for s in settings.sub_actions] if split_current and len(settings.sub_actions) else None
-    return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps,
-                    guidance=settings.guidance, picks=picks, durations=durations, loop=settings.loop), notes
+    fps = GENERATED_FPS
+    if settings.loop and scene is not None and bake.scene_fps(scene) in FPS_CHOICES:
+        fps = bake.scene_fps(scene)
+    return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
+                    picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
 
 
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:
@@ -351,7 +357,7 @@ class PGT2M_OT_generate(bpy.types.Operator):
         settings = _settings(context)
         try:
             clean_prompt(settings.prompt)
-            engine_settings, notes = _generation_settings(settings)
+            engine_settings, notes = _generation_settings(settings, context.scene)
             engine_settings.check()
             constraints, more = rig_keys.scene_constraints(context, settings, rigs.active_rig(context))
         except (Pgt2mError, errors.BakeError) as exc:

@@ -38,12 +38,12 @@ def _new_rig(names=None):
 
 
 def test_a_loop_bakes_as_a_seamless_cycle(scene):
-    scene.pgt2m.loop = True
+    scene.pgt2m.loop, scene.pgt2m.seconds = True, 3.1
     assert bpy.ops.pgt2m.generate() == {"FINISHED"}
     obj = _new_rig()
     assert bpy.ops.pgt2m.bake() == {"FINISHED"}
     start, end = scene.frame_start, scene.frame_end
-    assert end - start == 72  # 3 s at 24 fps, the last frame being the next cycle's first
+    assert end - start == 78  # 3.1 s rounded up to 3.25 s, a whole number of 24 fps frames; the last is the next cycle's first
     curves = actions.action_fcurves(obj)
     assert curves and all(any(m.type == "CYCLES" for m in fc.modifiers) for fc in curves)
     a, b, c = _joints(obj, start), _joints(obj, end), _joints(obj, 2 * end - start)
