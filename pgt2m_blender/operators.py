@@ -11,10 +11,13 @@ from bpy.props import IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
+from pgt2m_engine import defaults
 from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
+from pgt2m_engine.spans import layout_spans
 from pgt2m_engine.text.split import clean_prompt
+from pgt2m_engine.timeline import Timeline, TimelineEntry
 
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
 
@@ -59,9 +62,11 @@ def apply_split(settings, result: state.SplitResult) -> str:
     one-line report."""
     if result.plans is not None:
         settings.sub_actions.clear()
-        for p in result.plans:
+        spans = _laid_out(result.plans, settings.seconds)
+        for p, (a, b) in zip(result.plans, spans):
             item = settings.sub_actions.add()
-            item.text, item.seconds, item.warning = p.text, p.seconds, p.warning or ""
+            item.text, item.warning, item.simultaneous = p.text, p.warning or "", p.simultaneous_with is not None
+            item.start, item.seconds = a / GENERATED_FPS, (b - a) / GENERATED_FPS
         settings.active_sub_action = 0
     for found in result.candidates:
         apply_candidates(settings, found)
@@ -72,6 +77,19 @@ def apply_split(settings, result: state.SplitResult) -> str:
     warnings = [p.warning for p in result.plans if p.warning]
     subs = " | ".join(p.text for p in result.plans)
     return f"{len(result.plans)} sub-action{'s' * (len(result.plans) != 1)}: {subs}" + (f"; warning: {warnings[0]}" if warnings else "")
+
+
+def _laid_out(plans, seconds: float) -> list[tuple[int, int]]:
+    """The plans' frames when their typical durations fill ``seconds`` (as Generate lays them out)."""
+    n = max(len(plans), round(max(seconds, defaults.MIN_SECONDS) * GENERATED_FPS))
+    return layout_spans([p.seconds for p in plans], [p.simultaneous_with for p in plans], n)
+
+
+def _timeline(settings) -> Timeline:
+    """The sub-action rows as a timeline (their starts and durations, picks when used)."""
+    entries = tuple(TimelineEntry(s.text, s.start, s.start + s.seconds, s.pick if settings.use_picks and s.pick >= 0 else None,
+                                  s.simultaneous) for s in settings.sub_actions)
+    return Timeline(entries, max(e.end for e in entries))
 
 
 def _has_sub_actions(context) -> bool:
@@ -359,13 +377,19 @@ class PGT2M_OT_generate(bpy.types.Operator):
             clean_prompt(settings.prompt)
             engine_settings, notes = _generation_settings(settings, context.scene)
             engine_settings.check()
+            timeline = None
+            if settings.use_times:
+                if not len(settings.sub_actions) or settings.split_prompt.strip() != settings.prompt.strip():
+                    raise Pgt2mError("'Use these times' needs the sub-actions of this prompt: press Split")
+                timeline = _timeline(settings)
             constraints, more = rig_keys.scene_constraints(context, settings, rigs.active_rig(context))
         except (Pgt2mError, errors.BakeError) as exc:
             self.report({"ERROR"}, _one_line(exc))
             return {"CANCELLED"}
         for note in notes + more:
             self.report({"WARNING" if note in notes else "INFO"}, note)
-        job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name, constraints)
+        job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name, constraints,
+                                  timeline=timeline)
         return start_job(self, context, job)
 
 

@@ -81,9 +81,12 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
             return
         sub = s.sub_actions[i]
         row = layout.row(align=True)
-        start = _start_seconds(s, i)
-        if start is not None:
-            row.label(text=f"Starts {start:.1f} s")
+        if s.use_times:
+            row.prop(sub, "start")
+        else:
+            start = _start_seconds(s, i)
+            if start is not None:
+                row.label(text=f"Starts {start:.1f} s")
         row.prop(sub, "seconds", text="Duration")
         if sub.warning:
             layout.label(text=sub.warning, icon="ERROR")
@@ -124,6 +127,7 @@ class PGT2M_PT_control(_SidebarPanel, bpy.types.Panel):
         layout = self.layout
         s = context.scene.pgt2m
         col = layout.column(align=True)
+        col.prop(s, "use_times")
         col.prop(s, "continue_from_pose")
         col.prop(s, "use_keys")
         col.prop(s, "loop")

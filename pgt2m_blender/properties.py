@@ -41,6 +41,11 @@ class PGT2M_SubAction(bpy.types.PropertyGroup):
     seconds: FloatProperty(name="Seconds", default=1.0, min=0.05, soft_max=10.0, step=10, unit="TIME_ABSOLUTE",
                            description="How long this sub-action lasts (Split proposes its typical length in the training "
                            "data; all are scaled to fill the clip, and one done 'while' another shares its frames)")
+    start: FloatProperty(name="Start", default=0.0, min=0.0, step=10, unit="TIME_ABSOLUTE",
+                         description="When this sub-action starts (used with 'Use these times'; Split lays the "
+                         "sub-actions out over Seconds)")
+    simultaneous: BoolProperty(name="Simultaneous", default=False,
+                               description="Happens during another sub-action ('while ...') rather than after it")
     warning: StringProperty(name="Warning", description="Set when the model was not trained on anything like this sub-action")
     draw: IntProperty(name="Draw", default=0, min=0, description="How often 'another pose' was pressed")
     cluster: IntProperty(name="Cluster rank", default=0, min=0, description="Which nearest cluster the candidates come from")
@@ -70,6 +75,9 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     bake_scale_root: BoolProperty(name="Scale root to legs", default=True,
                                   description="On a mapped rig, scale the root's path by its leg length over SMPL's, "
                                   "so the feet do not slide on a bigger or smaller character")
+    use_times: BoolProperty(name="Use these times", default=False,
+                            description="Generate each sub-action at its own start and duration (a timeline; the "
+                            "clip lasts until the last one ends) instead of scaling the durations to fill Seconds")
     loop: BoolProperty(name="Loop", default=False,
                        description="A cycle: the last frame runs into the first; the bake adds Cycles modifiers, so it "
                        "repeats seamlessly (the root's travel carries on from cycle to cycle)")

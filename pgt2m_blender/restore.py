@@ -22,11 +22,13 @@ def restore_settings(settings, stored: dict) -> list[str]:
         notes.append(f"the action was generated with the {stored['sampler']} sampler; the panel uses {Settings().sampler}")
     settings.sub_actions.clear()
     durations = stored["durations"] if stored["durations"] and len(stored["durations"]) == len(stored["sub_actions"]) else None
+    start = 0.0
     for i, text in enumerate(stored["sub_actions"]):
         sub = settings.sub_actions.add()
         sub.text = text
         if durations:
-            sub.seconds = float(durations[i])
+            sub.seconds, sub.start = float(durations[i]), start  # one after another (Split again for 'while')
+            start += sub.seconds
         sub.pick = stored["picks"].get(i, -1)
         sub.pick_source = stored["pick_sources"].get(i, "")
     settings.split_prompt = settings.prompt

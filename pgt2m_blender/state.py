@@ -24,6 +24,7 @@ from pgt2m_engine.memory.pose import encode_pose
 from pgt2m_engine.memory.retrieve import Guide
 from pgt2m_engine.text.encoder import TextEncoder
 from pgt2m_engine.text.split import split_prompt
+from pgt2m_engine.timeline import Timeline
 
 from .thumbnails import thumbnail_pixels
 
@@ -197,11 +198,13 @@ class GenerationJob(Job):
     noun = "generation"
 
     def __init__(self, session: Session, prompt: str, settings: Settings, scene_name: str = "",
-                 constraints: Constraints | None = None, regenerate: tuple[Result, int] | None = None) -> None:
+                 constraints: Constraints | None = None, regenerate: tuple[Result, int] | None = None,
+                 timeline: Timeline | None = None) -> None:
         super().__init__(session, scene_name)
         self.prompt = prompt
         self.settings = settings
         self.constraints = constraints
+        self.timeline = timeline  # the panel's own start and duration per sub-action, else the prompt's layout
         self.regenerate = regenerate  # (the result, which sub-action): vary one part, keep the rest
         self.total_steps = settings.steps
 
@@ -211,6 +214,10 @@ class GenerationJob(Job):
         gen.model = _ObservedModel(base.model, self)
         if self.regenerate is not None:
             return gen.regenerate(*self.regenerate, self.settings)
+        if self.timeline is not None:
+            result = gen.generate_timeline(self.timeline, self.settings, self.constraints)
+            result.clip.text = self.prompt
+            return result
         return gen.generate(self.prompt, self.settings, self.constraints)
 
 

@@ -113,6 +113,23 @@ def test_a_curve_is_walked_along(scene):
     assert np.linalg.norm(pelvis[:, None] - dense[None], axis=-1).min(axis=1).mean() < 0.10
 
 
+def test_use_these_times_generates_the_rows_as_a_timeline(scene):
+    s = scene.pgt2m
+    s.prompt, s.seconds = "a person walks forward, then waves with the right hand", 6.0
+    bpy.ops.pgt2m.split()
+    first, second = s.sub_actions
+    assert first.start == 0 and abs(second.start - first.seconds) < 1e-6 and abs(first.seconds + second.seconds - 6.0) < 1e-6
+    s.use_times = True
+    first.seconds, second.start, second.seconds = 8.0, 8.0, 4.0  # a 12 s clip, past one window
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    last = state.SESSION.last
+    assert last.spans == [(0, 160), (160, 240)] and last.clip.text == s.prompt
+    second.start = 9.0  # a gap: one line, nothing generated
+    with pytest.raises(RuntimeError, match="nothing happens from 8 s to 9 s"):
+        bpy.ops.pgt2m.generate()
+    assert state.SESSION.last is last
+
+
 def test_regenerate_one_part_keeps_the_rest(scene):
     s = scene.pgt2m
     s.prompt, s.seconds = "a person walks forward, then bows, then waves with the right hand", 6.0

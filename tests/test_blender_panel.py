@@ -93,7 +93,7 @@ def test_sub_action_list_rows(scene):
 
 def test_timing_panel_and_each_sub_actions_start_and_regenerate(scene):
     props = [c[1][1] for c in draw(panel.PGT2M_PT_control).find("prop")]
-    assert props == ["continue_from_pose", "use_keys", "loop", "path_object"]
+    assert props == ["use_times", "continue_from_pose", "use_keys", "loop", "path_object"]
     s = scene.pgt2m
     s.prompt, s.seconds, s.steps = "a person walks forward, then waves with the right hand", 4.0, 2
     bpy.ops.pgt2m.split()
