@@ -261,3 +261,9 @@ def test_export_glb_runs_blenders_exporter_in_the_bpy_venv(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["rig"] == "mixamo" and out["frames"] == 30
     assert (tmp_path / "c.glb").read_bytes()[:4] == b"glTF"
+
+
+def test_a_path_that_starts_away_from_the_start_pose_is_warned_about():
+    key = Key(0, _clip().rotations[0], np.array([2.0, 0.0, 0.9]))
+    (line,) = Constraints([key], GroundPath(np.array([[0.0, 0.0], [3.0, 0.0]]))).warnings()
+    assert "path starts 2.00 m from the start pose" in line

@@ -24,6 +24,7 @@ from .sampling.guidance import PoseTarget
 HEIGHT_AND_ROTATIONS = np.r_[0, 4:136]  # feature columns a keyed pose with a position fixes
 HEIGHT = np.array([0])
 MAX_PATH_POINTS = 100_000
+PATH_START_GAP = 0.3  # m between a start pose and the start of a path that is worth a warning
 
 
 def load_path(path: str) -> GroundPath:
@@ -68,7 +69,13 @@ class Constraints:
                 raise ConstraintError(f"the path's last point is at {self.path.times[-1]:g} s, after the clip ends ({end:g} s)")
 
     def warnings(self) -> list[str]:
-        return key_warnings(self.keys)
+        out = key_warnings(self.keys)
+        start = next((k for k in self.keys if k.frame == 0 and k.root is not None), None)
+        if self.path is not None and start is not None:
+            gap = float(np.linalg.norm(self.path.points[0] - start.root[:2]))
+            if gap > PATH_START_GAP:
+                out.append(f"the path starts {gap:.2f} m from the start pose: the root jumps to it at the first frame")
+        return out
 
     def pose_targets(self, normalise: Callable[[np.ndarray, slice | np.ndarray], np.ndarray]) -> list[PoseTarget]:
         """Imputation targets for the keyed poses (and root heights), in the model's units."""
