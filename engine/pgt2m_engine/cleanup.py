@@ -153,6 +153,20 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     return replace(clip, rotations=rotations, root_translation=root)
 
 
+def fix_feet_cyclic(clip: MotionClip, contacts: np.ndarray, offset: np.ndarray, pad: int = 20) -> MotionClip:
+    """:func:`fix_feet` for one cycle of a loop whose next cycle starts ``offset (3,)`` further on:
+    cleaned with ``pad`` frames of the cycle before and after it, so a contact across the seam is
+    one contact and the cycle's end still runs into its start."""
+    n = clip.num_frames
+    pad = min(pad, n - 1)
+    shift = np.r_[np.asarray(offset, np.float64)[:2], 0.0]
+    rot = np.concatenate([clip.rotations[n - pad :], clip.rotations, clip.rotations[:pad]])
+    root = np.concatenate([clip.root_translation[n - pad :] - shift, clip.root_translation, clip.root_translation[:pad] + shift])
+    flags = np.concatenate([contacts[n - pad :], contacts, contacts[:pad]])
+    fixed = fix_feet(replace(clip, rotations=rot, root_translation=root), flags)
+    return fixed.slice(pad, pad + n)
+
+
 def foot_skate(positions: np.ndarray, contacts: np.ndarray, fps: float = GENERATED_FPS) -> float:
     """Mean horizontal speed (m/s) of the foot joints of ``positions (F, 22, 3)`` between
     consecutive frames that are both in contact (``contacts (F, 4)``); 0 without contacts."""

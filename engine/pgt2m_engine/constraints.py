@@ -21,6 +21,8 @@ from .errors import Pgt2mError
 
 START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (conventions.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)
+CONTACTS = slice(136, 140)  # the foot contact features (features.py)
+STANDING_SHARE = 0.8  # walking has both feet down on ~20 % of its frames, standing on nearly all
 
 
 class ConstraintError(Pgt2mError, ValueError):
@@ -113,9 +115,13 @@ def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Pla
 
 def close_loop(features: np.ndarray) -> np.ndarray:
     """Features of a loop whose heading returns to its start after the last frame: the cycle's
-    net turn is spread evenly over its frames, so repeating it does not spiral."""
+    net turn is spread evenly over its frames, so repeating it does not spiral. A cycle that
+    stands (both feet planted on :data:`STANDING_SHARE` of its frames) does not travel either:
+    planted feet under a drifting root would have to slide or be pinned against it."""
     f = features.copy()
     f[:, 3] -= f[:, 3].mean()
+    if (features[:, CONTACTS] > 0.5).all(axis=1).mean() >= STANDING_SHARE:
+        f[:, 1:3] -= f[:, 1:3].mean(axis=0)
     return f
 
 

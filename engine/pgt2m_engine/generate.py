@@ -18,7 +18,7 @@ import numpy as np
 
 from . import defaults
 from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
-from .cleanup import detect_contacts, fix_feet
+from .cleanup import detect_contacts, fix_feet, fix_feet_cyclic
 from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement
@@ -327,10 +327,14 @@ class Generator:
         t0 = time.perf_counter()
         if settings.cleanup:
             body = clip.slice(0, n) if settings.loop else clip
-            fixed = fix_feet(body, detect_contacts(body.positions(), feats[:n, -4:]))
-            if constraints.keys:  # keyed frames are the keys, not the cleanup's variant of them
-                fixed = blend_towards(fixed, body, key_weights([k.frame for k in constraints.keys], n))
-            clip = close_cycle(fixed, clip.root_translation[n] - clip.root_translation[0]) if settings.loop else fixed
+            contacts = detect_contacts(body.positions(), feats[:n, -4:])
+            if settings.loop:  # cleaned across the seam, so the cycle still runs into its start
+                offset = clip.root_translation[n] - clip.root_translation[0]
+                clip = close_cycle(fix_feet_cyclic(body, contacts, offset), offset)
+            else:
+                clip = fix_feet(body, contacts)
+                if constraints.keys:  # keyed frames are the keys, not the cleanup's variant of them
+                    clip = blend_towards(clip, body, key_weights([k.frame for k in constraints.keys], n))
         times["cleanup"] = time.perf_counter() - t0
         clip = at_fps(clip, settings.fps)
         if settings.in_place:
