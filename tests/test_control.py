@@ -1,6 +1,7 @@
 """Long and controlled generation: windows, timelines, keys, paths, loops, in place, frame rates."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -267,3 +268,30 @@ def test_a_path_that_starts_away_from_the_start_pose_is_warned_about():
     key = Key(0, _clip().rotations[0], np.array([2.0, 0.0, 0.9]))
     (line,) = Constraints([key], GroundPath(np.array([[0.0, 0.0], [3.0, 0.0]]))).warnings()
     assert "path starts 2.00 m from the start pose" in line
+
+
+def test_a_standing_loop_does_not_drift_and_a_walking_loop_keeps_its_travel():
+    from pgt2m_engine.constraints import close_loop
+
+    standing = _walk_features(speed=0.01, turn=0.02)
+    standing[:, 136:140] = 1.0  # both feet down all along
+    closed = close_loop(standing)
+    assert abs(closed[:, 3].sum()) < 1e-5 and np.abs(closed[:, 1:3].mean(axis=0)).max() < 1e-7
+    walking = _walk_features(speed=0.06, turn=0.02)
+    walking[::2, [136, 138]], walking[1::2, [137, 139]] = 1.0, 1.0  # one foot down at a time
+    closed = close_loop(walking)
+    assert abs(closed[:, 3].sum()) < 1e-5 and np.allclose(closed[:, 1:3], walking[:, 1:3])
+
+
+def test_cyclic_cleanup_treats_the_seam_like_any_other_frame():
+    from pgt2m_engine.cleanup import detect_contacts, fix_feet_cyclic
+
+    clip = _clip(40)
+    offset = clip.root_translation[-1] - clip.root_translation[0] + np.array([1 / 39, 0, 0])
+    contacts = detect_contacts(clip.positions())
+    fixed = fix_feet_cyclic(clip, contacts, offset, pad=10)
+    assert fixed.num_frames == 40
+    again = fix_feet_cyclic(replace(clip, rotations=np.roll(clip.rotations, -5, axis=0),
+                                    root_translation=np.concatenate([clip.root_translation[5:], clip.root_translation[:5] + offset])),
+                            np.roll(contacts, -5, axis=0), offset, pad=10)
+    np.testing.assert_allclose(again.rotations[10:30], fixed.rotations[15:35], atol=1e-6)  # where it starts does not matter
