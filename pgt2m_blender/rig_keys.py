@@ -42,8 +42,6 @@ def pose_key(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph, frame: int, 
 
 def keyed_frames(obj: bpy.types.Object) -> list[float]:
     """Scene frames where the rig's active action has a key on any bone, in order."""
-    if obj.animation_data is None or obj.animation_data.action is None:
-        return []
     frames = set()
     for fc in actions.action_fcurves(obj):
         if fc.data_path.startswith("pose.bones"):

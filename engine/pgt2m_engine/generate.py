@@ -23,9 +23,9 @@ from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement
 from .control import Constraints
-from .keys import keys_outside
 from .errors import Pgt2mError
 from .features import FEATURE_DIM, ROTATION_FEATURES, decode
+from .keys import keys_outside
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
@@ -305,11 +305,14 @@ class Generator:
         x = rng.standard_normal((1, n, FEATURE_DIM)).astype(np.float32)
         window_frames = np.stack([w.frames for w in windows])
         placement, overshoot = Placement(np.zeros(2), START_HEADING), 0.0
+        projects = bool(constraints.keys) or constraints.path is not None or settings.loop  # else the root is free
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
             x0 = impute(x0, targets)
-            feats, placement, overshoot = constraints.fit(model.denormalise(x0[0]), settings.loop)
-            x = sampler.step(model.normalise(feats, slice(None))[None].astype(np.float32), int(t), x, rng)
+            if projects:
+                feats, placement, overshoot = constraints.fit(model.denormalise(x0[0]), settings.loop)
+                x0 = model.normalise(feats, slice(None))[None].astype(np.float32)
+            x = sampler.step(x0, int(t), x, rng)
         times["denoise"] = time.perf_counter() - t0
         if overshoot > 0.05:
             warnings.append(f"the motion covers {overshoot:.1f} m more than the path is long: past its end the character "
