@@ -140,6 +140,10 @@ def key_warnings(keys: list[Key]) -> list[str]:
     """One line per pair of consecutive keys too far apart for the time between them."""
     out = []
     ordered = sorted(keys, key=lambda k: k.frame)
+    posed = [k for k in ordered if k.rotations is not None]
+    # every keyed pose's joints at the origin, in one forward-kinematics pass
+    local = dict(zip(map(id, posed), forward_kinematics(np.array([k.rotations for k in posed]), np.zeros((len(posed), 3)),
+                                                        REST_OFFSETS, PARENTS)[0])) if posed else {}
     for a, b in zip(ordered, ordered[1:]):
         dt = (b.frame - a.frame) / GENERATED_FPS
         if a.root is not None and b.root is not None:
@@ -149,8 +153,7 @@ def key_warnings(keys: list[Key]) -> list[str]:
                            f"({dist / dt:.0f} m/s): generated as well as possible")
                 continue
         if a.rotations is not None and b.rotations is not None:
-            pa, pb = (forward_kinematics(k.rotations[None], np.zeros((1, 3)), REST_OFFSETS, PARENTS)[0][0] for k in (a, b))
-            move = float(np.linalg.norm(pb - pa, axis=-1).mean())
+            move = float(np.linalg.norm(local[id(b)] - local[id(a)], axis=-1).mean())
             if move / dt > MAX_JOINT_SPEED:
                 out.append(f"the poses keyed at frames {a.frame} and {b.frame} differ by {move:.2f} m per joint in "
                            f"{dt:.2f} s: generated as well as possible")
