@@ -10,6 +10,7 @@ import pytest
 from pgt2m_engine.cleanup import (
     LEGS,
     MAX_PELVIS_DROP,
+    PIN_RADIUS,
     detect_contacts,
     fix_feet,
     foot_skate,
@@ -169,6 +170,22 @@ def test_fix_feet_on_a_real_walk(corpus_walk):
     assert np.all(contacts[truth])
     n = _check_fixed(damaged, contacts)
     assert n["penetration_before"] > 0.029
+
+
+def test_a_foot_drifting_through_a_long_contact_is_not_dragged():
+    # the model's contact channel can stay on for seconds while the whole body drifts (a long
+    # bow, shuffling through a turn): the legs must not be stretched towards a pin metres away
+    clip = _standing(200)
+    drift = np.linspace(0.0, 2.0, clip.num_frames)
+    clip = replace(clip, root_translation=clip.root_translation + np.stack([drift, 0 * drift, 0 * drift], -1))
+    contacts = np.ones((clip.num_frames, len(FOOT_JOINTS)), bool)
+    before, after = clip.positions(), fix_feet(clip, contacts).positions()
+    moved = np.linalg.norm(after - before, axis=-1)
+    assert moved.max() < PIN_RADIUS + 0.05
+    assert (after[:, FOOT_JOINTS, 2] - SOLE_HEIGHT).max() < 0.05
+    # what is held, is held: some frames of each foot joint stay pinned
+    still = np.linalg.norm(np.diff(after[:, FOOT_JOINTS, :2], axis=0), axis=-1) < 1e-6
+    assert still.any(axis=0).all()
 
 
 def test_clean_clip_stays_unchanged():

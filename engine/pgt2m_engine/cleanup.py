@@ -35,6 +35,11 @@ PREDICTED_CONTACT_HEIGHT = 0.10
 # shorter than MIN_CONTACT frames (a foot brushing the floor mid-swing) are dropped.
 MAX_GAP = 2
 MIN_CONTACT = 3
+# A planted joint is held at most this far (m, on the ground plane) from where it is: frames of a
+# contact farther from its pin are released. The model's contact channel can stay on for seconds
+# while a foot drifts (shuffling through a turn, a long bow), and a pin at the median of such a
+# contact drags the leg out straight towards a spot metres away.
+PIN_RADIUS = 0.15
 # Pins fade in/out over this long before and after each contact, so the foot never jumps.
 BLEND_SECONDS = 0.15
 # Root height corrections (raising a sunken body, lowering for reach) ramp over this long.
@@ -112,7 +117,6 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     if contacts.shape != (F, len(FOOT_JOINTS)):
         raise ValueError(f"contacts must have shape ({F}, {len(FOOT_JOINTS)}), got {contacts.shape}")
     ramp = max(1, round(ROOT_RAMP_SECONDS * clip.fps))
-    nearest, weight = _nearest_contacts(contacts, max(1, round(BLEND_SECONDS * clip.fps)))
 
     # (1) a body below the floor cannot be fixed by bending legs: raise the root for those frames
     clearance = pos[:, BODY_JOINTS, 2].min(axis=1)
@@ -120,6 +124,8 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     raised = pos + raise_by[:, None, None] * _UP
     # (2) one pin per contact, from the feet lifted out of the ground
     raised_feet = _lifted_feet(raised)
+    contacts = _held_contacts(raised_feet, contacts)
+    nearest, weight = _nearest_contacts(contacts, max(1, round(BLEND_SECONDS * clip.fps)))
     foot_lengths = np.linalg.norm(clip.rest_offsets[[toe for *_, toe in LEGS]], axis=-1)
     pins = _pins(raised_feet, contacts, nearest, foot_lengths)
     # lower the pelvis a little where a pinned ankle is beyond the leg's reach, never so far that
@@ -214,6 +220,28 @@ def _lifted_feet(positions: np.ndarray) -> np.ndarray:
     for leg in range(len(LEGS)):
         feet[:, [leg, leg + 2], 2] += np.maximum(0.0, -np.minimum(soles[:, leg], soles[:, leg + 2]))[:, None]
     return feet
+
+
+def _held_contacts(feet: np.ndarray, contacts: np.ndarray, rounds: int = 3) -> np.ndarray:
+    """``contacts (F, 4)`` without the frames where a joint of ``feet (F, 4, 3)`` is more than
+    :data:`PIN_RADIUS` from its contact's pin (the median over the contact; recomputed for what
+    is left, ``rounds`` times) or in a remnant shorter than :data:`MIN_CONTACT` frames."""
+    contacts = contacts.copy()
+    for _ in range(rounds):
+        changed = False
+        for k in range(contacts.shape[1]):
+            for start, stop in zip(*_runs(contacts[:, k])):
+                xy = feet[start:stop, k, :2]
+                far = np.linalg.norm(xy - np.median(xy, axis=0), axis=-1) > PIN_RADIUS
+                if far.any():
+                    contacts[start:stop, k] &= ~far
+                    changed = True
+            for start, stop in zip(*_runs(contacts[:, k])):
+                if stop - start < MIN_CONTACT:
+                    contacts[start:stop, k] = False
+        if not changed:
+            break
+    return contacts
 
 
 def _nearest_contacts(contacts: np.ndarray, blend: int) -> tuple[np.ndarray, np.ndarray]:

@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "speed, two actions in order, ground contact, foot sliding, seed determinism).")
     p.add_argument("--seeds", type=int, default=3, help="seeds per probe (default 3)")
     p.add_argument("--steps", type=int, default=None, help="sampling steps (default: the engine's)")
+    p.add_argument("--sampler", default=None, help="sampler (default: the engine's)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--on-data", action="store_true", help="also measure each probe on real corpus clips of its action "
                    "(needs the corpus: pgt2m data build)")
@@ -68,9 +69,10 @@ def _probes(args: argparse.Namespace) -> int:
     from ..atomic import write_text
     from ..evaluation.probes import format_table, measure_data, run_probes
     from .. import defaults
-    from ..generate import Generator
+    from ..generate import Generator, Settings
 
-    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), steps=args.steps or defaults.STEPS)
+    base = Settings(sampler=args.sampler or defaults.SAMPLER, steps=args.steps or defaults.STEPS)
+    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), base=base)
     if args.on_data:
         from ..corpus.build import Corpus
 

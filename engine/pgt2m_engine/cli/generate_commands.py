@@ -14,6 +14,7 @@ from ..errors import Pgt2mError
 from ..control import Constraints, load_path
 from ..generate import Settings
 from ..keys import load_keys, start_key
+from ..sampling import SAMPLERS
 from ..timeline import load_timeline, to_json
 
 
@@ -46,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed: the same seed and settings give the same motion (default 0)")
     p.add_argument("--steps", type=int, default=defaults.STEPS, help=f"sampling steps (default {defaults.STEPS})")
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help=f"classifier-free guidance scale (default {defaults.GUIDANCE:g})")
-    p.add_argument("--sampler", default=defaults.SAMPLER, help=f"ddim or ddpm (default {defaults.SAMPLER})")
+    p.add_argument("--sampler", default=defaults.SAMPLER, help=f"{', '.join(SAMPLERS)} (default {defaults.SAMPLER})")
     p.add_argument("--durations", metavar="S1,S2,...", help="seconds of each sub-action, in order (scaled to fill --seconds); "
                    "default: the typical duration of each action in the training data")
     p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,

@@ -14,7 +14,7 @@ counts: the contact flags of :func:`features.foot_contacts` also require a slow 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -282,14 +282,16 @@ class ProbeResult:
         return self.passed * 2 > self.total
 
 
-def run_probes(gen: Generator, seeds: tuple[int, ...] = (0, 1, 2), steps: int = 20, probes: list[Probe] = PROBES) -> list[ProbeResult]:
-    """Every probe, then the physical and determinism checks over all generations."""
+def run_probes(gen: Generator, seeds: tuple[int, ...] = (0, 1, 2), base: Settings = Settings(),
+               probes: list[Probe] = PROBES) -> list[ProbeResult]:
+    """Every probe, then the physical and determinism checks over all generations; ``base`` gives
+    the sampling settings (sampler, steps, guidance), each probe its seconds and seeds."""
     cache: dict[tuple[str, int, float], MotionClip] = {}
 
     def positions(prompt: str, seed: int, seconds: float) -> Positions:
         key = (prompt, seed, seconds)
         if key not in cache:
-            cache[key] = gen.generate(prompt, Settings(seconds=seconds, seed=seed, steps=steps)).clip
+            cache[key] = gen.generate(prompt, replace(base, seconds=seconds, seed=seed)).clip
         return cache[key].positions()
 
     results = []
@@ -303,7 +305,7 @@ def run_probes(gen: Generator, seeds: tuple[int, ...] = (0, 1, 2), steps: int = 
     skate = [foot_skating(p) for p in clips]
     results.append(ProbeResult("foot skating", "physics", "all generations", skate,
                                f"<= 10 % of contact frames faster than {SKATE_SPEED} m/s", sum(v <= 0.1 for v in skate), len(skate)))
-    a, b, c = (gen.generate("a person walks forward", Settings(seconds=4.0, seed=s, steps=steps)).clip.positions() for s in (7, 7, 8))
+    a, b, c = (gen.generate("a person walks forward", replace(base, seconds=4.0, seed=s)).clip.positions() for s in (7, 7, 8))
     same, other = float(np.abs(a - b).max()), float(np.abs(a - c).mean())
     results.append(ProbeResult("same seed, same motion", "determinism", "a person walks forward", [same], "max diff < 1e-4 m", int(same < 1e-4), 1))
     results.append(ProbeResult("other seed, other motion", "determinism", "a person walks forward", [other], "mean diff > 0.02 m", int(other > 0.02), 1))
