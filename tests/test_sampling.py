@@ -11,7 +11,7 @@ def test_cosine_schedule_is_monotone_from_clean_to_noise():
     assert a.shape == (1000,) and np.all(np.diff(a) < 0) and a[0] > 0.999 and a[-1] < 1e-4
 
 
-@pytest.mark.parametrize("name, steps", [("ddim", 10), ("ddim", 1), ("ddpm", 50), ("ddpm", 1000), ("dpm++2m", 10), ("dpm++2m", 1)])
+@pytest.mark.parametrize("name, steps", [("ddim", 10), ("ddim", 1), ("ddpm", 50), ("ddpm", 1000)])
 def test_oracle_predictor_recovers_x0(name, steps):
     rng = np.random.default_rng(0)
     x0 = rng.normal(size=(1, 30, 140)).astype(np.float32)
@@ -52,17 +52,3 @@ def test_one_step_keeps_the_forward_marginal(name):
     assert abs(x_prev.mean() - np.sqrt(a_p) * 0.7) < 0.01
     assert abs(x_prev.var() - (1 - a_p)) < 0.01
 
-
-def test_dpm_solver_is_ddim_until_it_has_a_history():
-    # its first step (and the first after set_timesteps) is DDIM's; later ones use the last x0 too
-    rng = np.random.default_rng(2)
-    ddim, dpm = SAMPLERS["ddim"](), SAMPLERS["dpm++2m"]()
-    ddim.set_timesteps(10)
-    dpm.set_timesteps(10)
-    x = rng.standard_normal((1, 8, 4))
-    a, b = rng.standard_normal(x.shape), rng.standard_normal(x.shape)
-    t0, t1 = (int(t) for t in dpm.timesteps[:2])
-    np.testing.assert_allclose(dpm.step(a, t0, x, rng), ddim.step(a, t0, x, rng), atol=1e-12)
-    assert not np.allclose(dpm.step(b, t1, x, rng), ddim.step(b, t1, x, rng))
-    dpm.set_timesteps(10)
-    np.testing.assert_allclose(dpm.step(b, t0, x, rng), ddim.step(b, t0, x, rng), atol=1e-12)

@@ -4,7 +4,7 @@ them, so a changed default changes everywhere (and the docs test compares them w
 SECONDS = 6.0
 MIN_SECONDS, MAX_SECONDS = 1.0, 120.0  # past one window (10 s) in overlapping windows, linear in time
 SAMPLER = "ddim"
-STEPS = 20
+STEPS = 8  # probes: 108/129 seed-checks at 8 DDIM steps, 106 at 10, 105 at 20 (docs/model.md)
 GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
 POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise

@@ -27,6 +27,7 @@ def register_metrics(esub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=2, help="repeated runs for the 95%% confidence interval (default 2)")
     p.add_argument("--samples", type=int, default=None, help="test samples per run (default: all)")
     p.add_argument("--rows", help="comma-separated row names (default: all)")
+    p.add_argument("--threads", type=int, default=2, help="inference threads (default 2; 1 leaves a core to other jobs)")
     p.add_argument("--out", type=Path, default=Path("docs"), help="folder for results.md/json and charts (default docs)")
     p.set_defaults(func=_table)
 
@@ -66,7 +67,7 @@ def _table(args: argparse.Namespace) -> int:
             raise Pgt2mError(f"unknown rows {unknown}; rows are {', '.join(r.name for r in rows)}")
         rows = [r for r in rows if r.name in names]
     t0 = time.monotonic()
-    results = build_table(rows, args.repeats, args.samples)
+    results = build_table(rows, args.repeats, args.samples, threads=args.threads)
     command = "pgt2m " + shlex.join(sys.argv[1:])
     write_report(results, args.out, command=command, repeats=args.repeats, minutes=(time.monotonic() - t0) / 60)
     print(json.dumps({"wrote": [str(args.out / n) for n in ("results.md", "results.json")]}))

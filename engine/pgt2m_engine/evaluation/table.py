@@ -45,21 +45,24 @@ def _models() -> Path:
     return Path(os.environ.get("PGT2M_EVAL_MODELS", cache_dir() / "eval" / "models"))
 
 
+def _shipped_steps() -> int:
+    from ..assets import MODEL_DIR, assets_dir
+
+    return int(json.loads((assets_dir() / MODEL_DIR / "model.json").read_text())["steps"])
+
+
 def default_rows() -> list[Row]:
     m = _models()
     return [
         Row("ground_truth", "Ground truth (test motion)", real=True),
-        Row("ours", "Ours (shipped, 4,500 steps)"),
+        Row("ours", f"Ours (shipped, {_shipped_steps():,} steps)"),
         Row("baseline_no_pose", "MDM-style baseline, no pose (1,000 steps)", model=str(m / "no_pose")),
         Row("ours_1000", "Ours (1,000 steps, same budget)", model=str(m / "ours")),
         Row("no_temporal_encoder", "w/o temporal encoder (1,000 steps)", model=str(m / "no_temporal")),
         Row("no_random_selection", "w/o random selection (shipped)", random_selection=False),
         Row("no_text_split", "w/o text splitting (shipped)", split_text=False),
         Row("memory_k32", "pose memory k=32 (shipped)", memory=str(cache_dir() / "eval" / "memory-k32.npz")),
-        Row("steps_5", "5 DDIM steps (shipped)", steps=5),
-        Row("steps_10", "10 DDIM steps (shipped)", steps=10),
-        Row("steps_50", "50 DDIM steps (shipped)", steps=50),
-    ]
+    ] + [Row(f"steps_{n}", f"{n} DDIM steps (shipped)", steps=n) for n in (5, 10, 20, 50) if n != defaults.STEPS]
 
 
 @dataclass
@@ -100,12 +103,12 @@ def _mm_samples(test: TestSet, repeat: int, texts: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1)  # the repeats of a row share one loaded model
-def _generator(row: Row):
+def _generator(row: Row, threads: int = 2):
     from ..generate import Generator, MotionModel
     from ..memory.retrieve import Retriever
     from ..memory.store import load_memory
 
-    model = MotionModel(Path(row.model)) if row.model else None
+    model = MotionModel(Path(row.model) if row.model else None, threads=threads)
     retriever = Retriever(load_memory(row.memory)) if row.memory else None
     return Generator(model=model, retriever=retriever)
 
@@ -115,7 +118,7 @@ def _seconds(features: np.ndarray) -> float:
 
 
 def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: int, cache: Path,
-                         mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS), log=print) -> dict:
+                         mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS), log=print, threads: int = 2) -> dict:
     """Motion embeddings ``(N, E)`` of one row and repeat, MultiModality groups ``(mm[0], mm[1], E)``
     (``mm[1]`` motions for each of ``mm[0]`` captions), and the seconds it took."""
     key = f"{row.name}-r{repeat}-n{len(test.features)}-mm{mm[0]}x{mm[1]}-{evaluator.sha[:10]}.npz"
@@ -125,7 +128,7 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:
                 return {"motion": z["motion"], "mm": z["mm"], "seconds": float(z["seconds"])}
-    gen = _generator(row)
+    gen = _generator(row, threads)
     caps = _caption_draw(test, repeat)
     t0 = time.monotonic()
 
@@ -182,8 +185,8 @@ def summarise(name: str, label: str, runs: list[dict], seconds: float | None = N
 
 
 def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS),
-                cache: Path | None = None, log=print) -> list[dict]:
-    evaluator = Evaluator()
+                cache: Path | None = None, log=print, threads: int = 2) -> list[dict]:
+    evaluator = Evaluator(threads=threads)
     test = load_test_set(limit)
     cache = cache or cache_dir() / "eval" / "embeddings"
     real = evaluator.embed_features(test.features)
@@ -195,7 +198,7 @@ def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tup
         if row.real:
             gens = [{"motion": real, "mm": None, "seconds": 0.0} for _ in range(repeats)]
         else:
-            gens = [generated_embeddings(row, test, evaluator, r, cache, mm, log) for r in range(repeats)]
+            gens = [generated_embeddings(row, test, evaluator, r, cache, mm, log, threads) for r in range(repeats)]
         for suffix, keep in subsets.items():
             if suffix and row.name not in SPLIT_ROWS:
                 continue

@@ -8,9 +8,8 @@ the next, less noisy sample.
 
 from .ddim import DDIMSampler
 from .ddpm import DDPMSampler
-from .dpm_solver import DPMSolverPP2MSampler
 from .schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
 
-SAMPLERS = {"ddim": DDIMSampler, "ddpm": DDPMSampler, "dpm++2m": DPMSolverPP2MSampler}
+SAMPLERS = {"ddim": DDIMSampler, "ddpm": DDPMSampler}
 
-__all__ = ["DDIMSampler", "DDPMSampler", "DPMSolverPP2MSampler", "SAMPLERS", "TRAIN_TIMESTEPS", "cosine_alphas_cumprod"]
+__all__ = ["DDIMSampler", "DDPMSampler", "SAMPLERS", "TRAIN_TIMESTEPS", "cosine_alphas_cumprod"]
