@@ -10,7 +10,8 @@ import pytest
 from pgt2m_engine.cleanup import (
     LEGS,
     MAX_PELVIS_DROP,
-    PIN_RADIUS,
+    MAX_STEP_LIFT,
+    PIN_SPAN,
     detect_contacts,
     fix_feet,
     foot_skate,
@@ -181,11 +182,13 @@ def test_a_foot_drifting_through_a_long_contact_is_not_dragged():
     contacts = np.ones((clip.num_frames, len(FOOT_JOINTS)), bool)
     before, after = clip.positions(), fix_feet(clip, contacts).positions()
     moved = np.linalg.norm(after - before, axis=-1)
-    assert moved.max() < PIN_RADIUS + 0.05
-    assert (after[:, FOOT_JOINTS, 2] - SOLE_HEIGHT).max() < 0.05
-    # what is held, is held: some frames of each foot joint stay pinned
-    still = np.linalg.norm(np.diff(after[:, FOOT_JOINTS, :2], axis=0), axis=-1) < 1e-6
-    assert still.any(axis=0).all()
+    assert moved.max() < PIN_SPAN
+    # the drift becomes steps: feet lifted a little between pins, standing still on most frames,
+    # never jumping
+    assert (after[:, FOOT_JOINTS, 2] - SOLE_HEIGHT).max() < MAX_STEP_LIFT + 0.005
+    speed = np.linalg.norm(np.diff(after[:, FOOT_JOINTS, :2], axis=0), axis=-1) * clip.fps
+    assert ((speed < 1e-6).mean(axis=0) > 0.6).all()
+    assert speed.max() < 2.0
 
 
 def test_clean_clip_stays_unchanged():

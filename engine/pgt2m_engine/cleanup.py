@@ -18,7 +18,7 @@ left ankle, right ankle, left toe, right toe; the ground is z = 0 (conventions.m
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,11 +35,16 @@ PREDICTED_CONTACT_HEIGHT = 0.10
 # shorter than MIN_CONTACT frames (a foot brushing the floor mid-swing) are dropped.
 MAX_GAP = 2
 MIN_CONTACT = 3
-# A planted joint is held at most this far (m, on the ground plane) from where it is: frames of a
-# contact farther from its pin are released. The model's contact channel can stay on for seconds
-# while a foot drifts (shuffling through a turn, a long bow), and a pin at the median of such a
-# contact drags the leg out straight towards a spot metres away.
-PIN_RADIUS = 0.15
+# One pin holds a joint over at most this much of its own travel (m, on the ground plane). The
+# model's contact channel can stay on for seconds while a foot drifts (shuffling through a turn, a
+# long bow): one pin at the median of such a contact would drag the leg out straight towards a
+# spot metres away, so the contact is split into pins this far apart, and the foot steps from one
+# to the next over STEP_FRAMES frames.
+PIN_SPAN = 0.25
+STEP_FRAMES = 4
+# A foot moving between two pins is lifted on an arc this high per metre of the step, at most
+# MAX_STEP_LIFT: it steps rather than slides.
+STEP_LIFT, MAX_STEP_LIFT = 0.3, 0.06
 # Pins fade in/out over this long before and after each contact, so the foot never jumps.
 BLEND_SECONDS = 0.15
 # Root height corrections (raising a sunken body, lowering for reach) ramp over this long.
@@ -47,6 +52,8 @@ ROOT_RAMP_SECONDS = 0.25
 # The IK never stretches a leg beyond this fraction of its length (or the clip's own extension
 # where that is larger): a fully straight knee has no defined bend plane and pops.
 REACH = 0.995
+# The hip-ankle distance eases into the reach limit over its last this fraction (soft IK).
+SOFT_REACH = 0.04
 # At most this much the pelvis is lowered so a planted foot can be reached.
 MAX_PELVIS_DROP = 0.04
 # Below this distance of the knee from the hip-ankle line (m), the bend plane is taken more and
@@ -124,15 +131,15 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     raised = pos + raise_by[:, None, None] * _UP
     # (2) one pin per contact, from the feet lifted out of the ground
     raised_feet = _lifted_feet(raised)
-    contacts = _held_contacts(raised_feet, contacts)
-    nearest, weight = _nearest_contacts(contacts, max(1, round(BLEND_SECONDS * clip.fps)))
+    contacts = _split_drifting(raised_feet, contacts)
+    hold = _holds(contacts, max(1, round(BLEND_SECONDS * clip.fps)))
     foot_lengths = np.linalg.norm(clip.rest_offsets[[toe for *_, toe in LEGS]], axis=-1)
-    pins = _pins(raised_feet, contacts, nearest, foot_lengths)
+    pins = _pins(raised_feet, contacts, foot_lengths)
     # lower the pelvis a little where a pinned ankle is beyond the leg's reach, never so far that
     # the rest of the body goes under the floor
     drop = np.zeros(F)
     for leg in range(len(LEGS)):
-        target = _ankle_target(raised_feet, pins, nearest, weight, leg, clip.rest_offsets)
+        target = _ankle_target(raised_feet, pins, hold, leg, clip.rest_offsets)
         drop = np.maximum(drop, _reach_drop(raised[:, LEGS[leg][0]], target, _reach_limit(pos, leg, clip.rest_offsets)))
     offset = np.maximum(raise_by - _ramp_max(drop, ramp), -clearance)
 
@@ -142,7 +149,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     rotations = clip.rotations.copy()
     for leg, (hip, knee, ankle, toe) in enumerate(LEGS):
         # (3) and (4): targets faded in and out around the contacts, reached by the leg
-        target = _ankle_target(feet, pins, nearest, weight, leg, clip.rest_offsets)
+        target = _ankle_target(feet, pins, hold, leg, clip.rest_offsets)
         forward = qrot(glob[:, hip], np.broadcast_to(_FORWARD, (F, 3)))
         new[:, knee], new[:, ankle] = _two_bone(
             shifted[:, hip], shifted[:, knee], shifted[:, ankle], target, forward,
@@ -151,7 +158,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
         )
         k = leg + 2
         foot = pos[:, toe] - pos[:, ankle]
-        new[:, toe] = _place_toe(new[:, ankle], foot, pins[:, k], nearest[:, k], weight[:, k], forward)
+        new[:, toe] = _place_toe(new[:, ankle], foot, pins[:, k], hold.joint(k), forward)
         # (5) rotations that carry the old leg onto the new joint positions
         _leg_rotations(rotations, glob, pos, new, leg)
     root = clip.root_translation.copy()
@@ -222,46 +229,68 @@ def _lifted_feet(positions: np.ndarray) -> np.ndarray:
     return feet
 
 
-def _held_contacts(feet: np.ndarray, contacts: np.ndarray, rounds: int = 3) -> np.ndarray:
-    """``contacts (F, 4)`` without the frames where a joint of ``feet (F, 4, 3)`` is more than
-    :data:`PIN_RADIUS` from its contact's pin (the median over the contact; recomputed for what
-    is left, ``rounds`` times) or in a remnant shorter than :data:`MIN_CONTACT` frames."""
-    contacts = contacts.copy()
-    for _ in range(rounds):
-        changed = False
-        for k in range(contacts.shape[1]):
-            for start, stop in zip(*_runs(contacts[:, k])):
-                xy = feet[start:stop, k, :2]
-                far = np.linalg.norm(xy - np.median(xy, axis=0), axis=-1) > PIN_RADIUS
-                if far.any():
-                    contacts[start:stop, k] &= ~far
-                    changed = True
-            for start, stop in zip(*_runs(contacts[:, k])):
-                if stop - start < MIN_CONTACT:
-                    contacts[start:stop, k] = False
-        if not changed:
-            break
-    return contacts
+def _split_drifting(feet: np.ndarray, contacts: np.ndarray) -> np.ndarray:
+    """``contacts (F, 4)`` with every contact over which a foot of ``feet (F, 4, 3)`` (its ankle
+    or its toe) travels more than :data:`PIN_SPAN` split into pieces that travel less,
+    :data:`STEP_FRAMES` frames apart: the foot steps between them as a whole, both joints at once.
+    Pieces shorter than :data:`MIN_CONTACT` frames are dropped."""
+    out = contacts.copy()
+    for leg in range(len(LEGS)):
+        joints = [leg, leg + 2]
+        planted = contacts[:, joints].any(axis=1)
+        for start, stop in zip(*_runs(planted)):
+            xy, first = feet[start:stop][:, joints, :2], 0
+            for i in range(1, stop - start):
+                if i >= first and np.linalg.norm(xy[i] - xy[first], axis=-1).max() > PIN_SPAN:
+                    out[start + i : min(start + i + STEP_FRAMES, stop), joints] = False
+                    first = i + STEP_FRAMES
+    for k in range(out.shape[1]):
+        for start, stop in zip(*_runs(out[:, k])):
+            if stop - start < MIN_CONTACT:
+                out[start:stop, k] = False
+    return out
 
 
-def _nearest_contacts(contacts: np.ndarray, blend: int) -> tuple[np.ndarray, np.ndarray]:
-    """For each frame and foot joint of ``contacts (F, 4)``: the nearest frame in contact
-    ``(F, 4)`` (int; any frame where the joint has no contact at all) and how much that contact
-    holds the joint ``(F, 4)``: 1 in contact, easing to 0 over ``blend`` frames either side."""
+@dataclass(frozen=True)
+class _Holds:
+    """How the contacts of ``(F, 4)`` foot joints hold them, per frame and joint ``(F, 4)``:
+    ``prev`` and ``next`` the contact frames before and after (each the other where one is
+    missing; the frame itself in contact), ``frac`` how far the pin's correction has gone from
+    ``prev``'s to ``next``'s (eased), ``weight`` how much a contact holds (1 in contact, easing
+    to 0 over the blend frames either side; 1 through a step, a gap too short to ease out and in)
+    and ``lift`` the arc (0..1) a step's foot follows."""
+
+    prev: np.ndarray
+    next: np.ndarray
+    frac: np.ndarray
+    weight: np.ndarray
+    lift: np.ndarray
+
+    def joint(self, k: int) -> "_Holds":
+        return _Holds(self.prev[:, k], self.next[:, k], self.frac[:, k], self.weight[:, k], self.lift[:, k])
+
+
+def _holds(contacts: np.ndarray, blend: int) -> _Holds:
     F = contacts.shape[0]
     idx = np.arange(F)[:, None]
-    prev = np.maximum.accumulate(np.where(contacts, idx, -F - blend - 1), axis=0)
-    nxt = np.minimum.accumulate(np.where(contacts, idx, 2 * F + blend + 1)[::-1], axis=0)[::-1]
-    use_prev = idx - prev <= nxt - idx
-    nearest = np.where(use_prev, prev, nxt)
-    dist = np.abs(nearest - idx)
+    prev = np.maximum.accumulate(np.where(contacts, idx, -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(contacts, idx, F)[::-1], axis=0)[::-1]
+    dist = np.minimum(np.where(prev >= 0, idx - prev, F + blend), np.where(nxt < F, nxt - idx, F + blend))
     weight = _smoothstep(np.clip(1.0 - dist / (blend + 1), 0.0, 1.0))
-    return np.clip(nearest, 0, F - 1), weight
+    both = (prev >= 0) & (nxt < F) & (nxt > prev)
+    u = np.where(both, (idx - prev) / np.maximum(nxt - prev, 1), 0.0)
+    frac = np.where(both, _smoothstep(u), (prev < 0).astype(float))
+    # a gap too short for the hold to fade out and back in is a step from one pin to the next
+    step = both & (nxt - prev <= 2 * (blend + 1))
+    weight = np.where(step, 1.0, weight)
+    lift = np.where(step, np.sin(np.pi * u), 0.0)
+    prev, nxt = np.where(prev >= 0, prev, nxt), np.where(nxt < F, nxt, prev)
+    return _Holds(np.clip(prev, 0, F - 1), np.clip(nxt, 0, F - 1), frac, weight, lift)
 
 
-def _pins(feet: np.ndarray, contacts: np.ndarray, nearest: np.ndarray, foot_lengths: np.ndarray) -> np.ndarray:
-    """Where each foot joint is pinned ``(F, 4, 3)``: for every frame, the pin of the nearest
-    contact of that joint, its median position over the contact in ``feet (F, 4, 3)``. A toe
+def _pins(feet: np.ndarray, contacts: np.ndarray, foot_lengths: np.ndarray) -> np.ndarray:
+    """Where each foot joint is pinned ``(F, 4, 3)`` at the frames of its contacts: the median
+    position over the contact in ``feet (F, 4, 3)`` (elsewhere ``feet`` itself). A toe
     planted while its ankle is sits ``foot_lengths (2,)`` (per leg) from the ankle's pin, so
     neither has to jump when the other lands or lifts."""
     pins = feet.copy()
@@ -275,37 +304,45 @@ def _pins(feet: np.ndarray, contacts: np.ndarray, nearest: np.ndarray, foot_leng
             if both.size:
                 anchor = pins[start + both[0], a]
                 pins[start:stop, t] = anchor + length * _unit(pins[start:stop, t] - anchor)
-    for k in range(feet.shape[1]):
-        pins[:, k] = pins[nearest[:, k], k]
     return pins
 
 
-def _pinned(free: np.ndarray, pin: np.ndarray, nearest: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """A joint's path ``free (F, 3)`` held at ``pin (F, 3)`` while in contact; around a contact
-    its own path moved by the correction the contact needed at its edge, fading with ``weight
-    (F,)``, so the joint leaves (and approaches) the pinned spot at its own speed."""
-    return free + weight[:, None] * (pin - free[nearest])
+def _pinned(free: np.ndarray, pin: np.ndarray, hold: _Holds) -> np.ndarray:
+    """A joint's path ``free (F, 3)`` held at ``pin (F, 3)`` (valid at contact frames) while in
+    contact; around a contact its own path moved by the correction the contact needed at its edge,
+    fading with the hold's weight, so the joint leaves (and approaches) the pinned spot at its own
+    speed. Between two contacts the correction goes over from the one to the other, so a short
+    step between two pins has no jump."""
+    before, after = pin[hold.prev] - free[hold.prev], pin[hold.next] - free[hold.next]
+    return free + hold.weight[:, None] * (before + hold.frac[:, None] * (after - before))
+
+
+def _step_lift(pin: np.ndarray, hold: _Holds) -> np.ndarray:
+    """How high ``(F,)`` a joint is lifted while it steps between two of its pins ``(F, 3)``."""
+    stride = np.linalg.norm(pin[hold.next, :2] - pin[hold.prev, :2], axis=-1)
+    return hold.lift * np.minimum(STEP_LIFT * stride, MAX_STEP_LIFT)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
-def _ankle_target(
-    feet: np.ndarray, pins: np.ndarray, nearest: np.ndarray, weight: np.ndarray, leg: int, rest: np.ndarray
-) -> np.ndarray:
+def _ankle_target(feet: np.ndarray, pins: np.ndarray, hold: _Holds, leg: int, rest: np.ndarray) -> np.ndarray:
     """Where leg ``leg``'s ankle should go ``(F, 3)``: its path in ``feet (F, 4, 3)`` pinned by
     its contacts, then swung about the toe's target to the foot's length from it wherever the toe
     is planted (so the toe can stay, e.g. heel off), and fading out of that around the toe's
     contacts unless the ankle is planted itself (a landing heel is not dragged by a toe that is
     still coming down); never with the sole below the ground."""
     a, t = leg, leg + 2
-    target = _pinned(feet[:, a], pins[:, a], nearest[:, a], weight[:, a])
-    toe = _pinned(feet[:, t], pins[:, t], nearest[:, t], weight[:, t])
+    target = _pinned(feet[:, a], pins[:, a], hold.joint(a))
+    toe = _pinned(feet[:, t], pins[:, t], hold.joint(t))
+    weight = hold.weight
     pivot = toe + np.linalg.norm(rest[LEGS[leg][3]]) * _unit(target - toe)
     toe_planted = weight[:, t] >= 1.0
     swing = weight[:, t] * np.where(toe_planted, 1.0, 1.0 - weight[:, a])
     target = target + swing[:, None] * (pivot - target)
+    # the foot steps as a whole (its toe follows the ankle), lifted once for either joint's step
+    target[:, 2] += np.maximum(_step_lift(pins[:, a], hold.joint(a)), _step_lift(pins[:, t], hold.joint(t)))
     target[:, 2] = np.maximum(target[:, 2], SOLE_HEIGHT[a])
     return target
 
@@ -346,7 +383,8 @@ def _two_bone(
     reach = target - hip
     dist = np.linalg.norm(reach, axis=-1)
     axis = _unit(reach)
-    dist = np.clip(dist, abs(thigh - shin) + 1e-6, limit)
+    own = np.linalg.norm(ankle - hip, axis=-1)
+    dist = np.clip(_soft_limit(dist, limit, own), abs(thigh - shin) + 1e-6, thigh + shin)
     old_axis = _unit(ankle - hip)
     perp = (knee - hip) - np.sum((knee - hip) * old_axis, axis=-1, keepdims=True) * old_axis
     bent = np.linalg.norm(perp, axis=-1, keepdims=True)
@@ -357,15 +395,25 @@ def _two_bone(
     return hip + along[:, None] * axis + out[:, None] * pole, hip + dist[:, None] * axis
 
 
+def _soft_limit(d: np.ndarray, limit: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """Hip-ankle distances ``d (F,)`` eased into ``limit (F,)`` over its last :data:`SOFT_REACH`
+    (soft IK: a hard clamp straightens the knee in one frame when the target runs out of reach,
+    and the knee pops); never below ``d`` up to the leg's own extension ``own (F,)``, so a leg
+    left where it was stays exactly there."""
+    soft = SOFT_REACH * limit
+    start = np.maximum(limit - soft, own)
+    return np.where(d <= start, d, start + soft * (1.0 - np.exp(-(d - start) / np.maximum(soft, 1e-9))))
+
+
 def _place_toe(
-    ankle: np.ndarray, foot: np.ndarray, pin: np.ndarray, nearest: np.ndarray, weight: np.ndarray, forward: np.ndarray
+    ankle: np.ndarray, foot: np.ndarray, pin: np.ndarray, hold: _Holds, forward: np.ndarray
 ) -> np.ndarray:
     """Toe positions ``(F, 3)`` for new ankles ``(F, 3)``: the old foot ``foot (F, 3)`` (toe
     minus ankle) keeps its world direction, turned towards the toe's pins (see :func:`_pinned`),
     and is swung up about the ankle where its sole would be below the ground (towards the toe's
     horizontal direction, or ``forward (F, 3)`` for a foot pointing straight down)."""
     length = np.linalg.norm(foot, axis=-1, keepdims=True)
-    want = _pinned(ankle + foot, pin, nearest, weight)
+    want = _pinned(ankle + foot, pin, hold)
     toe = ankle + length * _unit(want - ankle)
     low = toe[:, 2] < SOLE_HEIGHT[2]
     if np.any(low):

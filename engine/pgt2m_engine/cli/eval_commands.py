@@ -21,6 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=3, help="seeds per probe (default 3)")
     p.add_argument("--steps", type=int, default=None, help="sampling steps (default: the engine's)")
     p.add_argument("--sampler", default=None, help="sampler (default: the engine's)")
+    p.add_argument("--start-pose", metavar="CLIP.npz[:FRAME]", help="every generation continues from this pose "
+                   "(default the clip's last frame), as pgt2m generate --start-pose: does the text still decide?")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
     p.add_argument("--on-data", action="store_true", help="also measure each probe on real corpus clips of its action "
                    "(needs the corpus: pgt2m data build)")
@@ -69,10 +71,13 @@ def _probes(args: argparse.Namespace) -> int:
     from ..atomic import write_text
     from ..evaluation.probes import format_table, measure_data, run_probes
     from .. import defaults
+    from ..control import Constraints
     from ..generate import Generator, Settings
+    from ..keys import start_key
 
     base = Settings(sampler=args.sampler or defaults.SAMPLER, steps=args.steps or defaults.STEPS)
-    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), base=base)
+    constraints = Constraints([start_key(args.start_pose)]) if args.start_pose else None
+    results = run_probes(Generator(), seeds=tuple(range(args.seeds)), base=base, constraints=constraints)
     if args.on_data:
         from ..corpus.build import Corpus
 

@@ -28,14 +28,16 @@ def velocity_jumps(positions: np.ndarray, fps: float) -> np.ndarray:
     return np.linalg.norm(acc, axis=-1).max(axis=1) * fps
 
 
-def corpus_jump_percentile(corpus: Corpus | None = None, q: float = 99.0) -> float:
-    """The ``q``-th percentile of :func:`velocity_jumps` over every corpus clip's frames."""
+def corpus_jump_percentile(corpus: Corpus | None = None, q: float = 99.0, words: tuple[str, ...] = ()) -> float:
+    """The ``q``-th percentile of :func:`velocity_jumps` over every corpus clip's frames, or with
+    ``words`` over the single-action samples whose first caption holds one of them."""
     corpus = corpus or Corpus()
-    jumps = []
-    for clip_id in corpus.clip_ids():
-        clip = corpus.clip(clip_id)
-        if clip.num_frames > 2:
-            jumps.append(velocity_jumps(clip.positions(), clip.fps))
+    if words:
+        clips = (corpus.materialize(s) for s in corpus.samples
+                 if s["kind"] == "single" and not s["mirror"] and any(w in s["captions"][0] for w in words))
+    else:
+        clips = (corpus.clip(clip_id) for clip_id in corpus.clip_ids())
+    jumps = [velocity_jumps(c.positions(), c.fps) for c in clips if c.num_frames > 2]
     return float(np.percentile(np.concatenate(jumps), q))
 
 
@@ -149,6 +151,9 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     row("keyed root position error", errors["root_m"], 0.05, "m")
     row("keyed heading error", errors["heading_deg"], 5.0, "deg")
     rows.append({"what": "corpus 99th percentile of frame-to-frame velocity jumps", "worst": p99, "mean": p99,
+                 "target": None, "unit": "m/s", "ok": True})
+    jog = corpus_jump_percentile(corpus, words=("jog", "run"))  # the 40 s timeline jogs from 16 to 26 s
+    rows.append({"what": "the same, over the corpus's jog and run clips only", "worst": jog, "mean": jog,
                  "target": None, "unit": "m/s", "ok": True})
     return rows
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..clip import MotionClip
 from ..clip_ops import face_and_ground, facing_angle
+from ..control import Constraints
 from ..features import CONTACT_HEIGHT
 from ..generate import Generator, Settings
 from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
@@ -283,15 +284,16 @@ class ProbeResult:
 
 
 def run_probes(gen: Generator, seeds: tuple[int, ...] = (0, 1, 2), base: Settings = Settings(),
-               probes: list[Probe] = PROBES) -> list[ProbeResult]:
+               probes: list[Probe] = PROBES, constraints: Constraints | None = None) -> list[ProbeResult]:
     """Every probe, then the physical and determinism checks over all generations; ``base`` gives
-    the sampling settings (sampler, steps, guidance), each probe its seconds and seeds."""
+    the sampling settings (sampler, steps, guidance), each probe its seconds and seeds, and
+    ``constraints`` (e.g. a start pose) apply to every generation: does the text still decide?"""
     cache: dict[tuple[str, int, float], MotionClip] = {}
 
     def positions(prompt: str, seed: int, seconds: float) -> Positions:
         key = (prompt, seed, seconds)
         if key not in cache:
-            cache[key] = gen.generate(prompt, replace(base, seconds=seconds, seed=seed)).clip
+            cache[key] = gen.generate(prompt, replace(base, seconds=seconds, seed=seed), constraints).clip
         return cache[key].positions()
 
     results = []
@@ -305,7 +307,7 @@ def run_probes(gen: Generator, seeds: tuple[int, ...] = (0, 1, 2), base: Setting
     skate = [foot_skating(p) for p in clips]
     results.append(ProbeResult("foot skating", "physics", "all generations", skate,
                                f"<= 10 % of contact frames faster than {SKATE_SPEED} m/s", sum(v <= 0.1 for v in skate), len(skate)))
-    a, b, c = (gen.generate("a person walks forward", replace(base, seconds=4.0, seed=s)).clip.positions() for s in (7, 7, 8))
+    a, b, c = (gen.generate("a person walks forward", replace(base, seconds=4.0, seed=s), constraints).clip.positions() for s in (7, 7, 8))
     same, other = float(np.abs(a - b).max()), float(np.abs(a - c).mean())
     results.append(ProbeResult("same seed, same motion", "determinism", "a person walks forward", [same], "max diff < 1e-4 m", int(same < 1e-4), 1))
     results.append(ProbeResult("other seed, other motion", "determinism", "a person walks forward", [other], "mean diff > 0.02 m", int(other > 0.02), 1))
