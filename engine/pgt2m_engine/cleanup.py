@@ -3,7 +3,10 @@
 Diffusion output slides its feet while they should be planted and lets them sink into the ground
 by a few centimetres. :func:`fix_feet` finds the frames where each foot joint (ankle, toe) is
 planted (:func:`detect_contacts`), pins it to one spot for each contact, fades the pin in and out
-at the contact's edges and moves the legs there with an analytic two-bone IK. A foot under the
+at the contact's edges and moves the legs there with an analytic two-bone IK (eased near full
+reach). A contact over which the generated foot drifts far (the model's contact channel can stay
+on for seconds while the body shuffles round) is split into several pins, and the foot steps
+from one to the next instead of sliding or being held metres behind the body. A foot under the
 ground is lifted out of it as a whole (ankle and toe together, keeping its pitch: the data's
 planted ankles sit a few centimetres above the rest pose's sole height, so forcing each joint
 down to :data:`~pgt2m_engine.skeleton.SOLE_HEIGHT` would tip the foot). Only
@@ -113,7 +116,8 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
 
     Returns:
         A new clip with the same metadata. Its forward kinematics hold each contact's ankle (and
-        toe) at one spot (the contact's median position, the foot lifted out of the ground) and
+        toe) at one spot (the contact's median position, the foot lifted out of the ground; a
+        contact the foot drifts through is split into steps, :data:`PIN_SPAN`) and
         put every sole at or above z = 0. Only the hip, knee and ankle rotations change, and the
         root height where the body must be raised (joints other than the feet below the ground)
         or slightly lowered (a planted foot out of the leg's reach).
@@ -129,7 +133,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     clearance = pos[:, BODY_JOINTS, 2].min(axis=1)
     raise_by = _ramp_max(np.maximum(0.0, -clearance), ramp)
     raised = pos + raise_by[:, None, None] * _UP
-    # (2) one pin per contact, from the feet lifted out of the ground
+    # (2) one pin per contact (or per piece of a drifting one), from the feet lifted out of the ground
     raised_feet = _lifted_feet(raised)
     contacts = _split_drifting(raised_feet, contacts)
     hold = _holds(contacts, max(1, round(BLEND_SECONDS * clip.fps)))
