@@ -34,6 +34,10 @@ from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
 # The model's contact channel is trusted up to this sole height: generated feet often hover a
 # little while they slide, and such a foot is still planted (pinned where it hovers).
 PREDICTED_CONTACT_HEIGHT = 0.10
+# A sole within CONTACT_HEIGHT of the ground moving slower than this (m/s) is a planted foot that
+# slides, whatever the contact channel says: generated feet slide at 0.3-1 m/s, while a real
+# swing foot is that close to the ground only at lift-off and landing, moving faster.
+SLIDING_SPEED = 1.0
 # Contact flags flicker: gaps up to this many frames inside a contact are closed, and contacts
 # shorter than MIN_CONTACT frames (a foot brushing the floor mid-swing) are dropped.
 MAX_GAP = 2
@@ -81,9 +85,10 @@ def detect_contacts(
 
     A joint is in contact where its sole is near the ground and it moves slowly (the rule the
     training labels used, :func:`pgt2m_engine.features.foot_contacts`, in m/s so any ``fps``
-    works), or, given the model's contact channel ``predicted (F, 4)`` (probabilities), where
-    the model says so (> 0.5) and the sole is within :data:`PREDICTED_CONTACT_HEIGHT` of the
-    ground: a generated foot that slides is still planted. Gaps of up to :data:`MAX_GAP` frames
+    works), or, given the model's contact channel ``predicted (F, 4)`` (probabilities) and so
+    generated motion, where the model says so (> 0.5) and the sole is within
+    :data:`PREDICTED_CONTACT_HEIGHT` of the ground, or the sole is near the ground and slower than
+    :data:`SLIDING_SPEED`: a generated foot that slides is still planted. Gaps of up to :data:`MAX_GAP` frames
     are then filled and contacts shorter than :data:`MIN_CONTACT` frames dropped.
     """
     feet = np.asarray(positions, dtype=np.float64)[:, FOOT_JOINTS]
@@ -92,7 +97,7 @@ def detect_contacts(
     if len(feet) > 1:
         speed[1:] = np.linalg.norm(np.diff(feet, axis=0), axis=-1) * fps
         speed[0] = speed[1]
-    contact = (height < CONTACT_HEIGHT) & (speed < CONTACT_SPEED * GENERATED_FPS)
+    contact = (height < CONTACT_HEIGHT) & (speed < (SLIDING_SPEED if predicted is not None else CONTACT_SPEED * GENERATED_FPS))
     if predicted is not None:
         contact |= (np.asarray(predicted) > 0.5) & (height < PREDICTED_CONTACT_HEIGHT)
     for k in range(contact.shape[1]):
