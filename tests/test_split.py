@@ -124,6 +124,9 @@ def test_while_marks_simultaneous_sub_actions():
     out = split_prompt("while walking forward a person waves with the right hand", backend="spacy")
     assert [(s.verb_lemma, s.simultaneous_with) for s in out] == [("wave", None), ("walk", 0)]
     assert out[1].text == "a person walking forward"
+    # After a sequence, it goes with the clause just before it, not the sentence's first one.
+    out = split_prompt("a person walks forward, then waves with the right hand while turning left", backend="spacy")
+    assert [(s.verb_lemma, s.simultaneous_with) for s in out] == [("walk", None), ("wave", None), ("turn", 1)]
 
 
 @needs_spacy

@@ -473,10 +473,15 @@ def _actors(clauses: list[Clause], carried: list[tuple[int, int]] | None) -> lis
 
 def _default_governors(clauses: list[Clause]) -> None:
     """A marked clause the parse did not attach attaches to its neighbour: the one before it, or
-    the one after it when it opens the sentence ("before bowing, a person walks forward")."""
+    the one after it when it opens the sentence ("before bowing, a person walks forward"); a
+    "while" clause after its clause goes with the nearest clause before it that is not one."""
     for k, clause in enumerate(clauses):
         if clause.relation and clause.governor is None and len(clauses) > 1:
             clause.governor = k - 1 if k > 0 else k + 1
+        elif clause.relation == "while" and clause.governor is not None and clause.governor < k:
+            # the parser hangs a trailing "while" clause on the sentence's root ("walks, then waves
+            # while turning": on "walks"); written after its clause it goes with the nearest one
+            clause.governor = next(j for j in range(k - 1, -1, -1) if clauses[j].relation != "while" or j == clause.governor)
 
 
 def _time_order(clauses: list[Clause]) -> list[int]:
