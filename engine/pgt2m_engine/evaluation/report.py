@@ -50,8 +50,9 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         "",
         "```sh",
         "scripts/train_ablations.sh            # the three 1,000-step models (ours, no pose, no temporal encoder)",
-        ".venv/bin/pgt2m memory build --k 32 --out ~/.cache/pgt2m/eval/memory-k32.npz",
-        ".venv/bin/pgt2m eval train-evaluator --epochs 6 --threads 1",
+        *([".venv/bin/pgt2m memory build --k 32 --out ~/.cache/pgt2m/eval/memory-k32.npz"]
+          if any(r["name"] == "memory_k32" for r in main) else []),
+        ".venv/bin/pgt2m eval train-evaluator --epochs 6 --threads 1  # or use the shipped assets/evaluator",
         f".venv/bin/{command}",
         "```",
         "",
