@@ -4,7 +4,6 @@ heading change of three turn prompts over 6 s, seeds 0-2.
 Usage: .venv/bin/python scripts/turn_vs_guidance.py [GUIDANCE ...]   (default 1.0 1.5 2.5)"""
 import sys
 
-
 from pgt2m_engine.evaluation.probes import heading_change
 from pgt2m_engine.generate import Generator, Settings
 
