@@ -91,7 +91,10 @@ def test_use_my_keys_fills_in_between_the_animators_poses_on_a_mapped_rig(scene)
     kept = [st.action for t in obj.animation_data.nla_tracks for st in t.strips]
     assert obj.animation_data.action != keyed and keyed in kept  # the animator's action is kept
     for frame, want in zip((1, 61), wanted):
-        assert np.linalg.norm(_joints(obj, frame, names) - want, axis=1).mean() < 0.02
+        error = np.linalg.norm(_joints(obj, frame, names) - want, axis=1).mean()
+        print(f"frame {frame}: mean joint distance to the animator's keyed pose {error * 100:.2f} cm")
+        assert error < 0.02
+    print(f"active action {obj.animation_data.action.name!r}; kept in NLA: {[a.name for a in kept]}")
 
 
 def test_a_curve_is_walked_along(scene):
