@@ -58,7 +58,7 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         "",
         f"{repeats} repeats per row (95 % interval: ±1.96 σ/√{repeats}). Generating the rows took {generated:.0f} min of wall time",
         f"on this 2-core CPU (column \"gen. s / run\"; cached since), assembling this table {minutes:.0f} min.",
-        f"Each repeat draws one caption per test sample (seeds 1000+r, the same draw for every row) and generates one",
+        "Each repeat draws one caption per test sample (seeds 1000+r, the same draw for every row) and generates one",
         "motion of the sample's length per caption (seed 100000·r + i). R-precision ranks each text against its batch",
         "of 32; FID is against all the test motions; Diversity uses 300 pairs; MultiModality generates 10 motions for",
         "each of 32 test captions and averages 10 pairs. Distances are between the evaluator's unit-length embeddings,",

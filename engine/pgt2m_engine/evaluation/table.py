@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assets import sha256_file
 from ..clip import GENERATED_FPS
 from ..corpus.paths import cache_dir
 from .. import defaults
