@@ -280,6 +280,7 @@ class _Holds:
 
 
 def _holds(contacts: np.ndarray, blend: int) -> _Holds:
+    """How ``contacts (F, 4)`` hold their joints, easing in and out over ``blend`` frames."""
     F = contacts.shape[0]
     idx = np.arange(F)[:, None]
     prev = np.maximum.accumulate(np.where(contacts, idx, -1), axis=0)
