@@ -2,7 +2,9 @@
 60 s step's batch (16 windows of 200 frames, conditional and unconditional) against float32, and
 how far the x0 predictions move (docs/timeline.md). Writes nothing outside a temporary folder.
 
-Usage: .venv/bin/python scripts/try_int8_denoiser.py"""
+Usage: .venv/bin/python scripts/try_int8_denoiser.py [--probes]
+(--probes: also the probes of `pgt2m eval probes` with the int8 denoiser, about 3 minutes)"""
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -12,6 +14,7 @@ import onnxruntime as ort
 from onnxruntime.quantization import QuantType, quantize_dynamic
 
 from pgt2m_engine.assets import MODEL_DIR, assets_dir
+from pgt2m_engine.generate import Generator, MotionModel
 
 BATCH, FRAMES, REPEATS = 16, 200, 5
 
@@ -40,5 +43,13 @@ with tempfile.TemporaryDirectory() as tmp:
         for _ in range(REPEATS):
             out[name] = s.run(None, feeds)[0]
         print(f"{name}: {(time.perf_counter() - t0) / REPEATS * 1000:.1f} ms per batch of {BATCH} windows")
-diff = np.abs(out["int8"] - out["float32"])
-print(f"x0 difference: max {diff.max():.3f}, mean relative {diff.mean() / np.abs(out['float32']).mean():.3f}")
+    diff = np.abs(out["int8"] - out["float32"])
+    print(f"x0 difference: max {diff.max():.3f}, mean relative {diff.mean() / np.abs(out['float32']).mean():.3f}")
+    if "--probes" in sys.argv[1:]:
+        from pgt2m_engine.evaluation.probes import run_probes
+
+        model = MotionModel()
+        model.denoiser = session(int8)
+        results = run_probes(Generator(model=model))
+        print(f"probes with the int8 denoiser: {sum(r.ok for r in results)}/{len(results)} pass; failing: "
+              + ", ".join(r.name for r in results if not r.ok))
