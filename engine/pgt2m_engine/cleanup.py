@@ -105,10 +105,16 @@ def detect_contacts(
         for stop, start in zip(stops[:-1], starts[1:]):
             if start - stop <= MAX_GAP:
                 contact[stop:start, k] = True
-        for start, stop in zip(*_runs(contact[:, k])):
+    return _drop_short(contact)
+
+
+def _drop_short(contacts: np.ndarray) -> np.ndarray:
+    """``contacts (F, 4)`` without the contacts shorter than :data:`MIN_CONTACT` frames (in place)."""
+    for k in range(contacts.shape[1]):
+        for start, stop in zip(*_runs(contacts[:, k])):
             if stop - start < MIN_CONTACT:
-                contact[start:stop, k] = False
-    return contact
+                contacts[start:stop, k] = False
+    return contacts
 
 
 def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip:
@@ -249,15 +255,14 @@ def _split_drifting(feet: np.ndarray, contacts: np.ndarray) -> np.ndarray:
         planted = contacts[:, joints].any(axis=1)
         for start, stop in zip(*_runs(planted)):
             xy, first = feet[start:stop][:, joints, :2], 0
-            for i in range(1, stop - start):
-                if i >= first and np.linalg.norm(xy[i] - xy[first], axis=-1).max() > PIN_SPAN:
-                    out[start + i : min(start + i + STEP_FRAMES, stop), joints] = False
-                    first = i + STEP_FRAMES
-    for k in range(out.shape[1]):
-        for start, stop in zip(*_runs(out[:, k])):
-            if stop - start < MIN_CONTACT:
-                out[start:stop, k] = False
-    return out
+            while first < stop - start:  # one piece a pass: where it first travels too far, a step
+                over = np.flatnonzero(np.linalg.norm(xy[first:] - xy[first], axis=-1).max(axis=-1) > PIN_SPAN)
+                if not over.size:
+                    break
+                i = first + int(over[0])
+                out[start + i : min(start + i + STEP_FRAMES, stop), joints] = False
+                first = i + STEP_FRAMES
+    return _drop_short(out)
 
 
 @dataclass(frozen=True)
