@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import Pgt2mError
+from .features import CONTACT_FEATURES
 
 START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (conventions.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)
-CONTACTS = slice(136, 140)  # the foot contact features (features.py)
 STANDING_SHARE = 0.8  # walking has both feet down on ~20 % of its frames, standing on nearly all
 
 
@@ -120,7 +120,7 @@ def close_loop(features: np.ndarray) -> np.ndarray:
     planted feet under a drifting root would have to slide or be pinned against it."""
     f = features.copy()
     f[:, 3] -= f[:, 3].mean()
-    if (features[:, CONTACTS] > 0.5).all(axis=1).mean() >= STANDING_SHARE:
+    if (features[:, CONTACT_FEATURES] > 0.5).all(axis=1).mean() >= STANDING_SHARE:
         f[:, 1:3] -= f[:, 1:3].mean(axis=0)
     return f
 

@@ -24,7 +24,7 @@ from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement
 from .control import Constraints
 from .errors import Pgt2mError
-from .features import FEATURE_DIM, ROTATION_FEATURES, decode
+from .features import CONTACT_FEATURES, FEATURE_DIM, ROTATION_FEATURES, decode
 from .keys import keys_outside
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
@@ -330,7 +330,7 @@ class Generator:
         t0 = time.perf_counter()
         if settings.cleanup:
             body = clip.slice(0, n) if settings.loop else clip
-            contacts = detect_contacts(body.positions(), feats[:n, -4:])
+            contacts = detect_contacts(body.positions(), feats[:n, CONTACT_FEATURES])
             if settings.loop:  # cleaned across the seam, so the cycle still runs into its start
                 offset = clip.root_translation[n] - clip.root_translation[0]
                 clip = close_cycle(fix_feet_cyclic(body, contacts, offset), offset)
