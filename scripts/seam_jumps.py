@@ -6,9 +6,8 @@ import sys
 
 import numpy as np
 
-from pgt2m_engine.evaluation.control import SEAM_REACH, TIMELINE_40S, velocity_jumps
+from pgt2m_engine.evaluation.control import TIMELINE_40S, near_seams, velocity_jumps, window_seams
 from pgt2m_engine.generate import Generator, Settings
-from pgt2m_engine.sampling.windows import plan_windows
 from pgt2m_engine.timeline import Timeline, TimelineEntry
 
 gen = Generator()
@@ -18,13 +17,8 @@ print("| seed | jog, at seams | jog, elsewhere: max | jog, elsewhere: 95th perce
 for seed in range(int(sys.argv[1]) if len(sys.argv) > 1 else 3):
     clip = gen.generate_timeline(timeline, Settings(seed=seed)).clip
     jumps = velocity_jumps(clip.positions(), clip.fps)
+    near = near_seams(clip.num_frames, window_seams(clip.num_frames, gen.model.max_frames))
     frame = np.arange(1, clip.num_frames - 1)  # the frame each jump is at
-    windows = plan_windows(clip.num_frames, gen.model.max_frames)
-    near = np.zeros(len(jumps), bool)
-    for w in windows[1:]:
-        near |= np.abs(frame - int(w.frames[0])) <= SEAM_REACH
-    for w in windows[:-1]:
-        near |= np.abs(frame - int(w.frames[-1])) <= SEAM_REACH
     jog = (frame >= jog_start * clip.fps) & (frame < jog_end * clip.fps)
     print(f"| {seed} | {jumps[jog & near].max():.2f} m/s | {jumps[jog & ~near].max():.2f} m/s | "
           f"{np.percentile(jumps[jog & ~near], 95):.2f} m/s |")

@@ -17,6 +17,7 @@ from ..constraints import GroundPath
 from ..corpus.build import Corpus
 from ..kinematics import forward_kinematics
 from ..keys import Key
+from ..sampling.windows import plan_windows
 from ..skeleton import PARENTS
 
 SEAM_REACH = 3  # frames either side of a seam whose jumps count as the seam's
@@ -46,6 +47,21 @@ def seam_jump(positions: np.ndarray, fps: float, seam: int) -> float:
     jumps = velocity_jumps(positions, fps)
     lo, hi = max(seam - 1 - SEAM_REACH, 0), min(seam - 1 + SEAM_REACH + 1, len(jumps))
     return float(jumps[lo:hi].max())
+
+
+def window_seams(n_frames: int, max_frames: int) -> list[int]:
+    """The frames where the windows covering ``n_frames`` start or end (inside the motion)."""
+    windows = plan_windows(n_frames, max_frames)
+    return sorted({int(w.frames[0]) for w in windows[1:]} | {int(w.frames[-1]) for w in windows[:-1]})
+
+
+def near_seams(n_frames: int, seams: list[int]) -> np.ndarray:
+    """``(n_frames - 2,)``, aligned with :func:`velocity_jumps`: True for the jumps
+    :func:`seam_jump` counts as a seam's."""
+    near = np.zeros(n_frames - 2, bool)
+    for e in seams:
+        near[max(e - 1 - SEAM_REACH, 0) : e + SEAM_REACH] = True
+    return near
 
 
 def loop_positions(clip: MotionClip, cycles: int = 2) -> np.ndarray:
@@ -97,7 +113,6 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     from ..control import Constraints
     from ..generate import Settings
     from ..keys import key_from_clip
-    from ..sampling.windows import plan_windows
     from ..timeline import Timeline, TimelineEntry
 
     corpus = corpus or Corpus()
@@ -113,13 +128,9 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     for seed in seeds:
         r = gen.generate_timeline(timeline, Settings(seed=seed))
         pos = r.clip.positions()
-        windows = plan_windows(r.clip.num_frames, gen.model.max_frames)
-        edges = sorted({int(w.frames[0]) for w in windows[1:]} | {int(w.frames[-1]) for w in windows[:-1]})
+        edges = window_seams(r.clip.num_frames, gen.model.max_frames)
         seams.append(max(seam_jump(pos, r.clip.fps, e) for e in edges))
-        jumps, near = velocity_jumps(pos, r.clip.fps), np.zeros(len(pos) - 2, bool)
-        for e in edges:
-            near[max(e - 1 - SEAM_REACH, 0) : e + SEAM_REACH] = True
-        elsewhere.append(float(jumps[~near].max()))
+        elsewhere.append(float(velocity_jumps(pos, r.clip.fps)[~near_seams(len(pos), edges)].max()))
         first = gen.generate("a person walks forward", Settings(seconds=6.0, seed=seed)).clip
         nxt = gen.generate("a person waves with the right hand", Settings(seconds=5.0, seed=seed),
                            Constraints([key_from_clip(first, -1)])).clip
