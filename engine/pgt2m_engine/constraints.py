@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import Pgt2mError
 from .features import CONTACT_FEATURES
+from .rotations import wrap_angle
 
 START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (conventions.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)
@@ -85,10 +86,6 @@ def with_trajectory(features: np.ndarray, pos: np.ndarray, heading: np.ndarray) 
     return f
 
 
-def _wrap(angle: np.ndarray | float) -> np.ndarray:
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
 def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Placement]:
     """Features whose root meets every key exactly, and where decoding must start.
 
@@ -100,7 +97,7 @@ def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Pla
     pos, h = trajectory(features)
     hk = sorted((k for k in keys if k.heading is not None), key=lambda k: k.frame)
     if hk:
-        err = np.unwrap(_wrap([k.heading - h[k.frame] for k in hk]))
+        err = np.unwrap(wrap_angle([k.heading - h[k.frame] for k in hk]))
         h = h + np.interp(frames, [k.frame for k in hk], err)
     # the body's own velocities, turned with the corrected headings
     vel = _to_world(features[:, 1:3], h)
@@ -111,6 +108,28 @@ def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Pla
         at = [k.frame for k in pk]
         pos = pos + np.stack([np.interp(frames, at, err[:, 0]), np.interp(frames, at, err[:, 1])], axis=-1)
     return with_trajectory(features, pos, h), Placement(pos[0].copy(), float(h[0]))
+
+
+@dataclass(frozen=True)
+class TurnTarget:
+    """A sub-action's net heading change: from frame ``start`` to frame ``stop - 1`` the body
+    turns by ``turn`` radians (counter-clockwise seen from above positive; the turn model's)."""
+
+    start: int
+    stop: int
+    turn: float
+
+
+def steer_turns(features: np.ndarray, targets: list[TurnTarget], strength: float = 1.0) -> np.ndarray:
+    """Features whose heading changes over each target's span add up to its turn (by ``strength``:
+    1 = exactly), the difference spread evenly over the span's frames, so the model's own turning
+    keeps its shape and the path curves with the heading. Later targets win where spans overlap."""
+    f = features.copy()
+    for t in targets:
+        if t.stop - t.start < 2:
+            continue
+        f[t.start : t.stop - 1, 3] += strength * (t.turn - f[t.start : t.stop - 1, 3].sum()) / (t.stop - t.start - 1)
+    return f
 
 
 def close_loop(features: np.ndarray) -> np.ndarray:
@@ -203,5 +222,5 @@ def follow_path(features: np.ndarray, path: GroundPath, fps: float) -> tuple[np.
         turn = _tangent(path.points, cum, s) - _tangent(gen_pos[moving], s_gen[moving], s_gen)
     else:  # the motion stays in place: face along the path where it starts
         turn = _tangent(path.points, cum, s[:1]) - gen_h[0] + np.zeros(n)
-    h = gen_h + np.unwrap(_wrap(turn))
+    h = gen_h + np.unwrap(wrap_angle(turn))
     return with_trajectory(features, pos, h), Placement(pos[0].copy(), float(h[0])), float(max(s[-1] - cum[-1], 0.0))

@@ -7,6 +7,7 @@ SAMPLER = "ddim"
 STEPS = 8  # probes: 108/129 seed-checks at 8 DDIM steps, 106 at 10, 105 at 20 (docs/model.md)
 GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.md)
 POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
+TURN_STRENGTH = 1.0  # a sub-action turns as far as the corpus says it does (memory/turns.py)
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
 MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED
 FPS_CHOICES = (20, 24, 25, 30, 50, 60)  # frame rates a clip is written at (generated at 20)

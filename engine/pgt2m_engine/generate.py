@@ -21,7 +21,7 @@ from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify
 from .cleanup import detect_contacts, fix_feet, fix_feet_cyclic
 from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
-from .constraints import START_HEADING, Placement
+from .constraints import START_HEADING, Placement, TurnTarget, steer_turns
 from .control import Constraints
 from .errors import Pgt2mError
 from .features import CONTACT_FEATURES, FEATURE_DIM, ROTATION_FEATURES, decode
@@ -29,6 +29,7 @@ from .keys import keys_outside
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
+from .memory.turns import TURNS_ASSET, TurnModel, load_turn_model
 from .sampling import SAMPLERS
 from .sampling.guidance import PoseTarget, impute, key_weights
 from .sampling.windows import Window, blend, plan_windows
@@ -54,6 +55,7 @@ class Settings:
     picks: dict[int, int] = field(default_factory=dict)  # sub-action index -> pose id
     durations: list[float] | None = None  # seconds per sub-action (scaled to fill the clip); None: the duration model
     pose_strength: float = defaults.POSE_STRENGTH  # pull towards each guide pose at its frame (0 = off)
+    turn_strength: float = defaults.TURN_STRENGTH  # steer each sub-action's net turn to the turn model's (0 = off)
     # ablations of the paper's Table 5 (pgt2m eval table): retrieve with the whole prompt / the
     # cluster's first pose instead of a random one
     split_text: bool = True
@@ -75,6 +77,7 @@ class Settings:
     def provenance(self) -> dict:
         """What a clip records of how it was sampled."""
         return {"sampler": self.sampler, "steps": self.steps, "guidance": self.guidance, "pose_strength": self.pose_strength,
+                "turn_strength": self.turn_strength,
                 "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection,
                 "loop": self.loop, "in_place": self.in_place, "fps": self.fps}
 
@@ -93,6 +96,8 @@ class Settings:
             raise GenerationError(f"seed must be a whole number 0..{defaults.MAX_SEED}, got {self.seed}")
         if not np.isfinite(self.pose_strength) or not 0 <= self.pose_strength <= 1:
             raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
+        if not np.isfinite(self.turn_strength) or not 0 <= self.turn_strength <= 1:
+            raise GenerationError(f"turn strength must be 0..1, got {self.turn_strength}")
         if self.fps not in defaults.FPS_CHOICES:
             raise GenerationError(f"fps must be one of {', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)}, got {self.fps:g}")
         if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):
@@ -186,10 +191,12 @@ class MotionModel:
 class Generator:
     """Holds the model, encoder and memory so repeated generations are warm."""
 
-    def __init__(self, model: MotionModel | None = None, encoder: TextEncoder | None = None, retriever: Retriever | None = None):
+    def __init__(self, model: MotionModel | None = None, encoder: TextEncoder | None = None, retriever: Retriever | None = None,
+                 turns: TurnModel | None = None):
         self.model = model or MotionModel()
         self.encoder = encoder or get_encoder()
         check_encoder_id(self.model.meta["encoder_id"], f"model {self.model.id}", self.encoder.encoder_id)
+        self.turns = turns or load_turn_model(verify_file(TURNS_ASSET), self.encoder.encoder_id)
         if retriever is None:
             memory_sha = sha256_file(verify_file(MEMORY_ASSET))
             if memory_sha != self.model.meta["memory_sha256"]:
@@ -297,6 +304,8 @@ class Generator:
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
         targets = [PoseTarget(f, model.normalise(g.pose), strength=settings.pose_strength) for g, f in zip(guides, guide_frames)]
         targets += constraints.pose_targets(model.normalise)
+        turns = self.turns.turn_of(emb) if settings.turn_strength > 0 else [None] * len(spans)
+        turn_targets = [TurnTarget(a, b, t) for (a, b), t in zip(spans, turns) if t is not None]
         times["condition"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -309,6 +318,8 @@ class Generator:
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
             x0 = impute(x0, targets)
+            if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply
+                x0 = model.normalise(steer_turns(model.denormalise(x0[0]), turn_targets, settings.turn_strength), slice(None))[None]
             if projects:
                 feats, placement, overshoot = constraints.fit(model.denormalise(x0[0]), settings.loop)
                 x0 = model.normalise(feats, slice(None))[None].astype(np.float32)
@@ -351,7 +362,8 @@ class Generator:
         clip.seed = settings.seed
         clip.model = model.id
         clip.generation = settings.provenance() | constraints.provenance() | {
-            "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows)}
+            "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows),
+            "turns": [None if t is None else round(float(np.degrees(t)), 1) for t in turns]}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,

@@ -252,3 +252,8 @@ def yaw_quat(angle: np.ndarray | float) -> np.ndarray:
     angle = np.asarray(angle, dtype=np.float64)
     z = np.zeros_like(angle)
     return np.stack([np.cos(angle / 2), z, z, np.sin(angle / 2)], axis=-1)
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Angles (radians) wrapped into ``[-pi, pi)``."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi

@@ -52,6 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "default: the typical duration of each action in the training data")
     p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,
                    help=f"0..1: how hard each guide pose is imposed at its frame (default {defaults.POSE_STRENGTH:g}; 0 = the model alone)")
+    p.add_argument("--turn-strength", type=float, default=defaults.TURN_STRENGTH,
+                   help=f"0..1: how hard each sub-action's net turn is steered to the one its training texts turn "
+                   f"(default {defaults.TURN_STRENGTH:g}; 0 = the model alone)")
     p.add_argument("--model", type=Path, metavar="DIR", help="a model folder from pgt2m export-model --out DIR "
                    "(your own fine-tuned model) instead of the shipped one")
     p.add_argument("--json", action="store_true", help="print one JSON object per clip written (paths, frames, sub-actions, warnings)")
@@ -130,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength,
-                        loop=args.loop, in_place=args.in_place, fps=args.fps)
+                        turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps)
     settings.check()
     with model_folder(args.model):
         return _generate(args, settings)

@@ -1,4 +1,4 @@
-"""``pgt2m memory build | info | show | add-images``: the pose memory."""
+"""``pgt2m memory build | turns | info | show | add-images``: the pose memory and the turn model."""
 
 from __future__ import annotations
 
@@ -16,8 +16,11 @@ from ..assets import assets_dir, sha256_file, update_manifest
 from ..errors import Pgt2mError
 from ..memory.default import MEMORY_ASSET, default_memory_path, open_retriever
 from ..memory.store import load_memory
+from ..memory.turns import TURNS_ASSET
 from .memory_images import register_add_images
 
+MEMORY_LICENCE = ("CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; "
+                  "CMU Graphics Lab Motion Capture Database)")
 SHOW_CLUSTERS = 3
 SHOW_PER_CLUSTER = 6
 
@@ -38,6 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--corpus", type=Path, help="corpus folder (default: the cached one)")
     p.add_argument("--out", type=Path, help=f"output (default assets/{MEMORY_ASSET})")
     p.set_defaults(func=_build)
+
+    p = msub.add_parser("turns", help="build the turn model from the corpus's training split",
+                        description="Measure the net heading change of every span each training sub-sentence was "
+                        "said over (memory/turns.py). Writing to the default location also updates assets/manifest.json.")
+    p.add_argument("--corpus", type=Path, help="corpus folder (default: the cached one)")
+    p.add_argument("--out", type=Path, help=f"output (default assets/{TURNS_ASSET})")
+    p.set_defaults(func=_turns)
 
     p = msub.add_parser("info", help="what a pose memory holds", description="Print k, texts, poses, pose sources, "
                         "encoder id and file size of a pose memory (default: the shipped one).")
@@ -74,12 +84,32 @@ def _build(args: argparse.Namespace) -> int:
             "sha256": sha256_file(out), "bytes": out.stat().st_size,
             "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
             "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
-            "licence": "CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; CMU Graphics Lab Motion Capture Database)",
-            "encoder_id": memory.encoder_id, "config": memory.config, "stats": stats,
+            "licence": MEMORY_LICENCE, "encoder_id": memory.encoder_id, "config": memory.config, "stats": stats,
         })
     print(f"wrote {out}: k={stats['k']}, {stats['texts']} texts, {stats['poses']} poses from "
           f"{stats['unique_sub_sentences']} unique sub-sentences ({stats['occurrences']} occurrences); "
           f"cluster sizes min/median/max {stats['cluster_size_min_median_max']}; {stats['build_seconds']} s")
+    return 0
+
+
+def _turns(args: argparse.Namespace) -> int:
+    from ..corpus.build import Corpus
+    from ..memory.turns import build_turn_model, save_turn_model
+    from ..text.encoder import TextEncoder
+
+    model = build_turn_model(Corpus(args.corpus), TextEncoder(threads=2))
+    default = assets_dir() / TURNS_ASSET
+    out = save_turn_model(model, args.out or default)
+    if out.resolve() == default.resolve():
+        update_manifest("files", TURNS_ASSET, {
+            "sha256": sha256_file(out), "bytes": out.stat().st_size,
+            "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
+            "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
+            "licence": MEMORY_LICENCE, "encoder_id": model.encoder_id,
+        })
+    known = sum(t is not None for t in model.turn_of(model.emb))
+    print(f"wrote {out}: {len(model.text)} sub-sentences, {len(model.occ_turn)} occurrences; "
+          f"{known} sub-sentences have an agreed turn")
     return 0
 
 

@@ -1,0 +1,99 @@
+"""The turn model (how far a sub-action turns, from the corpus) and the steering that makes a
+generated sub-action turn that far."""
+
+import numpy as np
+import pytest
+
+from pgt2m_engine.assets import assets_dir, current_encoder_id, verify_file
+from pgt2m_engine.clip_ops import facing_angle
+from pgt2m_engine.constraints import TurnTarget, steer_turns, trajectory
+from pgt2m_engine.features import FEATURE_DIM
+from pgt2m_engine.memory.turns import (TURNS_ASSET, TurnModel, TurnModelError, agreed_turn, load_turn_model,
+                                       save_turn_model)
+
+HAS_MODEL = (assets_dir() / "model" / "denoiser.onnx").is_file()
+needs_model = pytest.mark.skipif(not HAS_MODEL, reason="no shipped model in assets/model (run pgt2m export-model)")
+
+
+def test_occurrences_that_agree_give_their_turn_and_mixed_ones_none():
+    rng = np.random.default_rng(0)
+    left = np.radians(90 + rng.normal(0, 5, 20))
+    assert np.degrees(agreed_turn(left)) == pytest.approx(90, abs=3)
+    # a quarter of the occurrences wander off: still agreed, and the outliers do not pull it
+    assert np.degrees(agreed_turn(np.concatenate([left, np.radians([0, -90, 180, 10, 170])]))) == pytest.approx(90, abs=3)
+    walks = np.radians(np.concatenate([np.zeros(10), np.full(5, 90.0), np.full(5, -90.0)]))  # straight and turning walks
+    assert agreed_turn(walks) is None
+    assert agreed_turn(np.radians([90.0, 91.0, 89.0])) is None  # too few to go by
+
+
+def _model(texts_turns):
+    texts = list(texts_turns)
+    emb = np.eye(len(texts), 8, dtype=np.float32)
+    occ_text = np.concatenate([[i] * len(t) for i, t in enumerate(texts_turns.values())]).astype(np.int32)
+    occ_turn = np.radians(np.concatenate(list(texts_turns.values()))).astype(np.float32)
+    return TurnModel("test-encoder", np.array(texts), emb.astype(np.float16), occ_text, occ_turn)
+
+
+def test_the_nearest_texts_decide_and_unknown_texts_get_none(tmp_path):
+    model = _model({"turns left": [90.0, 92, 88, 91], "waves": [0.0, 1, -1, 0], "walks": [0.0, 90, -90, 0, 0, 90]})
+    q = np.zeros((4, 8), np.float32)
+    q[0, 0] = 1.0  # exactly "turns left"
+    q[1, 1] = 1.0
+    q[2, 2] = 1.0
+    q[3, 3] = 1.0  # like none of them
+    got = model.turn_of(q)
+    assert np.degrees(got[0]) == pytest.approx(90.5, abs=0.1) and abs(np.degrees(got[1])) < 1
+    assert got[2] is None and got[3] is None
+    path = save_turn_model(model, tmp_path / "t.npz")
+    again = load_turn_model(path, "test-encoder")
+    assert list(again.text) == list(model.text) and np.allclose(again.occ_turn, model.occ_turn)
+
+
+def test_bad_turn_model_files_are_one_line_errors(tmp_path):
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(TurnModelError, match="corrupted"):
+        load_turn_model(tmp_path / "junk.npz")
+    with pytest.raises(TurnModelError, match="no such"):
+        load_turn_model(tmp_path / "missing.npz")
+    path = save_turn_model(_model({"a": [0.0] * 4}), tmp_path / "t.npz")
+    with pytest.raises(Exception, match="encoder"):
+        load_turn_model(path, "another-encoder")
+
+
+def test_the_shipped_turn_model_knows_left_right_and_that_walking_varies():
+    from pgt2m_engine.text.encoder import get_encoder
+
+    model = load_turn_model(verify_file(TURNS_ASSET), current_encoder_id())
+    left, right, walks, bows = model.turn_of(get_encoder().encode(
+        ["a person turns left", "a person turns right", "a person walks", "a person bows"]))
+    assert 60 <= np.degrees(left) <= 120 and -120 <= np.degrees(right) <= -60
+    assert walks is None  # said of straight walks and of walks that turn
+    assert abs(np.degrees(bows)) < 15
+
+
+def test_steering_makes_each_span_turn_its_target_and_leaves_other_frames():
+    rng = np.random.default_rng(1)
+    f = rng.normal(0, 0.02, (100, FEATURE_DIM)).astype(np.float32)
+    targets = [TurnTarget(10, 50, np.pi / 2), TurnTarget(50, 100, -0.3)]
+    out = steer_turns(f, targets)
+    _, h = trajectory(out)
+    assert h[49] - h[10] == pytest.approx(np.pi / 2, abs=1e-5) and h[99] - h[50] == pytest.approx(-0.3, abs=1e-5)
+    np.testing.assert_array_equal(out[:10], f[:10])
+    np.testing.assert_array_equal(np.delete(out, 3, axis=1), np.delete(f, 3, axis=1))  # only the heading changes
+    half = steer_turns(f, targets[:1], 0.5)
+    _, h0 = trajectory(f)
+    _, h1 = trajectory(half)
+    assert h1[49] - h1[10] == pytest.approx((h0[49] - h0[10] + np.pi / 2) / 2, abs=1e-5)
+
+
+@needs_model
+def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leaves_it_to_the_model():
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    r = gen.generate("a person turns left", Settings(seconds=5.0, steps=3))
+    want = r.clip.generation["turns"][0]
+    h = np.degrees(np.unwrap(facing_angle(r.clip.positions())))
+    assert 60 <= want <= 120 and h[-1] - h[0] == pytest.approx(want, abs=1.0)
+    free = gen.generate("a person turns left", Settings(seconds=5.0, steps=3, turn_strength=0.0))
+    assert free.clip.generation["turns"] == [None] and free.clip.generation["turn_strength"] == 0.0
