@@ -116,13 +116,18 @@ def _seconds(features: np.ndarray) -> float:
     return float(np.clip(len(features) / GENERATED_FPS, defaults.MIN_SECONDS, defaults.MAX_SECONDS))
 
 
+def _settings(row: Row, seconds: float, seed: int) -> Settings:
+    return Settings(seconds=seconds, seed=seed, steps=row.steps, split_text=row.split_text, random_selection=row.random_selection)
+
+
 def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: int, cache: Path,
                          mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS), log=print, threads: int = 2) -> dict:
     """Motion embeddings ``(N, E)`` of one row and repeat, MultiModality groups ``(mm[0], mm[1], E)``
     (``mm[1]`` motions for each of ``mm[0]`` captions), and the seconds it took."""
     key = f"{row.name}-r{repeat}-n{len(test.features)}-mm{mm[0]}x{mm[1]}-{evaluator.sha[:10]}.npz"
     path = cache / key
-    settings = asdict(replace(row, name="", label=""))
+    # the row and every engine default it generates with (a changed default must not reuse old motions)
+    settings = asdict(replace(row, name="", label="")) | {"generation": _settings(row, defaults.SECONDS, 0).provenance()}
     if path.is_file():
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:
@@ -132,9 +137,7 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     t0 = time.monotonic()
 
     def run(i: int, seed: int):
-        s = Settings(seconds=_seconds(test.features[i]), seed=seed, steps=row.steps, split_text=row.split_text,
-                     random_selection=row.random_selection)
-        return gen.generate(test.texts[caps[i]], s).clip
+        return gen.generate(test.texts[caps[i]], _settings(row, _seconds(test.features[i]), seed)).clip
 
     clips = []
     for i in range(len(test.features)):
