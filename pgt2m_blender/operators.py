@@ -22,6 +22,7 @@ from pgt2m_engine.timeline import Timeline, TimelineEntry
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
 
 POLL_SECONDS = 0.2
+TURN_NOTE_MIN = 10.0  # degrees: smaller net turns are not worth a line in the panel
 # In background mode no event loop runs timers, so jobs run at once unless a benchmark that
 # drives the timer itself turns this off.
 SYNC_IN_BACKGROUND = True
@@ -66,6 +67,7 @@ def apply_split(settings, result: state.SplitResult) -> str:
         for p, (a, b) in zip(result.plans, spans):
             item = settings.sub_actions.add()
             item.text, item.warning, item.simultaneous = p.text, p.warning or "", p.simultaneous_with is not None
+            item.turn_note = turn_note(p.turn)
             item.start, item.seconds = a / GENERATED_FPS, (b - a) / GENERATED_FPS
         settings.active_sub_action = 0
     for found in result.candidates:
@@ -77,6 +79,14 @@ def apply_split(settings, result: state.SplitResult) -> str:
     warnings = [p.warning for p in result.plans if p.warning]
     subs = " | ".join(p.text for p in result.plans)
     return f"{len(result.plans)} sub-action{'s' * (len(result.plans) != 1)}: {subs}" + (f"; warning: {warnings[0]}" if warnings else "")
+
+
+def turn_note(turn: float | None) -> str:
+    """The panel's line for a sub-action's turn (degrees, counter-clockwise positive); empty where
+    the model decides or the turn is too small to mention."""
+    if turn is None or abs(turn) < TURN_NOTE_MIN:
+        return ""
+    return f"Turns {abs(turn):.0f}\u00b0 {'left' if turn > 0 else 'right'}, as in the training data"
 
 
 def _laid_out(plans, seconds: float) -> list[tuple[int, int]]:

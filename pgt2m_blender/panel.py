@@ -88,6 +88,8 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
             if start is not None:
                 row.label(text=f"Starts {start:.1f} s")
         row.prop(sub, "seconds", text="Duration")
+        if sub.turn_note:
+            layout.label(text=sub.turn_note, icon="FORCE_VORTEX")
         if sub.warning:
             layout.label(text=sub.warning, icon="ERROR")
         grid = layout.grid_flow(columns=3, even_columns=True, even_rows=True, align=True)

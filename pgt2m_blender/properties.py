@@ -47,6 +47,8 @@ class PGT2M_SubAction(bpy.types.PropertyGroup):
     simultaneous: BoolProperty(name="Simultaneous", default=False,
                                description="Happens during another sub-action ('while ...') rather than after it")
     warning: StringProperty(name="Warning", description="Set when the model was not trained on anything like this sub-action")
+    turn_note: StringProperty(name="Turn", description="How far this sub-action turns the body, as its texts do in the "
+                              "training data (empty where the model decides)")
     draw: IntProperty(name="Draw", default=0, min=0, description="How often 'another pose' was pressed")
     cluster: IntProperty(name="Cluster rank", default=0, min=0, description="Which nearest cluster the candidates come from")
     candidates: CollectionProperty(type=PGT2M_Candidate)

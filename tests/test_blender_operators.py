@@ -55,6 +55,15 @@ def test_split_lists_sub_actions_with_candidates(scene):
     assert subs[1].cluster == 1
 
 
+def test_split_shows_the_turn_the_training_data_gives_a_sub_action(scene):
+    scene.pgt2m.prompt = "a person waves, then turns left"
+    assert bpy.ops.pgt2m.split() == {"FINISHED"}
+    waves, turns = scene.pgt2m.sub_actions
+    assert waves.turn_note == ""  # waving keeps the heading: nothing worth a line
+    assert turns.turn_note.startswith("Turns ") and turns.turn_note.split()[2] == "left," and 60 <= int(turns.turn_note.split()[1][:-1]) <= 120
+    assert operators.turn_note(-93.4) == "Turns 93\u00b0 right, as in the training data" and operators.turn_note(None) == ""
+
+
 def test_pick_generate_bake_save(scene, tmp_path):
     bpy.ops.pgt2m.split()
     sub = scene.pgt2m.sub_actions[1]

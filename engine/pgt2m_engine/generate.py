@@ -107,13 +107,15 @@ class Settings:
 @dataclass(frozen=True)
 class SubActionPlan:
     """A sub-action as the generator sees it before sampling: its text, the duration model's
-    proposal (seconds; scaled to fill the clip), which sub-action it happens during, and a
-    warning when the model was not trained on anything like it."""
+    proposal (seconds; scaled to fill the clip), which sub-action it happens during, a warning
+    when the model was not trained on anything like it, and the turn model's net turn (degrees,
+    counter-clockwise positive; None where the model decides)."""
 
     text: str
     seconds: float
     simultaneous_with: int | None
     warning: str | None
+    turn: float | None = None
 
 
 @dataclass
@@ -219,8 +221,9 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
         known = nearest_known(self.retriever.memory, texts, emb)
-        return [SubActionPlan(t, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning())
-                for t, c, j, k in zip(texts, clusters, simultaneous_with, known)]
+        turns = [None if t is None else float(np.degrees(t)) for t in self.turns.turn_of(emb)]
+        return [SubActionPlan(t, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning(), turn)
+                for t, c, j, k, turn in zip(texts, clusters, simultaneous_with, known, turns)]
 
     def timeline(self, prompt: str, settings: Settings = Settings()) -> Timeline:
         """The prompt laid out over ``settings.seconds`` by the duration model (or
