@@ -97,3 +97,5 @@ def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leave
     assert 60 <= want <= 120 and h[-1] - h[0] == pytest.approx(want, abs=1.0)
     free = gen.generate("a person turns left", Settings(seconds=5.0, steps=3, turn_strength=0.0))
     assert free.clip.generation["turns"] == [None] and free.clip.generation["turn_strength"] == 0.0
+    walks, turns = gen.plan("a person walks and turns left")  # what a panel shows before generating
+    assert walks.turn is None and turns.turn == pytest.approx(want, abs=0.1)
