@@ -26,6 +26,7 @@ from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
 from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM
+from ..memory.turns import TURNS_ASSET
 from ..memory.store import load_memory
 from .network import ModelConfig, PoseGuidedT2M
 
@@ -122,8 +123,8 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
 
 
 def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict) -> None:
-    """Copy the shipped text encoder and a pose memory into ``root`` with their manifest entries,
-    after checking the memory was made for the model (the same text encoder)."""
+    """Copy the shipped text encoder, turn model and a pose memory into ``root`` with their
+    manifest entries, after checking the memory was made for the model (the same text encoder)."""
     manifest = read_manifest(shipped)
     trained_with = state["config"]["train"].get("memory")
     shipped_memory = verify_file(MEMORY_ASSET, shipped)
@@ -133,7 +134,7 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
         raise Pgt2mError(f"{memory_path}: not the pose memory this model was trained with "
                          "(pass that one with --memory)")
     root.mkdir(parents=True, exist_ok=True)
-    rels = [r for r in manifest["files"] if r.startswith("text_encoder/")]
+    rels = [r for r in manifest["files"] if r.startswith("text_encoder/")] + [TURNS_ASSET]
     for rel in rels + [MEMORY_ASSET]:
         src = memory_path if rel == MEMORY_ASSET else verify_file(rel, shipped)
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
