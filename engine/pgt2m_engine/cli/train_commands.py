@@ -54,6 +54,8 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     p.add_argument("checkpoint", help="checkpoint.pt of a training run")
     p.add_argument("--out", help="model folder to write (default: the shipped assets/)")
     p.add_argument("--memory", help="with --out: the pose memory to put in it (default the shipped one)")
+    p.add_argument("--turns", help="with --out: the turn model to put in it (pgt2m memory turns --corpus DIR --out FILE; "
+                   "default the shipped one)")
     p.set_defaults(func=_export)
 
 
@@ -62,7 +64,8 @@ def _export(args: argparse.Namespace) -> int:
 
     from ..model.export import export
 
-    out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None)
+    out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None,
+                 turns=Path(args.turns) if args.turns else None)
     if args.out:
         print(f"wrote the model folder {args.out} (generate with it: pgt2m generate ... --model {args.out})")
     else:

@@ -26,7 +26,7 @@ from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
 from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM
-from ..memory.turns import TURNS_ASSET
+from ..memory.turns import TURNS_ASSET, load_turn_model
 from ..memory.store import load_memory
 from .network import ModelConfig, PoseGuidedT2M
 
@@ -57,13 +57,14 @@ def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
     return model, state
 
 
-def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None = None, model_id: str = "pgt2m-default") -> Path:
+def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None = None, model_id: str = "pgt2m-default",
+           turns: Path | None = None) -> Path:
     """Write the ONNX graphs and ``model.json`` to ``out/model`` and return that folder.
 
     ``out`` is an assets folder, by default the shipped ``assets/``. Any other becomes a complete
     model folder that ``pgt2m generate --model DIR`` and the add-on's assets preference use: the
-    shipped text encoder and the pose memory (``memory``, default the shipped one) are copied in,
-    and it gets its own manifest."""
+    shipped text encoder, the pose memory (``memory``) and the turn model (``turns``; both default
+    the shipped ones) are copied in, and it gets its own manifest."""
     model, state = load_checkpoint(checkpoint)
     cfg = model.cfg
     shipped = assets_dir()
@@ -71,10 +72,10 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     if root.resolve() != shipped.resolve():
         if root.resolve().is_relative_to(shipped.resolve()):
             raise Pgt2mError(f"--out {out}: inside the shipped assets; leave --out out to replace the shipped model")
-        _complete_folder(root, shipped, memory, state)
+        _complete_folder(root, shipped, memory, turns, state)
         model_id = root.name  # a user's model is not the shipped family
-    elif memory is not None:
-        raise Pgt2mError("--memory goes with --out: the shipped assets keep their own pose memory")
+    elif memory is not None or turns is not None:
+        raise Pgt2mError("--memory and --turns go with --out: the shipped assets keep their own pose memory and turn model")
     out = root / MODEL_DIR
     out.mkdir(parents=True, exist_ok=True)
     b, n, s = 2, 40, cfg.guide_slots
@@ -122,9 +123,10 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     return out
 
 
-def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict) -> None:
-    """Copy the shipped text encoder, turn model and a pose memory into ``root`` with their
-    manifest entries, after checking the memory was made for the model (the same text encoder)."""
+def _complete_folder(root: Path, shipped: Path, memory: Path | None, turns: Path | None, state: dict) -> None:
+    """Copy the shipped text encoder, a pose memory and a turn model into ``root`` with their
+    manifest entries, after checking the memory was made for the model and both for its text
+    encoder."""
     manifest = read_manifest(shipped)
     trained_with = state["config"]["train"].get("memory")
     shipped_memory = verify_file(MEMORY_ASSET, shipped)
@@ -133,16 +135,19 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, state: dict
     if sha256_file(memory_path) != state["memory_sha256"]:
         raise Pgt2mError(f"{memory_path}: not the pose memory this model was trained with "
                          "(pass that one with --memory)")
+    if turns is not None:
+        load_turn_model(turns, encoder_id=state["encoder_id"])
+    own = {MEMORY_ASSET: memory_path if memory_path != shipped_memory else None, TURNS_ASSET: Path(turns) if turns else None}
     root.mkdir(parents=True, exist_ok=True)
-    rels = [r for r in manifest["files"] if r.startswith("text_encoder/")] + [TURNS_ASSET]
-    for rel in rels + [MEMORY_ASSET]:
-        src = memory_path if rel == MEMORY_ASSET else verify_file(rel, shipped)
+    rels = [r for r in manifest["files"] if r.startswith("text_encoder/")]
+    for rel in rels + [MEMORY_ASSET, TURNS_ASSET]:
+        src = own.get(rel) or verify_file(rel, shipped)
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(root / rel, suffix=Path(rel).suffix) as tmp:
             shutil.copyfile(src, tmp)
         entry = dict(manifest["files"].get(rel, {}))
-        if rel == MEMORY_ASSET and memory_path != shipped_memory:
-            entry = {"made_by": f"copied from {memory_path}", "licence": "as the data it was built from"}
+        if own.get(rel) is not None:
+            entry = {"made_by": f"copied from {src}", "licence": "as the data it was built from"}
         entry.update(sha256=sha256_file(root / rel), bytes=(root / rel).stat().st_size)
         update_manifest("files", rel, entry, root)
     for role, entry in manifest["encoders"].items():
