@@ -99,3 +99,23 @@ def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leave
     assert free.clip.generation["turns"] == [None] and free.clip.generation["turn_strength"] == 0.0
     walks, turns = gen.plan("a person walks and turns left")  # what a panel shows before generating
     assert walks.turn is None and turns.turn == pytest.approx(want, abs=0.1)
+
+
+@needs_model
+def test_assets_without_a_turn_model_generate_with_a_warning(tmp_path):
+    """A model folder exported before the turn model existed still works: the model decides turns."""
+    import json
+    import shutil
+
+    from pgt2m_engine import places
+    from pgt2m_engine.generate import Generator, Settings
+
+    root = tmp_path / "old-model"
+    shutil.copytree(assets_dir(), root, ignore=shutil.ignore_patterns("evaluator"))
+    (root / TURNS_ASSET).unlink()
+    manifest = json.loads((root / "manifest.json").read_text())
+    del manifest["files"][TURNS_ASSET]
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    with places.using("assets", root):
+        r = Generator().generate("a person turns left", Settings(seconds=2.0, steps=2))
+    assert r.clip.generation["turns"] == [None] and any("no turn model" in w for w in r.warnings)

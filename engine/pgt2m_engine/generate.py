@@ -2,8 +2,9 @@
 
 prompt -> sub-actions (spaCy) -> embeddings (MiniLM ONNX) -> guide poses (pose memory, or the
 user's picks) -> each sub-action's frames (duration model, or the user's durations) -> temporal
-pose encoder -> denoiser sampled with DDIM, classifier-free guidance and guide-pose imputation
--> features decoded to a clip -> foot contact cleanup.
+pose encoder -> denoiser sampled with DDIM, classifier-free guidance, guide-pose imputation and
+each sub-action's net turn steered to the turn model's -> features decoded to a clip -> foot
+contact cleanup.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import defaults
-from .assets import MODEL_DIR, assets_dir, check_encoder_id, sha256_file, verify_file
+from .assets import MODEL_DIR, assets_dir, check_encoder_id, read_manifest, sha256_file, verify_file
 from .cleanup import detect_contacts, fix_feet, fix_feet_cyclic
 from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
@@ -198,7 +199,9 @@ class Generator:
         self.model = model or MotionModel()
         self.encoder = encoder or get_encoder()
         check_encoder_id(self.model.meta["encoder_id"], f"model {self.model.id}", self.encoder.encoder_id)
-        self.turns = turns or load_turn_model(verify_file(TURNS_ASSET), self.encoder.encoder_id)
+        # a model folder exported before the turn model existed has none: its turns are the model's
+        self.turns = turns or (load_turn_model(verify_file(TURNS_ASSET), self.encoder.encoder_id)
+                               if TURNS_ASSET in read_manifest()["files"] else None)
         if retriever is None:
             memory_sha = sha256_file(verify_file(MEMORY_ASSET))
             if memory_sha != self.model.meta["memory_sha256"]:
@@ -221,9 +224,13 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
         known = nearest_known(self.retriever.memory, texts, emb)
-        turns = [None if t is None else float(np.degrees(t)) for t in self.turns.turn_of(emb)]
+        turns = [None if t is None else float(np.degrees(t)) for t in self._turns(emb)]
         return [SubActionPlan(t, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning(), turn)
                 for t, c, j, k, turn in zip(texts, clusters, simultaneous_with, known, turns)]
+
+    def _turns(self, emb: np.ndarray) -> list[float | None]:
+        """The turn model's net turn (radians) of each sub-action embedding ``(k, E)``."""
+        return self.turns.turn_of(emb) if self.turns is not None else [None] * len(emb)
 
     def timeline(self, prompt: str, settings: Settings = Settings()) -> Timeline:
         """The prompt laid out over ``settings.seconds`` by the duration model (or
@@ -307,7 +314,10 @@ class Generator:
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
         targets = [PoseTarget(f, model.normalise(g.pose), strength=settings.pose_strength) for g, f in zip(guides, guide_frames)]
         targets += constraints.pose_targets(model.normalise)
-        turns = self.turns.turn_of(emb) if settings.turn_strength > 0 else [None] * len(spans)
+        turns = self._turns(emb) if settings.turn_strength > 0 else [None] * len(spans)
+        if self.turns is None and settings.turn_strength > 0:
+            warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
+                            "turns is left to the model")
         turn_targets = [TurnTarget(a, b, t) for (a, b), t in zip(spans, turns) if t is not None]
         times["condition"] = time.perf_counter() - t0
 
