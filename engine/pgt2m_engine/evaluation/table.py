@@ -44,10 +44,17 @@ def _models() -> Path:
     return Path(os.environ.get("PGT2M_EVAL_MODELS", cache_dir() / "eval" / "models"))
 
 
-def _shipped_steps() -> int:
+def _model_meta(model: str) -> dict:
+    """``model.json`` of a row's model folder (``""``: the shipped model)."""
     from ..assets import MODEL_DIR, assets_dir
 
-    return int(json.loads((assets_dir() / MODEL_DIR / "model.json").read_text())["steps"])
+    folder = Path(model) if model else assets_dir() / MODEL_DIR
+    path = folder / "model.json" if (folder / "model.json").is_file() else folder / MODEL_DIR / "model.json"
+    return json.loads(path.read_text())
+
+
+def _shipped_steps() -> int:
+    return int(_model_meta("")["steps"])
 
 
 def default_rows() -> list[Row]:
@@ -126,8 +133,11 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     (``mm[1]`` motions for each of ``mm[0]`` captions), and the seconds it took."""
     key = f"{row.name}-r{repeat}-n{len(test.features)}-mm{mm[0]}x{mm[1]}-{evaluator.sha[:10]}.npz"
     path = cache / key
-    # the row and every engine default it generates with (a changed default must not reuse old motions)
-    settings = asdict(replace(row, name="", label="")) | {"generation": _settings(row, defaults.SECONDS, 0).provenance()}
+    # the row, the model it names and every engine default it generates with: a newly exported
+    # model or a changed default must not reuse old motions
+    meta = _model_meta(row.model)
+    settings = asdict(replace(row, name="", label="")) | {"generation": _settings(row, defaults.SECONDS, 0).provenance(),
+                                                          "model_id": meta["id"], "model_steps": meta["steps"]}
     if path.is_file():
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:
