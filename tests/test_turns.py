@@ -24,6 +24,16 @@ def test_occurrences_that_agree_give_their_turn_and_mixed_ones_none():
     walks = np.radians(np.concatenate([np.zeros(10), np.full(5, 90.0), np.full(5, -90.0)]))  # straight and turning walks
     assert agreed_turn(walks) is None
     assert agreed_turn(np.radians([90.0, 91.0, 89.0])) is None  # too few to go by
+    # a turn of 159 degrees and its mirror end facing nearly the same way, but agree on no direction
+    assert agreed_turn(np.radians([-159.0, -159.0, 159.0, 159.0])) is None
+
+
+def test_the_sub_action_that_turns_furthest_decides_a_shared_span():
+    from pgt2m_engine.generate import turn_targets_of
+
+    # "waves while turning left, then bows": the wave and the turn share frames 0-60
+    targets = turn_targets_of([(0, 60), (0, 60), (60, 100), (100, 120)], [0.0, 93.0, -1.0, None])
+    assert [(t.start, t.stop, round(np.degrees(t.turn), 3)) for t in targets] == [(0, 60, 93.0), (60, 100, -1.0)]
 
 
 def _model(texts_turns):

@@ -130,6 +130,17 @@ class Result:
     timeline: Timeline  # the sub-actions' layout in seconds (editable, pgt2m generate --timeline)
 
 
+def turn_targets_of(spans: list[tuple[int, int]], turns: list[float | None]) -> list[TurnTarget]:
+    """One turn target per span from the sub-actions' turns (degrees; None where the model
+    decides). Sub-actions done "while" another share its span; of those, the one that turns
+    furthest decides: "turns left while waving" turns, though waving alone keeps its heading."""
+    best: dict[tuple[int, int], float] = {}
+    for span, turn in zip(spans, turns):
+        if turn is not None and abs(turn) >= abs(best.get(span, 0.0)):
+            best[span] = turn
+    return [TurnTarget(a, b, float(np.radians(t))) for (a, b), t in best.items()]
+
+
 class MotionModel:
     """The exported denoiser and pose encoder, checked against the asset manifest."""
 
@@ -242,7 +253,7 @@ class Generator:
         subs, emb, plans = self._plan(prompt)
         if not settings.split_text:  # the no-split ablation: one sub-action, the whole prompt
             subs, emb = [SubAction(prompt, "", (0, len(prompt)))], emb[[0, 0]]
-            plans = [SubActionPlan(prompt, settings.seconds, None, None)]
+            plans = [replace(self._plans([prompt], emb[:1], [None])[0], seconds=settings.seconds, warning=None)]
         n = settings.frames()
         durations = settings.durations or [p.seconds for p in plans]
         if len(durations) != len(subs):
@@ -314,11 +325,12 @@ class Generator:
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
         targets = [PoseTarget(f, model.normalise(g.pose), strength=settings.pose_strength) for g, f in zip(guides, guide_frames)]
         targets += constraints.pose_targets(model.normalise)
-        turns = self._turns(emb) if settings.turn_strength > 0 else [None] * len(spans)
+        turns = [p.turn if settings.turn_strength > 0 else None for p in plans]
         if self.turns is None and settings.turn_strength > 0:
             warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
                             "turns is left to the model")
-        turn_targets = [TurnTarget(a, b, t) for (a, b), t in zip(spans, turns) if t is not None]
+        turn_targets = turn_targets_of(spans, turns)
+        steered = {(t.start, t.stop): t.turn for t in turn_targets}  # what each span's frames turn by
         times["condition"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -376,7 +388,7 @@ class Generator:
         clip.model = model.id
         clip.generation = settings.provenance() | constraints.provenance() | {
             "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows),
-            "turns": [None if t is None else round(float(np.degrees(t)), 1) for t in turns]}
+            "turns": [round(float(np.degrees(steered[span])), 1) if span in steered else None for span in spans]}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,

@@ -19,6 +19,7 @@ from ..memory.store import load_memory
 from ..memory.turns import TURNS_ASSET
 from .memory_images import register_add_images
 
+CORPUS_SOURCE = "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)"
 MEMORY_LICENCE = ("CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; "
                   "CMU Graphics Lab Motion Capture Database)")
 SHOW_CLUSTERS = 3
@@ -83,7 +84,7 @@ def _build(args: argparse.Namespace) -> int:
         update_manifest("files", MEMORY_ASSET, {
             "sha256": sha256_file(out), "bytes": out.stat().st_size,
             "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
-            "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
+            "source": CORPUS_SOURCE,
             "licence": MEMORY_LICENCE, "encoder_id": memory.encoder_id, "config": memory.config, "stats": stats,
         })
     print(f"wrote {out}: k={stats['k']}, {stats['texts']} texts, {stats['poses']} poses from "
@@ -104,7 +105,7 @@ def _turns(args: argparse.Namespace) -> int:
         update_manifest("files", TURNS_ASSET, {
             "sha256": sha256_file(out), "bytes": out.stat().st_size,
             "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
-            "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
+            "source": CORPUS_SOURCE,
             "licence": MEMORY_LICENCE, "encoder_id": model.encoder_id,
         })
     known = sum(t is not None for t in model.turn_of(model.emb))

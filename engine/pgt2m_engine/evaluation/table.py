@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ..clip import GENERATED_FPS
+from ..assets import sha256_file
 from ..corpus.paths import cache_dir
+from ..errors import Pgt2mError
 from .. import defaults
 from ..generate import Settings
 from . import metrics
@@ -50,7 +52,16 @@ def _model_meta(model: str) -> dict:
 
     folder = Path(model) if model else assets_dir() / MODEL_DIR
     path = folder / "model.json" if (folder / "model.json").is_file() else folder / MODEL_DIR / "model.json"
+    if not path.is_file():
+        raise Pgt2mError(f"no model.json in {folder} (a model folder from pgt2m export-model --out)")
     return json.loads(path.read_text())
+
+
+def _asset_sha(rel: str) -> str | None:
+    """The manifest's sha256 of a shipped asset (None if it has none)."""
+    from ..assets import read_manifest
+
+    return read_manifest()["files"].get(rel, {}).get("sha256")
 
 
 def _shipped_steps() -> int:
@@ -135,9 +146,14 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     path = cache / key
     # the row, the model it names and every engine default it generates with: a newly exported
     # model or a changed default must not reuse old motions
+    from ..memory.default import MEMORY_ASSET
+    from ..memory.turns import TURNS_ASSET
+
     meta = _model_meta(row.model)
-    settings = asdict(replace(row, name="", label="")) | {"generation": _settings(row, defaults.SECONDS, 0).provenance(),
-                                                          "model_id": meta["id"], "model_steps": meta["steps"]}
+    settings = asdict(replace(row, name="", label="")) | {
+        "generation": _settings(row, defaults.SECONDS, 0).provenance(), "model_id": meta["id"], "model_steps": meta["steps"],
+        "memory_sha256": sha256_file(Path(row.memory)) if row.memory else _asset_sha(MEMORY_ASSET),
+        "turns_sha256": _asset_sha(TURNS_ASSET)}
     if path.is_file():
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:

@@ -21,6 +21,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,15 +29,18 @@ from ..assets import check_encoder_id
 from ..atomic import atomic_path
 from ..clip_ops import facing_angle
 from ..errors import Pgt2mError
-from ..rotations import wrap_angle
 from .coverage import UNKNOWN_BELOW
+
+if TYPE_CHECKING:  # build time only: generation must not import the corpus builder
+    from ..corpus.build import Corpus
+    from ..text.encoder import TextEncoder
 
 FORMAT_ID = "pgt2m-turn-model/1"
 TURNS_ASSET = "pose_memory/turns.npz"
 MARGIN = 0.02  # texts this close to the best cosine are pooled (phrasings of one action)
-AGREE = 0.8  # share of the pooled occurrences that must end within TOLERANCE of their centre
+AGREE = 0.8  # share of the pooled occurrences that must end within TOLERANCE of their median
 TOLERANCE = np.pi / 4
-MIN_OCCURRENCES = 4  # a clip and its mirror, twice
+MIN_OCCURRENCES = 4  # distinct spans: two clips and their mirrors
 
 
 class TurnModelError(Pgt2mError, ValueError):
@@ -69,20 +73,20 @@ class TurnModel:
 
 
 def agreed_turn(turns: np.ndarray) -> float | None:
-    """The heading change ``turns (M,)`` (radians) agree on, or None: the circular mean, refined by
-    the median of the occurrences within :data:`TOLERANCE` of it, when at least :data:`AGREE` of
-    them are (a turn and a full circle more are the same end heading)."""
+    """The heading change ``turns (M,)`` (radians) agree on, or None: the median of the occurrences
+    within :data:`TOLERANCE` of their median, when at least :data:`AGREE` of them are. Taken on
+    the line, not the circle: a mirrored corpus pairs every turn of 160 degrees left with one
+    right, and those do not agree on a direction, even though they end facing nearly the same way."""
     if len(turns) < MIN_OCCURRENCES:
         return None
-    centre = float(np.angle(np.exp(1j * turns).mean()))
-    off = wrap_angle(turns - centre)
-    close = np.abs(off) < TOLERANCE
-    return centre + float(np.median(off[close])) if close.mean() >= AGREE else None
+    close = np.abs(turns - np.median(turns)) < TOLERANCE
+    return float(np.median(turns[close])) if close.mean() >= AGREE else None
 
 
-def build_turn_model(corpus, encoder) -> TurnModel:
+def build_turn_model(corpus: Corpus, encoder: TextEncoder) -> TurnModel:
     """The turn model of the corpus's training split: every sub-sentence the pose memory is built
-    from, with the net heading change of each span it was said over."""
+    from, with the net heading change of each span it was said over (once per span, however many
+    of the sample's captions say it)."""
     from .build import collect_sub_sentences
 
     occ = collect_sub_sentences(corpus, "train")
@@ -90,7 +94,7 @@ def build_turn_model(corpus, encoder) -> TurnModel:
     headings: dict[int, np.ndarray] = {}
     occ_text, occ_turn = [], []
     for t, text in enumerate(texts):
-        for o in occ[text]:
+        for o in dict.fromkeys(occ[text]):  # Occurrence is frozen: equal spans of one sample count once
             if o.sample not in headings:
                 headings[o.sample] = np.unwrap(facing_angle(corpus.materialize(corpus.samples[o.sample]).positions()))
             h = headings[o.sample]
@@ -127,9 +131,14 @@ def load_turn_model(path: str | os.PathLike, encoder_id: str | None = None) -> T
             raise
         raise TurnModelError(f"{where}: corrupted or not a turn model .npz ({exc.__class__.__name__})") from None
     n = len(model.text)
-    if model.emb.shape[0] != n or model.occ_text.shape != model.occ_turn.shape or (len(model.occ_text) and
-                                                                                    not 0 <= model.occ_text.min() <= model.occ_text.max() < n):
-        raise TurnModelError(f"{where}: arrays do not fit together ({n} texts, {len(model.occ_text)} occurrences)")
+    fits = (model.text.ndim == 1 and n > 0 and model.emb.ndim == 2 and model.emb.shape[0] == n
+            and np.issubdtype(model.emb.dtype, np.floating) and model.occ_text.ndim == 1
+            and np.issubdtype(model.occ_text.dtype, np.integer) and np.issubdtype(model.occ_turn.dtype, np.floating)
+            and model.occ_text.shape == model.occ_turn.shape
+            and (len(model.occ_text) == 0 or 0 <= model.occ_text.min() <= model.occ_text.max() < n))
+    if not fits:
+        raise TurnModelError(f"{where}: arrays do not fit together ({n} texts, emb {model.emb.shape}, "
+                             f"{len(model.occ_text)} occurrences)")
     if encoder_id is not None:
         check_encoder_id(model.encoder_id, where, encoder_id)
     return model
