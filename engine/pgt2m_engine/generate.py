@@ -343,10 +343,12 @@ class Generator:
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
             x0 = impute(x0, targets)
-            if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply
-                x0 = model.normalise(steer_turns(model.denormalise(x0[0]), turn_targets, settings.turn_strength), slice(None))[None]
-            if projects:
-                feats, placement, overshoot = constraints.fit(model.denormalise(x0[0]), settings.loop)
+            if turn_targets or projects:  # the root, in metres and radians
+                feats = model.denormalise(x0[0])
+                if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply
+                    feats = steer_turns(feats, turn_targets, settings.turn_strength)
+                if projects:
+                    feats, placement, overshoot = constraints.fit(feats, settings.loop)
                 x0 = model.normalise(feats, slice(None))[None].astype(np.float32)
             x = sampler.step(x0, int(t), x, rng)
         times["denoise"] = time.perf_counter() - t0
