@@ -141,16 +141,24 @@ def turn_targets_of(spans: list[tuple[int, int]], turns: list[float | None]) -> 
     return [TurnTarget(a, b, float(np.radians(t))) for (a, b), t in best.items()]
 
 
+def model_files(folder: Path | None = None) -> tuple[Path, Path]:
+    """The assets root and the folder holding ``model.json`` and the ONNX files of a model:
+    ``folder`` itself, its ``model/`` (a model folder from export-model --out, with its own
+    manifest), or the shipped model when None."""
+    root = assets_dir()
+    folder = folder or root / MODEL_DIR
+    if not (folder / "model.json").exists() and (folder / MODEL_DIR / "model.json").exists():
+        return folder, folder / MODEL_DIR
+    return root, folder
+
+
 class MotionModel:
     """The exported denoiser and pose encoder, checked against the asset manifest."""
 
     def __init__(self, folder: Path | None = None, threads: int = 2):
         import onnxruntime as ort
 
-        root = assets_dir()
-        folder = folder or root / MODEL_DIR
-        if not (folder / "model.json").exists() and (folder / MODEL_DIR / "model.json").exists():
-            root, folder = folder, folder / MODEL_DIR  # a model folder (export-model --out) with its manifest
+        root, folder = model_files(folder)
         rel = folder.relative_to(root) if folder.is_relative_to(root) else None
         paths = {}
         for name in ("model.json", "denoiser.onnx", "pose_encoder.onnx"):

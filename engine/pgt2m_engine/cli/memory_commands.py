@@ -19,9 +19,6 @@ from ..memory.store import load_memory
 from ..memory.turns import TURNS_ASSET
 from .memory_images import register_add_images
 
-CORPUS_SOURCE = "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)"
-MEMORY_LICENCE = ("CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; "
-                  "CMU Graphics Lab Motion Capture Database)")
 SHOW_CLUSTERS = 3
 SHOW_PER_CLUSTER = 6
 
@@ -81,16 +78,22 @@ def _build(args: argparse.Namespace) -> int:
     out = args.out or default_memory_path()
     save_memory(memory, out)
     if out.resolve() == default_memory_path().resolve():
-        update_manifest("files", MEMORY_ASSET, {
-            "sha256": sha256_file(out), "bytes": out.stat().st_size,
-            "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
-            "source": CORPUS_SOURCE,
-            "licence": MEMORY_LICENCE, "encoder_id": memory.encoder_id, "config": memory.config, "stats": stats,
-        })
+        _record_asset(MEMORY_ASSET, out, memory.encoder_id, config=memory.config, stats=stats)
     print(f"wrote {out}: k={stats['k']}, {stats['texts']} texts, {stats['poses']} poses from "
           f"{stats['unique_sub_sentences']} unique sub-sentences ({stats['occurrences']} occurrences); "
           f"cluster sizes min/median/max {stats['cluster_size_min_median_max']}; {stats['build_seconds']} s")
     return 0
+
+
+def _record_asset(rel: str, path: Path, encoder_id: str, **extra) -> None:
+    """The manifest entry of a shipped asset built from the corpus by this command line."""
+    update_manifest("files", rel, {
+        "sha256": sha256_file(path), "bytes": path.stat().st_size, "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
+        "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
+        "licence": "CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; "
+                   "CMU Graphics Lab Motion Capture Database)",
+        "encoder_id": encoder_id, **extra,
+    })
 
 
 def _turns(args: argparse.Namespace) -> int:
@@ -102,12 +105,7 @@ def _turns(args: argparse.Namespace) -> int:
     default = assets_dir() / TURNS_ASSET
     out = save_turn_model(model, args.out or default)
     if out.resolve() == default.resolve():
-        update_manifest("files", TURNS_ASSET, {
-            "sha256": sha256_file(out), "bytes": out.stat().st_size,
-            "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
-            "source": CORPUS_SOURCE,
-            "licence": MEMORY_LICENCE, "encoder_id": model.encoder_id,
-        })
+        _record_asset(TURNS_ASSET, out, model.encoder_id)
     known = sum(t is not None for t in model.turn_of(model.emb))
     print(f"wrote {out}: {len(model.text)} sub-sentences, {len(model.occ_turn)} occurrences; "
           f"{known} sub-sentences have an agreed turn")

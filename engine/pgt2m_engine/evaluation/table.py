@@ -22,7 +22,7 @@ from ..assets import sha256_file
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from .. import defaults
-from ..generate import Settings
+from ..generate import Settings, model_files
 from . import metrics
 from .evaluator import Evaluator
 
@@ -48,12 +48,9 @@ def _models() -> Path:
 
 def _model_meta(model: str) -> dict:
     """``model.json`` of a row's model folder (``""``: the shipped model)."""
-    from ..assets import MODEL_DIR, assets_dir
-
-    folder = Path(model) if model else assets_dir() / MODEL_DIR
-    path = folder / "model.json" if (folder / "model.json").is_file() else folder / MODEL_DIR / "model.json"
+    path = model_files(Path(model) if model else None)[1] / "model.json"
     if not path.is_file():
-        raise Pgt2mError(f"no model.json in {folder} (a model folder from pgt2m export-model --out)")
+        raise Pgt2mError(f"no model.json in {model} (a model folder from pgt2m export-model --out)")
     return json.loads(path.read_text())
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import zipfile
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -60,7 +60,7 @@ class TurnModel:
     def turn_of(self, embeddings: np.ndarray) -> list[float | None]:
         """Net heading change (radians) for each unit embedding ``(k, d)`` of a sub-action, None
         where the corpus does not agree on one or the text is unlike any it was trained on."""
-        sims = np.atleast_2d(embeddings).astype(np.float32) @ self.emb.astype(np.float32).T
+        sims = np.atleast_2d(embeddings).astype(np.float32) @ np.asarray(self.emb, np.float32).T
         out: list[float | None] = []
         for row in sims:
             best = row.max()
@@ -141,4 +141,4 @@ def load_turn_model(path: str | os.PathLike, encoder_id: str | None = None) -> T
                              f"{len(model.occ_text)} occurrences)")
     if encoder_id is not None:
         check_encoder_id(model.encoder_id, where, encoder_id)
-    return model
+    return replace(model, emb=model.emb.astype(np.float32))  # stored as float16; widened once, not at every lookup
