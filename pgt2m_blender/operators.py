@@ -67,7 +67,7 @@ def apply_split(settings, result: state.SplitResult) -> str:
         for p, (a, b) in zip(result.plans, spans):
             item = settings.sub_actions.add()
             item.text, item.warning, item.simultaneous = p.text, p.warning or "", p.simultaneous_with is not None
-            item.turn_note = turn_note(p.turn)
+            item.turn_note = turn_note(p.turn, p.turn_stated, p.turn_either_way)
             item.start, item.seconds = a / GENERATED_FPS, (b - a) / GENERATED_FPS
         settings.active_sub_action = 0
     for found in result.candidates:
@@ -81,12 +81,14 @@ def apply_split(settings, result: state.SplitResult) -> str:
     return f"{len(result.plans)} sub-action{'s' * (len(result.plans) != 1)}: {subs}" + (f"; warning: {warnings[0]}" if warnings else "")
 
 
-def turn_note(turn: float | None) -> str:
-    """The panel's line for a sub-action's turn (degrees, counter-clockwise positive); empty where
-    the model decides or the turn is too small to mention."""
+def turn_note(turn: float | None, stated: bool = False, either_way: bool = False) -> str:
+    """The panel's line for a sub-action's turn (degrees, counter-clockwise positive; ``stated``:
+    the prompt's words say it, with ``either_way`` only its size); empty where the model decides
+    or the turn is too small to mention."""
     if turn is None or abs(turn) < TURN_NOTE_MIN:
         return ""
-    return f"Turns {abs(turn):.0f}\u00b0 {'left' if turn > 0 else 'right'}, as in the training data"
+    direction = "either way" if either_way else "left" if turn > 0 else "right"
+    return f"Turns {abs(turn):.0f}\u00b0 {direction}, {'as the prompt says' if stated else 'as in the training data'}"
 
 
 def _laid_out(plans, seconds: float) -> list[tuple[int, int]]:
@@ -276,7 +278,7 @@ def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
     if settings.loop and scene is not None and bake.scene_fps(scene) in FPS_CHOICES:
         fps = bake.scene_fps(scene)
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
-                    picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
+                    pose_strength=settings.pose_strength, turn_strength=settings.turn_strength, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
 
 
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:

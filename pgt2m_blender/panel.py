@@ -45,6 +45,8 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
         row.operator(ops.PGT2M_OT_random_seed.bl_idname, text="", icon="FILE_REFRESH")
         col.prop(s, "guidance")
         col.prop(s, "steps")
+        col.prop(s, "pose_strength")
+        col.prop(s, "turn_strength")
         layout.operator(ops.PGT2M_OT_split.bl_idname, icon="TEXT")
         rig = rigs.active_rig(context)
         action = rig.animation_data.action if rig is not None and rig.animation_data else None

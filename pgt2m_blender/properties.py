@@ -6,6 +6,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from pgt2m_engine.defaults import GUIDANCE as DEFAULT_GUIDANCE, STEPS as DEFAULT_STEPS, MAX_SECONDS
+from pgt2m_engine.defaults import POSE_STRENGTH as DEFAULT_POSE_STRENGTH, TURN_STRENGTH as DEFAULT_TURN_STRENGTH
 
 from . import preferences
 
@@ -47,8 +48,8 @@ class PGT2M_SubAction(bpy.types.PropertyGroup):
     simultaneous: BoolProperty(name="Simultaneous", default=False,
                                description="Happens during another sub-action ('while ...') rather than after it")
     warning: StringProperty(name="Warning", description="Set when the model was not trained on anything like this sub-action")
-    turn_note: StringProperty(name="Turn", description="How far this sub-action turns the body, as its texts do in the "
-                              "training data (empty where the model decides)")
+    turn_note: StringProperty(name="Turn", description="How far this sub-action turns the body: as its words say "
+                              "('turns around'), else as its texts do in the training data (empty where the model decides)")
     draw: IntProperty(name="Draw", default=0, min=0, description="How often 'another pose' was pressed")
     cluster: IntProperty(name="Cluster rank", default=0, min=0, description="Which nearest cluster the candidates come from")
     candidates: CollectionProperty(type=PGT2M_Candidate)
@@ -67,6 +68,12 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
                             description="How strongly the motion follows the text (classifier-free guidance)")
     steps: IntProperty(name="Steps", default=DEFAULT_STEPS, min=1, max=1000, soft_max=100,
                        description="Denoising steps: more is slower and slightly smoother")
+    pose_strength: FloatProperty(name="Pose strength", default=DEFAULT_POSE_STRENGTH, min=0.0, max=1.0, subtype="FACTOR",
+                                 description="How exactly each sub-action's guide pose appears at its frame (0: the pose "
+                                 "only conditions the model)")
+    turn_strength: FloatProperty(name="Turn strength", default=DEFAULT_TURN_STRENGTH, min=0.0, max=1.0, subtype="FACTOR",
+                                 description="How exactly each sub-action turns as far as its words or the training data "
+                                 "say (0: the model decides)")
     sub_actions: CollectionProperty(type=PGT2M_SubAction)
     active_sub_action: IntProperty(name="Active sub-action", default=0)
     split_prompt: StringProperty(name="Split prompt", description="The prompt the sub-action list was made from")

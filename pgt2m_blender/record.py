@@ -44,7 +44,8 @@ def generation_record(clip: MotionClip, settings: dict[str, Any] | None = None) 
 
 def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
     """What :func:`generation_record` stored on a baked action, parsed back (None when it has no
-    record): prompt, seconds, seed, guidance/steps/sampler/durations (None when not recorded),
+    record): prompt, seconds, seed, guidance/steps/sampler/durations/pose and turn strength (None
+    when not recorded),
     sub_actions, picks ``{index: pose id}`` and pick_sources ``{index: source}``.
 
     Raises :class:`BakeError` for a record that was edited into something unreadable.
@@ -76,7 +77,7 @@ def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
         generation = None
     if not isinstance(generation, dict):
         raise BakeError(f"action '{action.name}': its {PROP_KEY} record's generation settings cannot be read")
-    for key in ("guidance", "steps", "sampler", "durations"):
+    for key in ("guidance", "steps", "sampler", "durations", "pose_strength", "turn_strength"):
         out[key] = generation.get(key, rec.get(key))  # older bakes stored them beside the record
     return out
 

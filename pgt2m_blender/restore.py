@@ -16,6 +16,8 @@ def restore_settings(settings, stored: dict) -> list[str]:
         settings.guidance = float(stored["guidance"])
     if stored["steps"] is not None:
         settings.steps = int(stored["steps"])
+    for key in ("pose_strength", "turn_strength"):  # bakes from before these were settings used the defaults
+        setattr(settings, key, float(stored[key]) if stored[key] is not None else getattr(Settings(), key))
     if missing:
         notes.append(f"the action does not store {' and '.join(missing)} (baked from a clip file): kept the panel's")
     if stored["sampler"] not in (None, Settings().sampler):

@@ -32,4 +32,8 @@ TEXTS
 $B eval probes --on-data --out docs/probes.md
 $B eval picks --n 20 > docs/picks.txt
 $B bench generate --json > docs/bench-generate.json
-$B bench train --json > docs/bench-train.json
+# docs/bench-train.json is the AMX machine's measurement (bfloat16 is slower than float32 without
+# AMX): a run elsewhere is printed, not written over it.
+train_json="$($B bench train --json)"
+echo "$train_json"
+if echo "$train_json" | grep -q '"amx": true'; then echo "$train_json" > docs/bench-train.json; fi

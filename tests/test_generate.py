@@ -92,6 +92,20 @@ def test_a_picked_pose_is_the_pose_at_its_frame():
 
 
 @needs_model
+def test_a_guide_pose_stands_at_the_height_it_was_taken_at():
+    """A crouch guide puts the pelvis down where the crouch had it, not over straight legs."""
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    result = gen.generate("a person bends down to pick something up", Settings(seconds=4.0, steps=5, cleanup=False))
+    (guide,), (frame,) = result.guides, result.guide_frames
+    want = gen.retriever.height(guide.pose_id)
+    assert np.isfinite(want)
+    # decoding sets the clip on the floor (a constant shift of a few cm, from the model's drift)
+    assert result.clip.root_translation[frame, 2] == pytest.approx(want, abs=0.05)
+
+
+@needs_model
 def test_durations_divide_the_clip_and_are_recorded(tmp_path, capsys):
     out = tmp_path / "c.npz"
     code, text, err = run(["generate", "a person walks forward, then bows", "--seconds", "4", "--durations", "1,3",

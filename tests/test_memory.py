@@ -64,6 +64,20 @@ def test_file_round_trip_and_errors(tmp_path):
         load_memory(tmp_path / "none.npz")
 
 
+def test_pose_heights_round_trip_and_older_memories_have_none(tmp_path):
+    mem = make_memory()
+    assert load_memory(save_memory(mem, tmp_path / "old.npz")).pose_height is None
+    heights = np.linspace(0.5, 1.0, len(mem.poses)).astype(np.float32)
+    heights[0] = np.nan  # unknown for this one
+    back = load_memory(save_memory(replace(mem, pose_height=heights), tmp_path / "h.npz"))
+    np.testing.assert_allclose(back.pose_height, heights, atol=1e-3)
+    r = Retriever(back)
+    assert np.isnan(r.height(0)) and r.height(len(mem.poses) - 1) == pytest.approx(1.0, abs=1e-3)
+    assert np.isnan(Retriever(mem).height(1))
+    with pytest.raises(PoseMemoryError, match="pose_height"):
+        replace(mem, pose_height=heights[:3])
+
+
 def test_empty_cluster_and_wrong_pose_shape_are_refused():
     mem = make_memory()
     with pytest.raises(PoseMemoryError, match="empty cluster"):
@@ -154,3 +168,18 @@ def test_shipped_memory_retrieves_the_right_action():
         assert up >= 30
     g = r.draw(enc.encode(["someone kicks"]), np.random.default_rng(0))[0]
     assert "kick" in g.text
+
+
+def test_shipped_memory_holds_the_peak_of_an_action_at_its_height():
+    """A kick clip kicks three times between long stretches of guard: its guides must be kicks
+    (a foot well off the floor), and each pose keeps the root height it was taken at."""
+    from pgt2m_engine.memory.default import open_retriever
+    from pgt2m_engine.text.encoder import get_encoder
+
+    r = open_retriever(user_path="/nonexistent/user.npz")
+    cluster = int(r.nearest_clusters(get_encoder().encode(["a person kicks"]))[0][0, 0])
+    feet = [JOINT_INDEX[n] for n in ("left_foot", "right_foot")]
+    lifts = [np.ptp(pose_positions(r.memory.poses[i].astype(np.float32))[feet, 2]) for i in r.memory.cluster_poses(cluster)]
+    assert np.mean(np.array(lifts) >= 0.3) >= 0.8
+    heights = r.memory.pose_height
+    assert heights is not None and np.isfinite(heights).all() and 0.2 < np.median(heights) < 1.2

@@ -29,11 +29,54 @@ def test_occurrences_that_agree_give_their_turn_and_mixed_ones_none():
 
 
 def test_the_sub_action_that_turns_furthest_decides_a_shared_span():
-    from pgt2m_engine.generate import turn_targets_of
+    from pgt2m_engine.generate import SubActionPlan, turn_targets_of
 
     # "waves while turning left, then bows": the wave and the turn share frames 0-60
-    targets = turn_targets_of([(0, 60), (0, 60), (60, 100), (100, 120)], [0.0, 93.0, -1.0, None])
+    plans = [SubActionPlan("x", 1.0, None, None, turn) for turn in (0.0, 93.0, -1.0, None)]
+    targets = turn_targets_of([(0, 60), (0, 60), (60, 100), (100, 120)], plans)
     assert [(t.start, t.stop, round(np.degrees(t.turn), 3)) for t in targets] == [(0, 60, 93.0), (60, 100, -1.0)]
+
+
+@pytest.mark.parametrize("text, degrees, either_way", [
+    ("a person turns around", 180.0, True),
+    ("someone slowly turns round to the left", 180.0, False),
+    ("a person turns 90 degrees to the right", -90.0, False),
+    ("a man rotates 45.5 degrees counter-clockwise", 45.5, False),
+    ("a person turns a quarter turn left", 90.0, False),
+    ("a person turns halfway around", 180.0, True),
+    ("a dancer spins twice clockwise", -720.0, False),
+    ("a person spins three times", 1080.0, True),
+    ("a person turns in a full circle", 360.0, True),
+])
+def test_turns_the_words_state(text, degrees, either_way):
+    from pgt2m_engine.text.stated_turns import StatedTurn, stated_turn
+
+    assert stated_turn(text) == StatedTurn(degrees, either_way)
+
+
+@pytest.mark.parametrize("text", [
+    "a person turns left",  # a direction alone: how far is the turn model's to say
+    "someone turns the head to the left",  # the head turns, not the body
+    "a person walks around",  # not a turning verb
+    "a person looks around",
+    "a person turns 99999 degrees",  # no turn a clip can show
+    "a person waves",
+])
+def test_words_that_state_no_body_turn(text):
+    from pgt2m_engine.text.stated_turns import stated_turn
+
+    assert stated_turn(text) is None
+
+
+def test_a_turn_said_without_a_direction_goes_the_way_the_seed_draws():
+    from pgt2m_engine.generate import SubActionPlan, turn_targets_of
+
+    around = [SubActionPlan("a person turns around", 1.0, None, None, 180.0, turn_stated=True, turn_either_way=True)]
+    signs = {seed: np.sign(turn_targets_of([(0, 40)], around, seed)[0].turn) for seed in range(12)}
+    assert set(signs.values()) == {-1.0, 1.0}
+    assert all(np.sign(turn_targets_of([(0, 40)], around, seed)[0].turn) == s for seed, s in signs.items())
+    left = [SubActionPlan("a person turns around to the left", 1.0, None, None, 180.0, turn_stated=True)]
+    assert {np.degrees(turn_targets_of([(0, 40)], left, seed)[0].turn) for seed in range(12)} == {180.0}
 
 
 def _model(texts_turns):
@@ -108,7 +151,24 @@ def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leave
     free = gen.generate("a person turns left", Settings(seconds=5.0, steps=3, turn_strength=0.0))
     assert free.clip.generation["turns"] == [None] and free.clip.generation["turn_strength"] == 0.0
     walks, turns = gen.plan("a person walks and turns left")  # what a panel shows before generating
-    assert walks.turn is None and turns.turn == pytest.approx(want, abs=0.1)
+    assert walks.turn is None and turns.turn == pytest.approx(want, abs=0.1) and not turns.turn_stated
+
+
+@needs_model
+def test_a_stated_turn_outranks_the_turn_model():
+    """The corpus's one "turns around" clip turns round and back; the words say half a turn."""
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    (plan,) = gen.plan("a person turns around")
+    assert (plan.turn, plan.turn_stated, plan.turn_either_way) == (180.0, True, True)
+    r = gen.generate("a person turns around", Settings(seconds=4.0, steps=3))
+    (got,) = r.clip.generation["turns"]
+    h = np.degrees(np.unwrap(facing_angle(r.clip.positions())))
+    # the facing read off the hips and shoulders follows the steered root heading within a few degrees
+    assert abs(got) == 180.0 and h[-1] - h[0] == pytest.approx(got, abs=3.0)
+    r = gen.generate("a person turns 45 degrees to the right", Settings(seconds=3.0, steps=3))
+    assert r.clip.generation["turns"] == [-45.0]
 
 
 @needs_model

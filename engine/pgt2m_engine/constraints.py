@@ -113,7 +113,7 @@ def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Pla
 @dataclass(frozen=True)
 class TurnTarget:
     """A sub-action's net heading change: from frame ``start`` to frame ``stop - 1`` the body
-    turns by ``turn`` radians (counter-clockwise seen from above positive; the turn model's)."""
+    turns by ``turn`` radians (counter-clockwise seen from above positive)."""
 
     start: int
     stop: int

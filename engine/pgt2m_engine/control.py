@@ -16,12 +16,11 @@ import numpy as np
 
 from .clip import GENERATED_FPS
 from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
-from .features import ROTATION_FEATURES
+from .features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
 from .keys import Key, check_keys, key_features, key_warnings, root_keys
 from .limits import read_json
 from .sampling.guidance import PoseTarget
 
-HEIGHT_AND_ROTATIONS = np.r_[0, 4:136]  # feature columns a keyed pose with a position fixes
 HEIGHT = np.array([0])
 MAX_PATH_POINTS = 100_000
 PATH_START_GAP = 0.3  # m between a start pose and the start of a path that is worth a warning

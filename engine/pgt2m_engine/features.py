@@ -26,6 +26,7 @@ from .skeleton import FOOT_JOINTS, NUM_JOINTS, SOLE_HEIGHT
 FEATURE_DIM = 140
 ROTATION_FEATURES = slice(4, 136)  # the 22 local rotations as 6D
 CONTACT_FEATURES = slice(136, 140)  # the foot contacts
+HEIGHT_AND_ROTATIONS = np.r_[0, 4:136]  # a pose placed at its height: root height and rotations
 # a foot joint is in contact when its sole is this close to the ground and moving this slowly
 CONTACT_HEIGHT = 0.05
 CONTACT_SPEED = 0.01  # m/frame at 20 fps = 0.2 m/s

@@ -3,7 +3,7 @@
 prompt -> sub-actions (spaCy) -> embeddings (MiniLM ONNX) -> guide poses (pose memory, or the
 user's picks) -> each sub-action's frames (duration model, or the user's durations) -> temporal
 pose encoder -> denoiser sampled with DDIM, classifier-free guidance, guide-pose imputation and
-each sub-action's net turn steered to the turn model's -> features decoded to a clip -> foot
+each sub-action's net turn steered to the one its words state or the turn model's -> features decoded to a clip -> foot
 contact cleanup.
 """
 
@@ -25,7 +25,7 @@ from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement, TurnTarget, steer_turns
 from .control import Constraints
 from .errors import Pgt2mError
-from .features import CONTACT_FEATURES, FEATURE_DIM, ROTATION_FEATURES, decode
+from .features import CONTACT_FEATURES, FEATURE_DIM, HEIGHT_AND_ROTATIONS, ROTATION_FEATURES, decode
 from .keys import keys_outside
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
@@ -37,6 +37,7 @@ from .sampling.windows import Window, blend, plan_windows
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
 from .text.split import SubAction, split_prompt
+from .text.stated_turns import stated_turn
 from .timeline import Timeline, TimelineEntry
 
 
@@ -109,14 +110,17 @@ class Settings:
 class SubActionPlan:
     """A sub-action as the generator sees it before sampling: its text, the duration model's
     proposal (seconds; scaled to fill the clip), which sub-action it happens during, a warning
-    when the model was not trained on anything like it, and the turn model's net turn (degrees,
-    counter-clockwise positive; None where the model decides)."""
+    when the model was not trained on anything like it, and its net turn (degrees,
+    counter-clockwise positive; None where the model decides): the one its words state
+    (``turn_stated``; with ``turn_either_way`` only its size was said), else the turn model's."""
 
     text: str
     seconds: float
     simultaneous_with: int | None
     warning: str | None
     turn: float | None = None
+    turn_stated: bool = False
+    turn_either_way: bool = False
 
 
 @dataclass
@@ -130,14 +134,22 @@ class Result:
     timeline: Timeline  # the sub-actions' layout in seconds (editable, pgt2m generate --timeline)
 
 
-def turn_targets_of(spans: list[tuple[int, int]], turns: list[float | None]) -> list[TurnTarget]:
-    """One turn target per span from the sub-actions' turns (degrees; None where the model
-    decides). Sub-actions done "while" another share its span; of those, the one that turns
-    furthest decides: "turns left while waving" turns, though waving alone keeps its heading."""
+# the seed's own random stream for the directions of turns said without one: drawing them from
+# the sampling noise's stream would change every motion of that seed
+TURN_DIRECTION_STREAM = 1
+
+
+def turn_targets_of(spans: list[tuple[int, int]], plans: list[SubActionPlan], seed: int = 0) -> list[TurnTarget]:
+    """One turn target per span from the sub-actions' planned turns (where the model decides:
+    none). Sub-actions done "while" another share its span; of those, the one that turns
+    furthest decides: "turns left while waving" turns, though waving alone keeps its heading.
+    A turn said without a direction ("turns around") goes the way ``seed`` draws: left for some
+    seeds, right for others, the same for the same seed."""
+    directions = np.random.default_rng([seed, TURN_DIRECTION_STREAM]).choice([-1.0, 1.0], len(plans))
     best: dict[tuple[int, int], float] = {}
-    for span, turn in zip(spans, turns):
-        if turn is not None and abs(turn) >= abs(best.get(span, 0.0)):
-            best[span] = turn
+    for span, plan, direction in zip(spans, plans, directions):
+        if plan.turn is not None and abs(plan.turn) >= abs(best.get(span, 0.0)):
+            best[span] = direction * abs(plan.turn) if plan.turn_either_way else plan.turn
     return [TurnTarget(a, b, float(np.radians(t))) for (a, b), t in best.items()]
 
 
@@ -243,13 +255,15 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
         known = nearest_known(self.retriever.memory, texts, emb)
-        turns = [None if t is None else float(np.degrees(t)) for t in self._turns(emb)]
-        return [SubActionPlan(t, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning(), turn)
-                for t, c, j, k, turn in zip(texts, clusters, simultaneous_with, known, turns)]
-
-    def _turns(self, emb: np.ndarray) -> list[float | None]:
-        """The turn model's net turn (radians) of each sub-action embedding ``(k, E)``."""
-        return self.turns.turn_of(emb) if self.turns is not None else [None] * len(emb)
+        learned = self.turns.turn_of(emb) if self.turns is not None else [None] * len(emb)
+        plans = []
+        for text, c, j, k, turn in zip(texts, clusters, simultaneous_with, known, learned):
+            plan = SubActionPlan(text, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning(),
+                                 None if turn is None else float(np.degrees(turn)))
+            stated = stated_turn(text)  # the prompt's own words outrank the corpus
+            plans.append(plan if stated is None else replace(plan, turn=stated.degrees, turn_stated=True,
+                                                             turn_either_way=stated.either_way))
+        return plans
 
     def timeline(self, prompt: str, settings: Settings = Settings()) -> Timeline:
         """The prompt laid out over ``settings.seconds`` by the duration model (or
@@ -331,13 +345,12 @@ class Generator:
         windows = plan_windows(n, model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
-        targets = [PoseTarget(f, model.normalise(g.pose), strength=settings.pose_strength) for g, f in zip(guides, guide_frames)]
+        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
         targets += constraints.pose_targets(model.normalise)
-        turns = [p.turn if settings.turn_strength > 0 else None for p in plans]
         if self.turns is None and settings.turn_strength > 0:
             warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
                             "turns is left to the model")
-        turn_targets = turn_targets_of(spans, turns)
+        turn_targets = turn_targets_of(spans, plans, settings.seed) if settings.turn_strength > 0 else []
         steered = {(t.start, t.stop): t.turn for t in turn_targets}  # what each span's frames turn by
         times["condition"] = time.perf_counter() - t0
 
@@ -400,6 +413,16 @@ class Generator:
             "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows),
             "turns": [round(float(np.degrees(steered[span])), 1) if span in steered else None for span in spans]}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
+
+    def _guide_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
+        """The imputation target of a guide pose at ``frame``: its rotations, and its root height
+        where the memory knows the height it was taken at (else the model decides the height, and a
+        crouch's bent legs can end up under a standing pelvis, straightened by the foot cleanup)."""
+        height = self.retriever.height(guide.pose_id)
+        if not np.isfinite(height):
+            return PoseTarget(frame, self.model.normalise(guide.pose), strength=strength)
+        values = np.concatenate([[height], guide.pose])
+        return PoseTarget(frame, self.model.normalise(values, HEIGHT_AND_ROTATIONS), HEIGHT_AND_ROTATIONS, strength)
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,
                            guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:

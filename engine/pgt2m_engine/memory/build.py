@@ -72,7 +72,7 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
     centres = km.cluster_centers_ / np.linalg.norm(km.cluster_centers_, axis=1, keepdims=True)
     labels = km.labels_
     source = source or DatasetKeyframes(corpus)
-    key_idx, poses, pose_key, prov, clips, phases = [], [], [], [], [], []
+    key_idx, poses, pose_key, prov, clips, phases, heights = [], [], [], [], [], [], []
     for c in tqdm(range(k), total=k, desc="drawing poses", disable=None):
         members = np.flatnonzero(labels == c)
         chosen = rng.choice(members, size=min(config.m_t, len(members)), replace=False)
@@ -87,6 +87,7 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
                 prov.append(v.provenance)
                 clips.append(v.clip)
                 phases.append(v.phase)
+                heights.append(v.height)
     key_idx = np.array(key_idx)
     memory = PoseMemory(
         encoder_id=encoder.encoder_id,
@@ -99,6 +100,7 @@ def build_memory(corpus: Corpus, encoder: TextEncoder, config: MemoryConfig = Me
         pose_source=np.array(prov),
         pose_clip=np.array(clips),
         pose_phase=np.array(phases, dtype=np.float32),
+        pose_height=np.array(heights, dtype=np.float32),
         cluster_seconds=cluster_seconds(labels, [occ[t] for t in texts], k),
         config={**asdict(config), "k": k, "corpus": str(corpus.folder), "pose_source": type(source).__name__},
     )

@@ -36,6 +36,7 @@ class PoseValue:
     provenance: str  # e.g. "bandai/dataset-1_kick_normal_001#m@57"
     clip: str  # the source clip id, "" if none
     phase: float = 0.5  # where in its sub-action's span the pose was taken (0 start .. 1 end)
+    height: float = float("nan")  # root height (m) at the source frame, NaN where unknown
 
 
 class PoseSource(Protocol):
@@ -50,50 +51,53 @@ class DatasetKeyframes:
     A random frame of a clip is often its neutral standing start, which tells the model nothing
     about "bows" or "raises the right hand". So each frame is scored by how far its body pose
     (heading-free joint positions, root fixed) is from the neutral pose the source clip starts
-    in, and poses are drawn from the ``TOP`` most distant share of the span: the deep bow, the
-    raised arm, the stride of a walk.
+    in, and poses are drawn from the frames at least ``PEAK`` of the span's farthest: the deep
+    bow, the raised arm, the stride of a walk. A share of the frames would not do: a kick clip
+    kicks three times in 12 s, and its most distant quarter is mostly the guard held between
+    kicks, with both feet down.
     """
 
     MARGIN = 0.15
-    TOP = 0.25
+    PEAK = 0.75
 
     def __init__(self, corpus: Corpus):
         self.corpus = corpus
         self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
-    def _sample(self, sample: int) -> tuple[np.ndarray, np.ndarray]:
-        """Rotations ``(F, 22, 4)`` of a sample and each frame's distance ``(F,)`` (m) from its
-        segment's neutral start."""
+    def _sample(self, sample: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rotations ``(F, 22, 4)`` of a sample, each frame's distance ``(F,)`` (m) from its
+        segment's neutral start, and its root heights ``(F,)`` (m)."""
         if sample not in self._cache:
             if len(self._cache) > 512:
                 self._cache.clear()
             s = self.corpus.samples[sample]
-            rot = self.corpus.materialize(s).rotations
+            clip = self.corpus.materialize(s)
+            rot = clip.rotations
             dist = np.zeros(len(rot))
             for seg, sa in zip(s["segments"], s["sub_actions"]):
                 a, b = (sa["span"] if len(s["segments"]) > 1 else (0, len(rot)))
                 start = self.corpus.clip(seg["clip"], 0, 1)
                 neutral = (mirror(start) if s["mirror"] else start).rotations
                 dist[a:b] = np.linalg.norm(body_shape(rot[a:b]) - body_shape(neutral), axis=-1).mean(axis=-1)
-            self._cache[sample] = (rot, dist)
+            self._cache[sample] = (rot, dist, clip.root_translation[:, 2])
         return self._cache[sample]
 
     def poses_for(self, text: str, occurrences: list[Occurrence], count: int, rng: np.random.Generator) -> list[PoseValue]:
         out = []
         for _ in range(count):
             occ = occurrences[int(rng.integers(len(occurrences)))]
-            rot, dist = self._sample(occ.sample)
+            rot, dist, height = self._sample(occ.sample)
             margin = int((occ.stop - occ.start) * self.MARGIN)
             lo, hi = occ.start + margin, max(occ.start + margin + 1, occ.stop - margin)
             frames = np.arange(lo, hi)
-            top = frames[dist[lo:hi] >= np.quantile(dist[lo:hi], 1 - self.TOP)]
+            top = frames[dist[lo:hi] >= self.PEAK * dist[lo:hi].max()]
             frame = int(rng.choice(top))
             sample = self.corpus.samples[occ.sample]
             seg = _segment_at(sample, frame)
             clip_frame = seg["start"] + frame - _span_start(sample, seg)
             tag = "#m" if sample["mirror"] else ""
             phase = (frame - occ.start) / max(occ.stop - occ.start - 1, 1)
-            out.append(PoseValue(encode_pose(rot[frame]), f"{seg['clip']}{tag}@{clip_frame}", seg["clip"], phase))
+            out.append(PoseValue(encode_pose(rot[frame]), f"{seg['clip']}{tag}@{clip_frame}", seg["clip"], phase, float(height[frame])))
         return out
 
 

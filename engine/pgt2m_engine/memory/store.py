@@ -4,7 +4,7 @@ Keys are sub-sentence embeddings grouped into k clusters; values are guide poses
 key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
 
 =================  ==================  ===================================================
-``format``         str                 ``pgt2m-pose-memory/1``
+``format``         str                 ``pgt2m-pose-memory/2``
 ``encoder_id``     str                 the text encoder every embedding here came from
 ``config``         str (JSON)          builder settings (k, m_t, m_p, seed, corpus, ...)
 ``centres``        f32 (k, d_t)        unit cluster centres
@@ -17,10 +17,13 @@ key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
 ``pose_clip``      str (N_p,)          source clip id (``""`` if none), for training exclusion
 ``pose_phase``     f16 (N_p,)          where in its sub-action the pose was taken (0..1)
 ``cluster_seconds`` f32 (k,)           typical duration of a cluster's sub-actions (s)
+``pose_height``    f16 (N_p,)          optional: root height (m) at the pose's source frame
 =================  ==================  ===================================================
 
 ``pose_phase`` places a guide pose inside its sub-action's frames at generation, and
 ``cluster_seconds`` is the duration model that divides a clip among its sub-actions.
+``pose_height`` (NaN, or absent in memories built before it, where unknown) places a guide pose
+at the height it was taken at: a crouch is a crouch, not a stoop over straight legs.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ class PoseMemory:
     pose_clip: np.ndarray
     pose_phase: np.ndarray
     cluster_seconds: np.ndarray
+    pose_height: np.ndarray | None = None
     config: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -92,9 +96,13 @@ class PoseMemory:
             (self.pose_phase.shape == self.poses.shape[:1], "'pose_phase' must have one entry per pose"),
             (self.cluster_seconds.shape == (k,), f"'cluster_seconds' must be ({k},), got {self.cluster_seconds.shape}"),
         ]
+        if self.pose_height is not None:
+            checks.append((self.pose_height.shape == self.poses.shape[:1], "'pose_height' must have one entry per pose"))
         for ok, msg in checks:
             if not ok:
                 raise PoseMemoryError(f"{where}: {msg}")
+        if self.pose_height is not None and np.isinf(self.pose_height.astype(np.float32)).any():
+            raise PoseMemoryError(f"{where}: 'pose_height' contains infinite values (NaN marks an unknown height)")
         if len(self.key_cluster) and (self.key_cluster.min() < 0 or self.key_cluster.max() >= k):
             raise PoseMemoryError(f"{where}: 'key_cluster' has ids outside 0..{k - 1}")
         if len(self.pose_key) and (self.pose_key.min() < 0 or self.pose_key.max() >= len(self.key_text)):
@@ -132,12 +140,14 @@ def save_memory(memory: PoseMemory, path: str | os.PathLike) -> Path:
                 pose_clip=np.asarray(memory.pose_clip, dtype=str),
                 pose_phase=memory.pose_phase.astype(np.float16),
                 cluster_seconds=memory.cluster_seconds.astype(np.float32),
+                **({} if memory.pose_height is None else {"pose_height": memory.pose_height.astype(np.float16)}),
             )
     return path
 
 
 _KEYS = ("format", "encoder_id", "config", "centres", "key_emb", "key_text", "key_cluster", "poses", "pose_key", "pose_source", "pose_clip",
          "pose_phase", "cluster_seconds")
+_OPTIONAL_KEYS = ("pose_height",)
 
 
 def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseMemory:
@@ -153,7 +163,7 @@ def load_memory(path: str | os.PathLike, encoder_id: str | None = None) -> PoseM
                                       "rebuild it with 'pgt2m memory build'")
             if missing:
                 raise PoseMemoryError(f"{where}: not a pose memory (missing {missing})")
-            data = {k: npz[k] for k in _KEYS}
+            data = {k: npz[k] for k in _KEYS + _OPTIONAL_KEYS if k in npz.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
         if isinstance(exc, PoseMemoryError):
             raise
@@ -186,5 +196,6 @@ def _memory_from_arrays(data: dict[str, np.ndarray], config: dict) -> PoseMemory
         pose_clip=data["pose_clip"],
         pose_phase=data["pose_phase"],
         cluster_seconds=data["cluster_seconds"].astype(np.float32),
+        pose_height=data["pose_height"].astype(np.float32) if "pose_height" in data else None,
         config=config,
     )
