@@ -14,7 +14,7 @@ from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
 from pgt2m_engine import defaults
 from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import Settings
+from pgt2m_engine.generate import Settings, describe_turn
 from pgt2m_engine.spans import layout_spans
 from pgt2m_engine.text.split import clean_prompt
 from pgt2m_engine.timeline import Timeline, TimelineEntry
@@ -22,7 +22,6 @@ from pgt2m_engine.timeline import Timeline, TimelineEntry
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
 
 POLL_SECONDS = 0.2
-TURN_NOTE_MIN = 10.0  # degrees: smaller net turns are not worth a line in the panel
 # In background mode no event loop runs timers, so jobs run at once unless a benchmark that
 # drives the timer itself turns this off.
 SYNC_IN_BACKGROUND = True
@@ -85,10 +84,8 @@ def turn_note(turn: float | None, stated: bool = False, either_way: bool = False
     """The panel's line for a sub-action's turn (degrees, counter-clockwise positive; ``stated``:
     the prompt's words say it, with ``either_way`` only its size); empty where the model decides
     or the turn is too small to mention."""
-    if turn is None or abs(turn) < TURN_NOTE_MIN:
-        return ""
-    direction = "either way" if either_way else "left" if turn > 0 else "right"
-    return f"Turns {abs(turn):.0f}\u00b0 {direction}, {'as the prompt says' if stated else 'as in the training data'}"
+    words = describe_turn(turn, either_way)
+    return f"Turns {words}, {'as the prompt says' if stated else 'as in the training data'}" if words else ""
 
 
 def _laid_out(plans, seconds: float) -> list[tuple[int, int]]:
@@ -278,7 +275,8 @@ def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
     if settings.loop and scene is not None and bake.scene_fps(scene) in FPS_CHOICES:
         fps = bake.scene_fps(scene)
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
-                    pose_strength=settings.pose_strength, turn_strength=settings.turn_strength, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
+                    pose_strength=settings.pose_strength, turn_strength=settings.turn_strength,
+                    picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
 
 
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:

@@ -61,10 +61,10 @@ def test_split_shows_the_turn_the_training_data_gives_a_sub_action(scene):
     waves, turns = scene.pgt2m.sub_actions
     assert waves.turn_note == ""  # waving keeps the heading: nothing worth a line
     assert turns.turn_note.startswith("Turns ") and turns.turn_note.split()[2] == "left," and 60 <= int(turns.turn_note.split()[1][:-1]) <= 120
-    assert operators.turn_note(-93.4) == "Turns 93\u00b0 right, as in the training data" and operators.turn_note(None) == ""
+    assert operators.turn_note(-93.4) == "Turns 93 degrees right, as in the training data" and operators.turn_note(None) == ""
     scene.pgt2m.prompt = "a person walks forward, then turns around"
     assert bpy.ops.pgt2m.split() == {"FINISHED"}
-    assert scene.pgt2m.sub_actions[1].turn_note == "Turns 180\u00b0 either way, as the prompt says"
+    assert scene.pgt2m.sub_actions[1].turn_note == "Turns 180 degrees either way, as the prompt says"
 
 
 def test_pose_and_turn_strength_reach_the_generation_and_come_back_from_a_bake(scene):

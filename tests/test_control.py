@@ -206,6 +206,28 @@ def test_a_path_is_followed_and_regenerating_one_part_keeps_the_rest(gen):
     assert moved[:a].max() < 1e-4 and moved[b:].max() < 1e-4 and moved[a:b].max() > 0.01
 
 
+def test_a_key_on_a_guide_poses_frame_is_the_key(gen):
+    """Guide poses and keys fix the same columns (root height and rotations): the key wins."""
+    from pgt2m_engine.generate import Settings
+
+    source = gen.generate("a person waves with the right hand", Settings(seconds=4.0, seed=2, **FAST)).clip
+    first = gen.generate("a person bows", Settings(seconds=4.0, **FAST))
+    frame = first.guide_frames[0]
+    key = Key(frame, source.rotations[60], np.array([0.0, 0.0, source.root_translation[60, 2]]))
+    r = gen.generate("a person bows", Settings(seconds=4.0, **FAST), Constraints([key]))
+    assert r.guide_frames[0] == frame and key_errors(r.clip, [key])["joint_m"] < 0.02
+
+
+def test_regenerating_keeps_the_direction_of_a_turn_said_without_one(gen):
+    from pgt2m_engine.generate import Settings
+
+    prompt = "a person walks forward, then turns around, then waves with the right hand"
+    r = gen.generate(prompt, Settings(seconds=6.0, seed=0, **FAST))
+    for seed in range(1, 6):  # whichever way each of these seeds would draw it
+        again = gen.regenerate(r, 1, Settings(seconds=6.0, seed=seed, **FAST))
+        assert again.clip.generation["turns"] == r.clip.generation["turns"]
+
+
 @pytest.mark.parametrize("extra, problem", [
     (["--keys", "{d}/k.npz"], "outside the clip"),
     (["--path", "{d}/p1.json"], "at least two points"),

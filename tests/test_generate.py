@@ -113,6 +113,7 @@ def test_durations_divide_the_clip_and_are_recorded(tmp_path, capsys):
     assert code == 0, err
     record = json.loads(text)
     assert [s["frames"] for s in record["sub_actions"]] == [[0, 20], [20, 80]]
+    assert [s["turn"] for s in record["sub_actions"]] == load_clip(out).generation["turns"]
     clip = load_clip(out)
     assert clip.generation["durations"] == [1.0, 3.0] and clip.generation["steps"] == 3
     assert clip.generation["sampler"] == "ddim" and clip.generation["guidance"] > 0

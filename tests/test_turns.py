@@ -47,6 +47,16 @@ def test_the_sub_action_that_turns_furthest_decides_a_shared_span():
     ("a dancer spins twice clockwise", -720.0, False),
     ("a person spins three times", 1080.0, True),
     ("a person turns in a full circle", 360.0, True),
+    ("a person pivots 90 degrees on the left foot", 90.0, True),  # the foot's side, not the turn's
+    ("a person turns around, right arm raised", 180.0, True),  # the comma ends the turn's words
+    ("a person turns a quarter of the way around", 90.0, True),
+    ("a person turns around twice", 360.0, True),
+    ("a person turns 90\u00b0 left", 90.0, False),
+    ("a person turns forty five degrees to the right", -45.0, False),
+    ("a person does a 180", 180.0, True),
+    ("a person makes a quarter turn to the left", 90.0, False),
+    ("a person turns counter clockwise by 90 degrees", 90.0, False),
+    ("a person spins once", 360.0, True),
 ])
 def test_turns_the_words_state(text, degrees, either_way):
     from pgt2m_engine.text.stated_turns import StatedTurn, stated_turn
@@ -61,6 +71,11 @@ def test_turns_the_words_state(text, degrees, either_way):
     "a person looks around",
     "a person turns 99999 degrees",  # no turn a clip can show
     "a person waves",
+    "a person turns left around the corner",  # a place, not an amount
+    "a person takes a turn around the room",
+    "a person turns the belly around",
+    "a person does a dance",
+    "a person turns 3",  # a bare number is an angle only as people write them: multiples of 45
 ])
 def test_words_that_state_no_body_turn(text):
     from pgt2m_engine.text.stated_turns import stated_turn

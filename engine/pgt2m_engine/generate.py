@@ -3,8 +3,8 @@
 prompt -> sub-actions (spaCy) -> embeddings (MiniLM ONNX) -> guide poses (pose memory, or the
 user's picks) -> each sub-action's frames (duration model, or the user's durations) -> temporal
 pose encoder -> denoiser sampled with DDIM, classifier-free guidance, guide-pose imputation and
-each sub-action's net turn steered to the one its words state or the turn model's -> features decoded to a clip -> foot
-contact cleanup.
+each sub-action's net turn steered to the one its words state or the turn model's -> features
+decoded to a clip -> foot contact cleanup.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ class Settings:
     picks: dict[int, int] = field(default_factory=dict)  # sub-action index -> pose id
     durations: list[float] | None = None  # seconds per sub-action (scaled to fill the clip); None: the duration model
     pose_strength: float = defaults.POSE_STRENGTH  # pull towards each guide pose at its frame (0 = off)
-    turn_strength: float = defaults.TURN_STRENGTH  # steer each sub-action's net turn to the turn model's (0 = off)
+    turn_strength: float = defaults.TURN_STRENGTH  # steer each sub-action's net turn to its stated or learned one (0 = off)
     # ablations of the paper's Table 5 (pgt2m eval table): retrieve with the whole prompt / the
     # cluster's first pose instead of a random one
     split_text: bool = True
@@ -137,6 +137,7 @@ class Result:
 # the seed's own random stream for the directions of turns said without one: drawing them from
 # the sampling noise's stream would change every motion of that seed
 TURN_DIRECTION_STREAM = 1
+TURN_MENTION_MIN = 10.0  # degrees: a smaller net turn keeps the heading, nothing worth a line
 
 
 def turn_targets_of(spans: list[tuple[int, int]], plans: list[SubActionPlan], seed: int = 0) -> list[TurnTarget]:
@@ -151,6 +152,14 @@ def turn_targets_of(spans: list[tuple[int, int]], plans: list[SubActionPlan], se
         if plan.turn is not None and abs(plan.turn) >= abs(best.get(span, 0.0)):
             best[span] = direction * abs(plan.turn) if plan.turn_either_way else plan.turn
     return [TurnTarget(a, b, float(np.radians(t))) for (a, b), t in best.items()]
+
+
+def describe_turn(turn: float | None, either_way: bool = False) -> str:
+    """How a net turn (degrees, counter-clockwise positive) reads to a user: "93 degrees left"; empty
+    where none is steered or it is below :data:`TURN_MENTION_MIN`."""
+    if turn is None or abs(turn) < TURN_MENTION_MIN:
+        return ""
+    return f"{abs(turn):.0f} degrees {'either way' if either_way else 'left' if turn > 0 else 'right'}"
 
 
 def model_files(folder: Path | None = None) -> tuple[Path, Path]:
@@ -300,8 +309,10 @@ class Generator:
         times = {"split_encode": time.perf_counter() - t0}
         return self._sample(timeline, emb[1:], plans, settings, constraints or Constraints(), times, prompt, emb[0])
 
-    def generate_timeline(self, timeline: Timeline, settings: Settings = Settings(), constraints: Constraints | None = None) -> Result:
-        """Motion for a timeline of sub-actions (its own length; ``settings.seconds`` is unused)."""
+    def generate_timeline(self, timeline: Timeline, settings: Settings = Settings(), constraints: Constraints | None = None,
+                          turn_seed: int | None = None) -> Result:
+        """Motion for a timeline of sub-actions (its own length; ``settings.seconds`` is unused);
+        ``turn_seed``: whose directions turns said without one take (default ``settings.seed``)."""
         settings = replace(settings, seconds=timeline.seconds)
         settings.check()
         t0 = time.perf_counter()
@@ -309,7 +320,7 @@ class Generator:
         emb = self.encoder.encode(texts)
         plans = self._plans(texts, emb, [0 if e.simultaneous else None for e in timeline.entries])
         times = {"split_encode": time.perf_counter() - t0}
-        return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None)
+        return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None, turn_seed)
 
     def regenerate(self, result: Result, index: int, settings: Settings) -> Result:
         """``result`` with sub-action ``index``'s frames generated anew (``settings.seed``), every
@@ -318,13 +329,16 @@ class Generator:
             raise GenerationError(f"sub-action {index + 1}: the motion has {len(result.spans)} sub-actions")
         if result.clip.fps != GENERATED_FPS or result.clip.generation.get("loop") or result.clip.generation.get("in_place"):
             raise GenerationError("only a plain 20 fps motion can have one sub-action regenerated (not a loop, in place or resampled)")
+        # the kept frames are keys: a turn said without a direction keeps the way it went
         return self.generate_timeline(result.timeline, replace(settings, fps=GENERATED_FPS, loop=False, in_place=False),
-                                      Constraints(keys_outside(result.clip, result.spans[index])))
+                                      Constraints(keys_outside(result.clip, result.spans[index])), turn_seed=result.clip.seed)
 
     def _sample(self, timeline: Timeline, emb: np.ndarray, plans: list[SubActionPlan], settings: Settings,
-                constraints: Constraints, times: dict[str, float], prompt: str | None, prompt_emb: np.ndarray | None) -> Result:
+                constraints: Constraints, times: dict[str, float], prompt: str | None, prompt_emb: np.ndarray | None,
+                turn_seed: int | None = None) -> Result:
         """Sample a timeline: ``emb (k, E)`` its sub-actions' embeddings; ``prompt_emb (E,)`` the
-        whole prompt's, the text of a window that holds every sub-action."""
+        whole prompt's, the text of a window that holds every sub-action; ``turn_seed`` the seed
+        whose directions turns said without one take (default ``settings.seed``)."""
         warnings = [p.warning for p in plans if p.warning]
         model = self.model
         n = round(timeline.seconds * GENERATED_FPS)
@@ -345,12 +359,13 @@ class Generator:
         windows = plan_windows(n, model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
-        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
-        targets += constraints.pose_targets(model.normalise)
-        if self.turns is None and settings.turn_strength > 0:
+        guide_targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
+        key_targets = constraints.pose_targets(model.normalise)
+        if self.turns is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
                             "turns is left to the model")
-        turn_targets = turn_targets_of(spans, plans, settings.seed) if settings.turn_strength > 0 else []
+        turn_seed = settings.seed if turn_seed is None else turn_seed
+        turn_targets = turn_targets_of(spans, plans, turn_seed) if settings.turn_strength > 0 else []
         steered = {(t.start, t.stop): t.turn for t in turn_targets}  # what each span's frames turn by
         times["condition"] = time.perf_counter() - t0
 
@@ -363,7 +378,7 @@ class Generator:
         projects = bool(constraints.keys) or constraints.path is not None or settings.loop  # else the root is free
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
-            x0 = impute(x0, targets)
+            x0 = impute(impute(x0, guide_targets), key_targets)  # a key wins over a guide on its frame
             if turn_targets or projects:  # the root, in metres and radians
                 feats = model.denormalise(x0[0])
                 if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply

@@ -12,7 +12,7 @@ from .. import defaults
 from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control import Constraints, load_path
-from ..generate import Settings
+from ..generate import Settings, describe_turn
 from ..keys import load_keys, start_key
 from ..sampling import SAMPLERS
 from ..timeline import load_timeline, to_json
@@ -53,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,
                    help=f"0..1: how hard each guide pose is imposed at its frame (default {defaults.POSE_STRENGTH:g}; 0 = the model alone)")
     p.add_argument("--turn-strength", type=float, default=defaults.TURN_STRENGTH,
-                   help=f"0..1: how hard each sub-action's net turn is steered to the one its training texts turn "
+                   help=f"0..1: how hard each sub-action's net turn is steered to the one its words state or its training texts turn "
                    f"(default {defaults.TURN_STRENGTH:g}; 0 = the model alone)")
     p.add_argument("--model", type=Path, metavar="DIR", help="a model folder from pgt2m export-model --out DIR "
                    "(your own fine-tuned model) instead of the shipped one")
@@ -94,11 +94,14 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
     if as_json:
         print(json.dumps({"written": {k: str(v) for k, v in paths.items()}, "frames": clip.num_frames, "seconds": clip.seconds,
                           "seed": clip.seed, "model": clip.model, "generation": clip.generation,
-                          "sub_actions": [{"text": s, "guide": g.text, "pose": g.pose_id, "frames": rec["frames"]}
-                                          for s, g, rec in zip(clip.sub_actions, result.guides, clip.guides)],
+                          "sub_actions": [{"text": s, "guide": g.text, "pose": g.pose_id, "frames": rec["frames"], "turn": turn}
+                                          for s, g, rec, turn in zip(clip.sub_actions, result.guides, clip.guides,
+                                                                     clip.generation["turns"])],
                           "timeline": to_json(result.timeline), "warnings": result.warnings}))
     else:
-        subs = "; ".join(f"{e.text} [{g.text}, {e.start:.1f}-{e.end:.1f} s]" for e, g in zip(result.timeline.entries, result.guides))
+        turns = [f", turns {describe_turn(t)}" if describe_turn(t) else "" for t in clip.generation["turns"]]
+        subs = "; ".join(f"{e.text} [{g.text}, {e.start:.1f}-{e.end:.1f} s{turn}]"
+                         for e, g, turn in zip(result.timeline.entries, result.guides, turns))
         print(f"wrote {paths['clip']}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} steps; sub-actions: {subs}")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)

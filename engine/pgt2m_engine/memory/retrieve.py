@@ -94,12 +94,12 @@ class Retriever:
 
     def phase(self, pose_id: int) -> float:
         """Where in its sub-action a pose was taken (0..1); a user's pose sits at the middle."""
-        return float(self.memory.pose_phase[pose_id]) if pose_id < len(self.memory.poses) else 0.5
+        return float(self.memory.pose_phase[pose_id]) if 0 <= pose_id < len(self.memory.poses) else 0.5
 
     def height(self, pose_id: int) -> float:
         """The root height (m) a pose was taken at; NaN where unknown (a user's pose, an older memory)."""
         heights = self.memory.pose_height
-        return float(heights[pose_id]) if heights is not None and pose_id < len(heights) else float("nan")
+        return float(heights[pose_id]) if heights is not None and 0 <= pose_id < len(heights) else float("nan")
 
     def draw(
         self, embeddings: np.ndarray, rng: np.random.Generator, exclude_clips: set[str] | None = None, fixed: bool = False

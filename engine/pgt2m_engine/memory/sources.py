@@ -62,7 +62,7 @@ class DatasetKeyframes:
 
     def __init__(self, corpus: Corpus):
         self.corpus = corpus
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def _sample(self, sample: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rotations ``(F, 22, 4)`` of a sample, each frame's distance ``(F,)`` (m) from its

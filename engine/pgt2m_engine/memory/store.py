@@ -43,6 +43,7 @@ from ..errors import Pgt2mError
 from .pose import POSE_DIM
 
 FORMAT_ID = "pgt2m-pose-memory/2"
+MAX_POSE_HEIGHT = 100.0  # m: any real root height, and far inside float16's range
 OLD_FORMAT_ID = "pgt2m-pose-memory/1"
 
 
@@ -101,8 +102,10 @@ class PoseMemory:
         for ok, msg in checks:
             if not ok:
                 raise PoseMemoryError(f"{where}: {msg}")
-        if self.pose_height is not None and np.isinf(self.pose_height.astype(np.float32)).any():
-            raise PoseMemoryError(f"{where}: 'pose_height' contains infinite values (NaN marks an unknown height)")
+        heights = None if self.pose_height is None else self.pose_height.astype(np.float32)
+        if heights is not None and not (np.isnan(heights) | (np.abs(heights) <= MAX_POSE_HEIGHT)).all():
+            raise PoseMemoryError(f"{where}: 'pose_height' must be heights within {MAX_POSE_HEIGHT:g} m of the floor "
+                                  "(NaN marks an unknown one)")
         if len(self.key_cluster) and (self.key_cluster.min() < 0 or self.key_cluster.max() >= k):
             raise PoseMemoryError(f"{where}: 'key_cluster' has ids outside 0..{k - 1}")
         if len(self.pose_key) and (self.pose_key.min() < 0 or self.pose_key.max() >= len(self.key_text)):

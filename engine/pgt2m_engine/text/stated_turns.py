@@ -5,13 +5,15 @@ only for what the corpus holds: its one "turns around" clip turns round and back
 and it holds no stated angles at all. An animator who writes "turns around" or "turns 45 degrees
 left" has said the angle, so the words decide, ahead of the turn model.
 
-A stated turn needs a turning verb (turn, rotate, pivot, swivel, spin) followed, through words
-that can only describe the turn itself ("to the", "slowly", "all the way", ...), by an amount:
-``around``/``round`` (half a turn), ``half``, ``quarter``, ``full``/``360``, ``N degrees``, or for a
-spin ``once``/``twice``/``N times``. Any other word in between ("turns the head to the left")
-ends the search: the words then describe something else turning, and the models decide. A
-direction (left, right, clockwise, counterclockwise) signs the angle; without one the turn may
-go either way, and the seed picks which.
+A stated turn needs a turning verb (turn, rotate, pivot, swivel, spin) or "does/makes a ..."
+followed, through words that can only describe the turn itself ("to the", "slowly", "all the
+way", ...), by an amount: ``around``/``round`` (half a turn), ``half``, ``quarter``, ``full``,
+``N degrees`` (``N°``, ``N deg``), a bare multiple of 45 ("turns 180", "does a 180"), times
+``once``/``twice``/``N times`` (of the amount, or of a full turn for a spin). Any other word or a
+punctuation mark ends the search: "turns the head to the left" states nothing, nor does "turns
+left around the corner" ("around" with an object is a place). A direction (left, right,
+clockwise, counterclockwise) signs the angle, unless a noun follows it ("pivots on the left
+foot"); without one the turn may go either way, and the seed picks which.
 """
 
 from __future__ import annotations
@@ -22,19 +24,25 @@ from dataclasses import dataclass
 from .split_rules import verb_lemma
 
 TURN_VERBS = frozenset({"turn", "rotate", "pivot", "swivel", "spin"})
-# degrees of one of each amount word; "around" on its own is the everyday half turn
-AMOUNTS = {"around": 180.0, "round": 180.0, "half": 180.0, "halfway": 180.0, "quarter": 90.0, "full": 360.0}
-SPIN_COUNTS = {"once": 1, "twice": 2, "thrice": 3}
-NUMBER_WORDS = {"one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "ninety": 90, "forty-five": 45}
-DIRECTIONS = {"left": 1.0, "right": -1.0, "counterclockwise": 1.0, "anticlockwise": 1.0, "clockwise": -1.0,
-              "counter-clockwise": 1.0, "anti-clockwise": 1.0}
+# "does a 180", "makes a half turn": the verbs that take a turn as their object
+DOING = frozenset("do does did doing make makes made making perform performs performed performing".split())
+AMOUNTS = {"half": 180.0, "halfway": 180.0, "quarter": 90.0, "full": 360.0, "u": 180.0}  # "u": a u-turn
+AROUND = frozenset({"around", "round"})  # half a turn, unless another amount was said
+TIMES = {"once": 1, "twice": 2, "thrice": 3}
+DEGREE_WORDS = frozenset({"degree", "degrees", "deg", "°"})
+DIRECTIONS = {"left": 1.0, "right": -1.0, "counterclockwise": 1.0, "anticlockwise": 1.0, "clockwise": -1.0}
+DETERMINERS = frozenset("a an the this that his her their its my your".split())
 # words that only describe how the body turns, so the amount and direction may come after them
-FILLER = frozenset("""
-a an the to towards toward its his her their itself himself herself themselves oneself body whole
-all way about by of in on and turn rotation circle degree degrees times time face facing
+FILLER = DETERMINERS | frozenset("""
+to towards toward itself himself herself themselves oneself body whole all way about by of in on
+and turn turns rotation circle face facing
 """.split())
-MAX_DEGREES = 3600.0  # ten full turns: more is no turn a clip of at most a minute can show
-_WORD_RE = re.compile(r"[a-z]+(?:-[a-z]+)*|\d+(?:\.\d+)?")
+UNITS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve thirteen "
+                                    "fourteen fifteen sixteen seventeen eighteen nineteen".split())}
+TENS = {w: 10 * i for i, w in enumerate("_ _ twenty thirty forty fifty sixty seventy eighty ninety".split()) if w != "_"}
+MAX_DEGREES = 3600.0  # ten full turns: more is no turn a clip of at most two minutes can show
+MAX_SCAN = 12  # words after the verb an amount may come in: a turn is said in a few words
+_TOKEN_RE = re.compile(r"[a-z]+|\d+(?:\.\d+)?|°|[,;:.!?()]")
 
 
 @dataclass(frozen=True)
@@ -48,34 +56,69 @@ class StatedTurn:
 
 def stated_turn(text: str) -> StatedTurn | None:
     """The turn ``text`` (one sub-action) states, or None where it states no amount."""
-    words = _WORD_RE.findall(text.lower())
+    words = _tokens(text)
     for i, word in enumerate(words):
-        lemma = verb_lemma(word, typos=False)
-        if lemma in TURN_VERBS:
-            found = _amount_after(words[i + 1 :], spin=lemma == "spin")
+        opens = verb_lemma(word, typos=False) in TURN_VERBS or (word in DOING and words[i + 1 : i + 2] in (["a"], ["an"]))
+        if opens:
+            found = _amount_after(words[i + 1 : i + 1 + MAX_SCAN], spin=verb_lemma(word, typos=False) == "spin")
             if found is not None:
                 return found
     return None
 
 
+def _tokens(text: str) -> list[str]:
+    """Lower-case words, numbers (number words read as digits: "forty five" -> "45") and
+    punctuation; "counter clockwise" is one word."""
+    text = re.sub(r"\b(counter|anti)[\s-]+clockwise", r"\1clockwise", text.lower())
+    out: list[str] = []
+    for tok in _TOKEN_RE.findall(text.replace("-", " ")):
+        if tok in UNITS and out and out[-1].isdigit() and int(out[-1]) in TENS.values():
+            out[-1] = str(int(out[-1]) + UNITS[tok])  # "forty five"
+        elif tok in UNITS or tok in TENS:
+            out.append(str(UNITS.get(tok, TENS.get(tok))))
+        else:
+            out.append(tok)
+    return out
+
+
 def _amount_after(words: list[str], spin: bool) -> StatedTurn | None:
     """The amount and direction in the words after a turning verb, up to the first word that
     cannot describe the turn."""
-    degrees, sign, number = None, None, None
-    for word in words:
-        value = float(word) if word[0].isdigit() else NUMBER_WORDS.get(word)
-        if value is not None:
-            number = value
+    amount, sign, times, number, pending = None, None, None, None, None
+    for i, word in enumerate(words):
+        after = words[i + 1] if i + 1 < len(words) else ""
+        if pending is not None:  # a direction counts unless it was an adjective of this word
+            if not (word in FILLER or word in DIRECTIONS or word in AROUND or word in AMOUNTS or word[0].isdigit()):
+                pending = None
+                break
+            sign, pending = pending if sign is None else sign, None
+        if word[0].isdigit():
+            number = float(word)
+        elif word in DEGREE_WORDS and number is not None:
+            amount, number = number, None
+        elif word in TIMES or (word in ("times", "time") and number is not None):
+            times, number = TIMES.get(word) or int(number), None
         elif word in DIRECTIONS:
-            sign = DIRECTIONS[word] if sign is None else sign
-        elif word in ("degree", "degrees") and number is not None:
-            degrees = number
-        elif spin and (word in SPIN_COUNTS or (word in ("times", "time") and number is not None)):
-            degrees = 360.0 * (SPIN_COUNTS.get(word) or number)
+            pending = DIRECTIONS[word]
         elif word in AMOUNTS:
-            degrees = max(degrees or 0.0, AMOUNTS[word])  # "half way around" is one half turn
-        elif word not in FILLER and not word.endswith("ly"):
+            amount = AMOUNTS[word]
+        elif word in AROUND:
+            if after in DETERMINERS:  # "around the corner": a place, not an amount
+                break
+            amount = amount if amount is not None else 180.0
+        elif word in FILLER or (word.endswith("ly") and (i == 0 or words[i - 1] not in DETERMINERS)):
+            continue  # an adverb ("slowly"), not a noun after "the" ("the belly")
+        else:
             break
-    if degrees is None or not 0 < degrees <= MAX_DEGREES:
+    if pending is not None:
+        sign = pending if sign is None else sign
+    if amount is None and number is not None and number % 45 == 0:
+        amount = number  # "turns 180", "does a 180"
+    if amount is None and spin and times is not None:
+        amount = 360.0  # "spins twice": whole turns
+    if amount is None:
+        return None
+    degrees = amount * (times or 1)
+    if not 0 < degrees <= MAX_DEGREES:
         return None
     return StatedTurn(degrees if sign is None else sign * degrees, sign is None)
