@@ -60,7 +60,8 @@ def test_split_shows_the_turn_the_training_data_gives_a_sub_action(scene):
     assert bpy.ops.pgt2m.split() == {"FINISHED"}
     waves, turns = scene.pgt2m.sub_actions
     assert waves.turn_note == ""  # waving keeps the heading: nothing worth a line
-    assert turns.turn_note.startswith("Turns ") and turns.turn_note.split()[2] == "left," and 60 <= int(turns.turn_note.split()[1][:-1]) <= 120
+    words = turns.turn_note.split()
+    assert words[0] == "Turns" and words[2:4] == ["degrees", "left,"] and 60 <= int(words[1]) <= 120
     assert operators.turn_note(-93.4) == "Turns 93 degrees right, as in the training data" and operators.turn_note(None) == ""
     scene.pgt2m.prompt = "a person walks forward, then turns around"
     assert bpy.ops.pgt2m.split() == {"FINISHED"}
