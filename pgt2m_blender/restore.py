@@ -17,7 +17,10 @@ def restore_settings(settings, stored: dict) -> list[str]:
     if stored["steps"] is not None:
         settings.steps = int(stored["steps"])
     for key in ("pose_strength", "turn_strength"):  # bakes from before these were settings used the defaults
-        setattr(settings, key, float(stored[key]) if stored[key] is not None else getattr(Settings(), key))
+        try:
+            setattr(settings, key, float(stored[key]) if stored[key] is not None else getattr(Settings(), key))
+        except (TypeError, ValueError):
+            notes.append(f"the action's {key.replace('_', ' ')} cannot be read ({stored[key]!r}): kept the panel's")
     if missing:
         notes.append(f"the action does not store {' and '.join(missing)} (baked from a clip file): kept the panel's")
     if stored["sampler"] not in (None, Settings().sampler):

@@ -226,6 +226,8 @@ def test_regenerating_keeps_the_direction_of_a_turn_said_without_one(gen):
     for seed in range(1, 6):  # whichever way each of these seeds would draw it
         again = gen.regenerate(r, 1, Settings(seconds=6.0, seed=seed, **FAST))
         assert again.clip.generation["turns"] == r.clip.generation["turns"]
+        twice = gen.regenerate(again, 1, Settings(seconds=6.0, seed=seed + 10, **FAST))
+        assert twice.clip.generation["turns"] == r.clip.generation["turns"]
 
 
 @pytest.mark.parametrize("extra, problem", [

@@ -57,6 +57,14 @@ def test_the_sub_action_that_turns_furthest_decides_a_shared_span():
     ("a person makes a quarter turn to the left", 90.0, False),
     ("a person turns counter clockwise by 90 degrees", 90.0, False),
     ("a person spins once", 360.0, True),
+    ("a person turns 90 degrees to the left.", 90.0, False),  # a mark after the direction keeps it
+    ("a person turns 90 degrees left twice", 180.0, False),
+    ("a person turns in place 180 degrees", 180.0, True),
+    ("a person makes a three-quarter turn", 270.0, True),
+    ("a person turns around 1.5 times", 270.0, True),
+    ("a person turns right 45 degrees and left 90 degrees", -45.0, False),  # the first turn is this one's
+    ("a person turns one hundred eighty degrees", 180.0, True),
+    ("a person turns 90 degrees ccw", 90.0, False),
 ])
 def test_turns_the_words_state(text, degrees, either_way):
     from pgt2m_engine.text.stated_turns import StatedTurn, stated_turn
@@ -76,6 +84,11 @@ def test_turns_the_words_state(text, degrees, either_way):
     "a person turns the belly around",
     "a person does a dance",
     "a person turns 3",  # a bare number is an angle only as people write them: multiples of 45
+    "a person turns to the right in 45 seconds",  # a count of something else
+    "a person turns the full body to the left",
+    "a person turns on the light",
+    "a person turns his head 90 degrees left",
+    "a person rotates the arm 90 degrees",
 ])
 def test_words_that_state_no_body_turn(text):
     from pgt2m_engine.text.stated_turns import stated_turn

@@ -331,7 +331,8 @@ class Generator:
             raise GenerationError("only a plain 20 fps motion can have one sub-action regenerated (not a loop, in place or resampled)")
         # the kept frames are keys: a turn said without a direction keeps the way it went
         return self.generate_timeline(result.timeline, replace(settings, fps=GENERATED_FPS, loop=False, in_place=False),
-                                      Constraints(keys_outside(result.clip, result.spans[index])), turn_seed=result.clip.seed)
+                                      Constraints(keys_outside(result.clip, result.spans[index])),
+                                      turn_seed=result.clip.generation.get("turn_seed", result.clip.seed))
 
     def _sample(self, timeline: Timeline, emb: np.ndarray, plans: list[SubActionPlan], settings: Settings,
                 constraints: Constraints, times: dict[str, float], prompt: str | None, prompt_emb: np.ndarray | None,
@@ -378,7 +379,7 @@ class Generator:
         projects = bool(constraints.keys) or constraints.path is not None or settings.loop  # else the root is free
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
-            x0 = impute(impute(x0, guide_targets), key_targets)  # a key wins over a guide on its frame
+            x0 = impute(x0, guide_targets + key_targets)
             if turn_targets or projects:  # the root, in metres and radians
                 feats = model.denormalise(x0[0])
                 if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply
@@ -426,7 +427,8 @@ class Generator:
         clip.model = model.id
         clip.generation = settings.provenance() | constraints.provenance() | {
             "durations": [round((b - a) / GENERATED_FPS, 3) for a, b in spans], "windows": len(windows),
-            "turns": [round(float(np.degrees(steered[span])), 1) if span in steered else None for span in spans]}
+            "turns": [round(float(np.degrees(steered[span])), 1) if span in steered else None for span in spans],
+            "turn_seed": int(turn_seed)}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
 
     def _guide_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:

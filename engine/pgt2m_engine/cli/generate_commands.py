@@ -99,7 +99,7 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
                                                                      clip.generation["turns"])],
                           "timeline": to_json(result.timeline), "warnings": result.warnings}))
     else:
-        turns = [f", turns {describe_turn(t)}" if describe_turn(t) else "" for t in clip.generation["turns"]]
+        turns = [f", turns {words}" if (words := describe_turn(t)) else "" for t in clip.generation["turns"]]
         subs = "; ".join(f"{e.text} [{g.text}, {e.start:.1f}-{e.end:.1f} s{turn}]"
                          for e, g, turn in zip(result.timeline.entries, result.guides, turns))
         print(f"wrote {paths['clip']}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} steps; sub-actions: {subs}")

@@ -104,7 +104,7 @@ class PoseMemory:
                 raise PoseMemoryError(f"{where}: {msg}")
         heights = None if self.pose_height is None else self.pose_height.astype(np.float32)
         if heights is not None and not (np.isnan(heights) | (np.abs(heights) <= MAX_POSE_HEIGHT)).all():
-            raise PoseMemoryError(f"{where}: 'pose_height' must be heights within {MAX_POSE_HEIGHT:g} m of the floor "
+            raise PoseMemoryError(f"{where}: 'pose_height' must be heights within ±{MAX_POSE_HEIGHT:g} m "
                                   "(NaN marks an unknown one)")
         if len(self.key_cluster) and (self.key_cluster.min() < 0 or self.key_cluster.max() >= k):
             raise PoseMemoryError(f"{where}: 'key_cluster' has ids outside 0..{k - 1}")

@@ -37,8 +37,9 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
     target's strength at its frame and falls off as a Gaussian around it.
 
     Where targets' pulls overlap, each frame follows the one pulling hardest there, so a keyed
-    frame is exactly its key even with keys on every frame. Targets on different columns are
-    applied in the order they come (later ones win: keys after guide poses)."""
+    frame is exactly its key even with keys on every frame, and a guide pose's frame is the guide
+    next to keyed frames; on a tie the later target wins (a key after a guide pose on the same
+    frame). Targets on different columns are applied in the order they come (later ones win)."""
     out = x0.copy()
     frames = out[0]  # a view: (N, 140), so slice-then-columns indexing keeps its axes in order
     n = frames.shape[0]
@@ -55,7 +56,7 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
         for i, target in enumerate(group):
             lo, hi, w = _falloff(target.frame, n)
             w = target.strength * w
-            better = w > weight[lo:hi]
+            better = w >= weight[lo:hi]
             weight[lo:hi][better], winner[lo:hi][better] = w[better], i
         hit = np.flatnonzero(winner >= 0)
         values = np.stack([t.values for t in group])[winner[hit]]

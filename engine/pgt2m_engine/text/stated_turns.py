@@ -25,23 +25,27 @@ from .split_rules import verb_lemma
 
 TURN_VERBS = frozenset({"turn", "rotate", "pivot", "swivel", "spin"})
 # "does a 180", "makes a half turn": the verbs that take a turn as their object
-DOING = frozenset("do does did doing make makes made making perform performs performed performing".split())
+DOING = frozenset("do does did doing make makes made making perform performs performed performing take takes took "
+                  "taking".split())
 AMOUNTS = {"half": 180.0, "halfway": 180.0, "quarter": 90.0, "full": 360.0, "u": 180.0}  # "u": a u-turn
 AROUND = frozenset({"around", "round"})  # half a turn, unless another amount was said
 TIMES = {"once": 1, "twice": 2, "thrice": 3}
 DEGREE_WORDS = frozenset({"degree", "degrees", "deg", "°"})
-DIRECTIONS = {"left": 1.0, "right": -1.0, "counterclockwise": 1.0, "anticlockwise": 1.0, "clockwise": -1.0}
+DIRECTIONS = {"left": 1.0, "right": -1.0, "counterclockwise": 1.0, "anticlockwise": 1.0, "clockwise": -1.0,
+              "ccw": 1.0, "cw": -1.0}
+CONNECTIVES = frozenset({"and", "then", "while", "before", "after"})
 DETERMINERS = frozenset("a an the this that his her their its my your".split())
 # words that only describe how the body turns, so the amount and direction may come after them
 FILLER = DETERMINERS | frozenset("""
 to towards toward itself himself herself themselves oneself body whole all way about by of in on
-and turn turns rotation circle face facing
+at and turn turns rotation rotations circle circles face facing place spot
 """.split())
 UNITS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve thirteen "
                                     "fourteen fifteen sixteen seventeen eighteen nineteen".split())}
 TENS = {w: 10 * i for i, w in enumerate("_ _ twenty thirty forty fifty sixty seventy eighty ninety".split()) if w != "_"}
 MAX_DEGREES = 3600.0  # ten full turns: more is no turn a clip of at most two minutes can show
 MAX_SCAN = 12  # words after the verb an amount may come in: a turn is said in a few words
+MAX_HUNDREDS = 36  # "thirty six hundred": no larger number word is an angle
 _TOKEN_RE = re.compile(r"[a-z]+|\d+(?:\.\d+)?|°|[,;:.!?()]")
 
 
@@ -67,51 +71,67 @@ def stated_turn(text: str) -> StatedTurn | None:
 
 
 def _tokens(text: str) -> list[str]:
-    """Lower-case words, numbers (number words read as digits: "forty five" -> "45") and
+    """Lower-case words, numbers (number words read as digits: "one hundred eighty" -> "180") and
     punctuation; "counter clockwise" is one word."""
     text = re.sub(r"\b(counter|anti)[\s-]+clockwise", r"\1clockwise", text.lower())
     out: list[str] = []
     for tok in _TOKEN_RE.findall(text.replace("-", " ")):
-        if tok in UNITS and out and out[-1].isdigit() and int(out[-1]) in TENS.values():
-            out[-1] = str(int(out[-1]) + UNITS[tok])  # "forty five"
-        elif tok in UNITS or tok in TENS:
-            out.append(str(UNITS.get(tok, TENS.get(tok))))
+        value = UNITS.get(tok, TENS.get(tok))
+        last = int(out[-1]) if out and out[-1].isdigit() else None
+        if tok == "hundred" and last is not None and 0 < last <= MAX_HUNDREDS:
+            out[-1] = str(last * 100)
+        elif value is not None and last is not None and (last % 100 == 0 < last and value < 100 or last % 10 == 0 < last < 100 and value < 10):
+            out[-1] = str(last + value)  # "forty five", "one hundred eighty"
+        elif value is not None:
+            out.append(str(value))
         else:
             out.append(tok)
     return out
 
 
+def _is_noun_after(words: list[str], i: int) -> bool:
+    """Whether ``words[i]`` is a word the turn's own words cannot be (a noun such as "foot" after
+    "left", "seconds" after "45"): not a filler, cue, connective, adverb, number or mark."""
+    word = words[i]
+    if not word[0].isalpha():
+        return False
+    return not (word in FILLER or word in DIRECTIONS or word in AROUND or word in AMOUNTS or word in DEGREE_WORDS
+                or word in TIMES or word in ("times", "time") or word in CONNECTIVES or word.endswith("ly"))
+
+
 def _amount_after(words: list[str], spin: bool) -> StatedTurn | None:
     """The amount and direction in the words after a turning verb, up to the first word that
     cannot describe the turn."""
-    amount, sign, times, number, pending = None, None, None, None, None
+    amount, sign, times, number = None, None, None, None
     for i, word in enumerate(words):
         after = words[i + 1] if i + 1 < len(words) else ""
-        if pending is not None:  # a direction counts unless it was an adjective of this word
-            if not (word in FILLER or word in DIRECTIONS or word in AROUND or word in AMOUNTS or word[0].isdigit()):
-                pending = None
-                break
-            sign, pending = pending if sign is None else sign, None
+        noun_next = i + 1 < len(words) and _is_noun_after(words, i + 1)
         if word[0].isdigit():
+            if noun_next:  # "in 45 seconds", "a 90 second plank": a count of something else
+                break
             number = float(word)
         elif word in DEGREE_WORDS and number is not None:
             amount, number = number, None
         elif word in TIMES or (word in ("times", "time") and number is not None):
-            times, number = TIMES.get(word) or int(number), None
+            times, number = TIMES.get(word) or number, None
         elif word in DIRECTIONS:
-            pending = DIRECTIONS[word]
+            if not noun_next:  # "the left foot": the foot's side, not the turn's
+                sign = DIRECTIONS[word] if sign is None else sign
         elif word in AMOUNTS:
-            amount = AMOUNTS[word]
+            if after == "body":  # "the full body"
+                continue
+            amount = AMOUNTS[word] * (number or 1)  # "a three quarter turn", "two full turns"
+            number = None
         elif word in AROUND:
             if after in DETERMINERS:  # "around the corner": a place, not an amount
                 break
             amount = amount if amount is not None else 180.0
-        elif word in FILLER or (word.endswith("ly") and (i == 0 or words[i - 1] not in DETERMINERS)):
+        elif word in CONNECTIVES and amount is not None:
+            break  # "turns right 45 degrees and left 90 degrees": the first turn is this one's
+        elif word in FILLER or word in CONNECTIVES or (word.endswith("ly") and (i == 0 or words[i - 1] not in DETERMINERS)):
             continue  # an adverb ("slowly"), not a noun after "the" ("the belly")
         else:
             break
-    if pending is not None:
-        sign = pending if sign is None else sign
     if amount is None and number is not None and number % 45 == 0:
         amount = number  # "turns 180", "does a 180"
     if amount is None and spin and times is not None:
