@@ -360,8 +360,9 @@ class Generator:
         windows = plan_windows(n, model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
         guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
-        guide_targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
-        key_targets = constraints.pose_targets(model.normalise)
+        # guides, then keys: on a frame both pull equally, the key wins
+        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
+        targets += constraints.pose_targets(model.normalise)
         if self.turns is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
                             "turns is left to the model")
@@ -379,7 +380,7 @@ class Generator:
         projects = bool(constraints.keys) or constraints.path is not None or settings.loop  # else the root is free
         for t in sampler.timesteps:
             x0 = blend(model.predict_x0(x[0][window_frames], int(t), cond, settings.guidance), windows, n)[None]
-            x0 = impute(x0, guide_targets + key_targets)
+            x0 = impute(x0, targets)
             if turn_targets or projects:  # the root, in metres and radians
                 feats = model.denormalise(x0[0])
                 if turn_targets:  # before the constraints: keys, a path or a loop decide the heading where they apply

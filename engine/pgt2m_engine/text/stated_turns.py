@@ -38,7 +38,7 @@ DETERMINERS = frozenset("a an the this that his her their its my your".split())
 # words that only describe how the body turns, so the amount and direction may come after them
 FILLER = DETERMINERS | frozenset("""
 to towards toward itself himself herself themselves oneself body whole all way about by of in on
-at and turn turns rotation rotations circle circles face facing place spot
+at turn turns rotation rotations circle circles face facing place spot
 """.split())
 UNITS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve thirteen "
                                     "fourteen fifteen sixteen seventeen eighteen nineteen".split())}
@@ -46,6 +46,9 @@ TENS = {w: 10 * i for i, w in enumerate("_ _ twenty thirty forty fifty sixty sev
 MAX_DEGREES = 3600.0  # ten full turns: more is no turn a clip of at most two minutes can show
 MAX_SCAN = 12  # words after the verb an amount may come in: a turn is said in a few words
 MAX_HUNDREDS = 36  # "thirty six hundred": no larger number word is an angle
+# every word the scan reads as part of the turn: anything else after a direction or number is a noun
+_TURN_WORDS = (FILLER | DIRECTIONS.keys() | AROUND | AMOUNTS.keys() | DEGREE_WORDS | TIMES.keys() | {"times", "time"}
+               | CONNECTIVES)
 _TOKEN_RE = re.compile(r"[a-z]+|\d+(?:\.\d+)?|°|[,;:.!?()]")
 
 
@@ -62,9 +65,9 @@ def stated_turn(text: str) -> StatedTurn | None:
     """The turn ``text`` (one sub-action) states, or None where it states no amount."""
     words = _tokens(text)
     for i, word in enumerate(words):
-        opens = verb_lemma(word, typos=False) in TURN_VERBS or (word in DOING and words[i + 1 : i + 2] in (["a"], ["an"]))
-        if opens:
-            found = _amount_after(words[i + 1 : i + 1 + MAX_SCAN], spin=verb_lemma(word, typos=False) == "spin")
+        lemma = verb_lemma(word, typos=False)
+        if lemma in TURN_VERBS or (word in DOING and words[i + 1 : i + 2] in (["a"], ["an"])):
+            found = _amount_after(words[i + 1 : i + 1 + MAX_SCAN], spin=lemma == "spin")
             if found is not None:
                 return found
     return None
@@ -93,10 +96,7 @@ def _is_noun_after(words: list[str], i: int) -> bool:
     """Whether ``words[i]`` is a word the turn's own words cannot be (a noun such as "foot" after
     "left", "seconds" after "45"): not a filler, cue, connective, adverb, number or mark."""
     word = words[i]
-    if not word[0].isalpha():
-        return False
-    return not (word in FILLER or word in DIRECTIONS or word in AROUND or word in AMOUNTS or word in DEGREE_WORDS
-                or word in TIMES or word in ("times", "time") or word in CONNECTIVES or word.endswith("ly"))
+    return word[0].isalpha() and word not in _TURN_WORDS and not word.endswith("ly")
 
 
 def _amount_after(words: list[str], spin: bool) -> StatedTurn | None:
