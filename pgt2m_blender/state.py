@@ -81,7 +81,7 @@ class Session:
         gen = self.generator()
         emb = gen.encoder.encode([text])[0]
         rng = np.random.default_rng([seed, sub_index, draw, cluster])
-        groups = gen.retriever.candidates(emb, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER)
+        groups = gen.retriever.candidates(emb, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER, text=text)
         return groups[min(cluster, len(groups) - 1)]
 
     def guide(self, pose_id: int) -> Guide:

@@ -94,10 +94,10 @@ def test_fine_tune_export_and_generate_with_the_library_model(raw_bvh, tmp_path,
     assert main(["memory", "build", "--corpus", str(corpus), "--k", "8", "--out", str(tmp_path / "memory.npz")]) == 0
     assert main(["train", "--config", str(Path(__file__).parents[1] / "configs" / "default.toml"), "--init", "assets/model",
                  "--corpus", str(corpus), "--memory", str(tmp_path / "memory.npz"), "--steps", "2", "--out", str(run)]) == 0
-    assert main(["memory", "turns", "--corpus", str(corpus), "--out", str(tmp_path / "turns.npz")]) == 0
+    assert main(["memory", "action-stats", "--corpus", str(corpus), "--out", str(tmp_path / "stats.npz")]) == 0
     assert main(["export-model", str(run / "checkpoint.pt"), "--out", str(folder), "--memory", str(tmp_path / "memory.npz"),
-                 "--turns", str(tmp_path / "turns.npz")]) == 0
-    assert (folder / "pose_memory" / "turns.npz").read_bytes() == (tmp_path / "turns.npz").read_bytes()
+                 "--action-stats", str(tmp_path / "stats.npz")]) == 0
+    assert (folder / "pose_memory" / "action_stats.npz").read_bytes() == (tmp_path / "stats.npz").read_bytes()
     meta = json.loads((folder / "model" / "model.json").read_text())
     assert meta["init"]["id"].startswith("pgt2m-default@") and meta["steps"] == meta["init"]["steps"] + 2
     capsys.readouterr()

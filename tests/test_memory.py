@@ -113,6 +113,25 @@ def test_own_clip_is_excluded_in_training():
         assert mem.pose_clip[g.pose_id] != sorted(pool_clips)[0]
 
 
+def test_a_query_naming_a_side_gets_no_pose_filed_under_the_other():
+    from pgt2m_engine.text.sides import side_named
+
+    assert [side_named(t) for t in ["a person raises the Right hand", "waves the left hand", "raises both hands",
+                                    "swaps from left to right", "turns left."]] == ["right", "left", None, None, "left"]
+    mem = make_memory(k=2, texts_per=3)
+    sides = np.array(["raises the left hand", "raises the right hand", "raises both hands"] * 2)
+    mem = replace(mem, key_text=sides)
+    r = Retriever(mem)
+    texts = lambda gs: {mem.key_text[mem.pose_key[g.pose_id]] for g in gs}  # noqa: E731
+    drawn = [r.draw(mem.centres[[0]], np.random.default_rng(s), texts=["a person raises the right hand"])[0] for s in range(40)]
+    assert texts(drawn) == {"raises the right hand", "raises both hands"}
+    assert "raises the left hand" in texts(r.draw(mem.centres[[0]], np.random.default_rng(s))[0] for s in range(40))
+    group = r.candidates(mem.centres[0], np.random.default_rng(0), 1, 100, text="waves with the left hand")[0]
+    assert texts(group) == {"raises the left hand", "raises both hands"}
+    only_right = replace(mem, key_text=np.array(["raises the right hand"] * 6))
+    assert len(Retriever(only_right).candidates(mem.centres[0], np.random.default_rng(0), 1, 100, text="left hand")[0]) == 6
+
+
 def test_candidates_and_user_pick():
     mem = make_memory()
     r = Retriever(mem)
@@ -157,15 +176,16 @@ def test_shipped_memory_retrieves_the_right_action():
         warnings.simplefilter("error")
         r = open_retriever(user_path="/nonexistent/user.npz")
     enc = get_encoder()
-    # "raises the right/left hand": most drawn guides have that wrist above the other one
-    # (measured 35/50 and 50/50: the encoder tells left from right only by ~0.02 cosine)
+    # "raises the right/left hand": the drawn guides have that wrist above the other one; by cosine
+    # alone 35/50 and 50/50 (the encoder tells left from right only by ~0.01), with the text's side 50/50 and 50/50
     for side, other in (("right", "left"), ("left", "right")):
-        emb = enc.encode([f"a person raises the {side} hand"])
-        up = 0
+        text = f"a person raises the {side} hand"
+        up = [0, 0]
         for s in range(50):
-            pos = pose_positions(r.draw(emb, np.random.default_rng(s))[0].pose)
-            up += pos[JOINT_INDEX[f"{side}_wrist"], 2] > pos[JOINT_INDEX[f"{other}_wrist"], 2] + 0.2
-        assert up >= 30
+            for k, texts in enumerate((None, [text])):
+                pos = pose_positions(r.draw(enc.encode([text]), np.random.default_rng(s), texts=texts)[0].pose)
+                up[k] += pos[JOINT_INDEX[f"{side}_wrist"], 2] > pos[JOINT_INDEX[f"{other}_wrist"], 2] + 0.2
+        assert up[0] >= 30 and up[1] >= 48
     g = r.draw(enc.encode(["someone kicks"]), np.random.default_rng(0))[0]
     assert "kick" in g.text
 

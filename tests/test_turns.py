@@ -1,5 +1,5 @@
-"""The turn model (how far a sub-action turns, from the corpus) and the steering that makes a
-generated sub-action turn that far."""
+"""The action statistics (how far a sub-action turns and how long one performance lasts, from the
+corpus), the steering that makes a generated sub-action turn that far, and the layout durations."""
 
 import numpy as np
 import pytest
@@ -8,8 +8,8 @@ from pgt2m_engine.assets import assets_dir, current_encoder_id, verify_file
 from pgt2m_engine.clip_ops import facing_angle
 from pgt2m_engine.constraints import TurnTarget, steer_turns, trajectory
 from pgt2m_engine.features import FEATURE_DIM
-from pgt2m_engine.memory.turns import (TURNS_ASSET, TurnModel, TurnModelError, agreed_turn, load_turn_model,
-                                       save_turn_model)
+from pgt2m_engine.memory.action_stats import (STATS_ASSET, ActionStats, ActionStatsError, agreed_turn, load_action_stats,
+                                              performances, save_action_stats)
 
 HAS_MODEL = (assets_dir() / "model" / "denoiser.onnx").is_file()
 needs_model = pytest.mark.skipif(not HAS_MODEL, reason="no shipped model in assets/model (run pgt2m export-model)")
@@ -107,12 +107,13 @@ def test_a_turn_said_without_a_direction_goes_the_way_the_seed_draws():
     assert {np.degrees(turn_targets_of([(0, 40)], left, seed)[0].turn) for seed in range(12)} == {180.0}
 
 
-def _model(texts_turns):
+def _model(texts_turns, seconds=None):
     texts = list(texts_turns)
     emb = np.eye(len(texts), 8, dtype=np.float32)
     occ_text = np.concatenate([[i] * len(t) for i, t in enumerate(texts_turns.values())]).astype(np.int32)
     occ_turn = np.radians(np.concatenate(list(texts_turns.values()))).astype(np.float32)
-    return TurnModel("test-encoder", np.array(texts), emb.astype(np.float16), occ_text, occ_turn)
+    occ_seconds = np.concatenate(list(seconds.values())).astype(np.float32) if seconds else np.full(len(occ_text), 2.0, np.float32)
+    return ActionStats("test-encoder", np.array(texts), emb.astype(np.float16), occ_text, occ_turn, occ_seconds)
 
 
 def test_the_nearest_texts_decide_and_unknown_texts_get_none(tmp_path):
@@ -125,31 +126,57 @@ def test_the_nearest_texts_decide_and_unknown_texts_get_none(tmp_path):
     got = model.turn_of(q)
     assert np.degrees(got[0]) == pytest.approx(90.5, abs=0.1) and abs(np.degrees(got[1])) < 1
     assert got[2] is None and got[3] is None
-    path = save_turn_model(model, tmp_path / "t.npz")
-    again = load_turn_model(path, "test-encoder")
+    path = save_action_stats(model, tmp_path / "t.npz")
+    again = load_action_stats(path, "test-encoder")
     assert list(again.text) == list(model.text) and np.allclose(again.occ_turn, model.occ_turn)
+    assert np.allclose(again.occ_seconds, model.occ_seconds)
+
+
+def test_durations_are_the_median_performance_of_the_nearest_texts_even_for_unknown_ones():
+    model = _model({"kicks": [0.0] * 3, "walks": [0.0] * 2}, seconds={"kicks": [4.0, 3.5, 5.0], "walks": [6.0, 8.0]})
+    q = np.zeros((3, 8), np.float32)
+    q[0, 0], q[1, 1], q[2, :2] = 1.0, 1.0, [0.3, 0.2]  # the last is like neither, nearer "kicks"
+    assert model.seconds_of(q) == [4.0, 7.0, 4.0]
+
+
+def test_performances_count_returns_to_rest_and_moving_on_counts_once():
+    t = np.linspace(0, 3 * 2 * np.pi, 240)
+    kicks = (1 - np.cos(t)) / 2  # leaves neutral and comes back three times
+    still = np.zeros((240, 2))
+    assert performances(kicks, still, 20.0) == 3
+    assert performances(np.minimum(kicks, 0.5) + kicks * 0.01, still, 20.0) == 3  # peaks of any height
+    assert performances(0.5 + 0.1 * kicks, still, 20.0) == 1  # never back below REST of the peak: one
+    walking = np.stack([np.linspace(0, 12, 240), np.zeros(240)], axis=1)  # 1 m/s
+    assert performances(kicks, walking, 20.0) == 1
+    assert performances(np.zeros(10), still[:10], 20.0) == 1
 
 
 def test_bad_turn_model_files_are_one_line_errors(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(TurnModelError, match="corrupted"):
-        load_turn_model(tmp_path / "junk.npz")
-    with pytest.raises(TurnModelError, match="no such"):
-        load_turn_model(tmp_path / "missing.npz")
-    path = save_turn_model(_model({"a": [0.0] * 4}), tmp_path / "t.npz")
+    with pytest.raises(ActionStatsError, match="corrupted"):
+        load_action_stats(tmp_path / "junk.npz")
+    with pytest.raises(ActionStatsError, match="no such"):
+        load_action_stats(tmp_path / "missing.npz")
+    path = save_action_stats(_model({"a": [0.0] * 4}), tmp_path / "t.npz")
     with pytest.raises(Exception, match="encoder"):
-        load_turn_model(path, "another-encoder")
+        load_action_stats(path, "another-encoder")
+    bad = _model({"a": [0.0] * 4}, seconds={"a": [1.0, 2.0, 0.0, 1.0]})
+    with pytest.raises(ActionStatsError, match="do not fit"):
+        load_action_stats(save_action_stats(bad, tmp_path / "zero.npz"))
 
 
-def test_the_shipped_turn_model_knows_left_right_and_that_walking_varies():
+def test_the_shipped_action_stats_know_left_right_that_walking_varies_and_one_kick_is_short():
     from pgt2m_engine.text.encoder import get_encoder
 
-    model = load_turn_model(verify_file(TURNS_ASSET), current_encoder_id())
+    model = load_action_stats(verify_file(STATS_ASSET), current_encoder_id())
     left, right, walks, bows = model.turn_of(get_encoder().encode(
         ["a person turns left", "a person turns right", "a person walks", "a person bows"]))
     assert 60 <= np.degrees(left) <= 120 and -120 <= np.degrees(right) <= -60
     assert walks is None  # said of straight walks and of walks that turn
     assert abs(np.degrees(bows)) < 15
+    kick, walk = model.seconds_of(get_encoder().encode(["a person kicks", "a person walks forward"]))
+    assert 2.0 < kick < 6.0 < 11.9  # one kick, not the 12 s clip of three
+    assert 2.0 < walk < 8.0
 
 
 def test_steering_makes_each_span_turn_its_target_and_leaves_other_frames():
@@ -200,8 +227,9 @@ def test_a_stated_turn_outranks_the_turn_model():
 
 
 @needs_model
-def test_assets_without_a_turn_model_generate_with_a_warning(tmp_path):
-    """A model folder exported before the turn model existed still works: the model decides turns."""
+def test_assets_without_action_stats_generate_with_a_warning(tmp_path):
+    """A model folder exported before the action statistics existed still works: the model
+    decides turns, the memory's cluster medians durations."""
     import json
     import shutil
 
@@ -210,10 +238,10 @@ def test_assets_without_a_turn_model_generate_with_a_warning(tmp_path):
 
     root = tmp_path / "old-model"
     shutil.copytree(assets_dir(), root, ignore=shutil.ignore_patterns("evaluator"))
-    (root / TURNS_ASSET).unlink()
+    (root / STATS_ASSET).unlink()
     manifest = json.loads((root / "manifest.json").read_text())
-    del manifest["files"][TURNS_ASSET]
+    del manifest["files"][STATS_ASSET]
     (root / "manifest.json").write_text(json.dumps(manifest))
     with places.using("assets", root):
         r = Generator().generate("a person turns left", Settings(seconds=2.0, steps=2))
-    assert r.clip.generation["turns"] == [None] and any("no turn model" in w for w in r.warnings)
+    assert r.clip.generation["turns"] == [None] and any("no action statistics" in w for w in r.warnings)

@@ -1,9 +1,9 @@
 """Text -> motion with the shipped model: numpy + onnxruntime only (no torch), also inside Blender.
 
 prompt -> sub-actions (spaCy) -> embeddings (MiniLM ONNX) -> guide poses (pose memory, or the
-user's picks) -> each sub-action's frames (duration model, or the user's durations) -> temporal
-pose encoder -> denoiser sampled with DDIM, classifier-free guidance, guide-pose imputation and
-each sub-action's net turn steered to the one its words state or the turn model's -> features
+user's picks) -> each sub-action's frames (the action statistics' durations, or the user's) ->
+temporal pose encoder -> denoiser sampled with DDIM, classifier-free guidance, guide-pose imputation
+and each sub-action's net turn steered to the one its words state or the action statistics' -> features
 decoded to a clip -> foot contact cleanup.
 """
 
@@ -27,10 +27,10 @@ from .control import Constraints
 from .errors import Pgt2mError
 from .features import CONTACT_FEATURES, FEATURE_DIM, HEIGHT_AND_ROTATIONS, ROTATION_FEATURES, decode
 from .keys import keys_outside
+from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
-from .memory.turns import TURNS_ASSET, TurnModel, load_turn_model
 from .sampling import SAMPLERS
 from .sampling.guidance import PoseTarget, impute, key_weights
 from .sampling.windows import Window, blend, plan_windows
@@ -109,10 +109,10 @@ class Settings:
 @dataclass(frozen=True)
 class SubActionPlan:
     """A sub-action as the generator sees it before sampling: its text, the duration model's
-    proposal (seconds; scaled to fill the clip), which sub-action it happens during, a warning
-    when the model was not trained on anything like it, and its net turn (degrees,
-    counter-clockwise positive; None where the model decides): the one its words state
-    (``turn_stated``; with ``turn_either_way`` only its size was said), else the turn model's."""
+    proposal (seconds of one performance; scaled to fill the clip), which sub-action it happens
+    during, a warning when the model was not trained on anything like it, and its net turn
+    (degrees, counter-clockwise positive; None where the model decides): the one its words state
+    (``turn_stated``; with ``turn_either_way`` only its size was said), else the action statistics'."""
 
     text: str
     seconds: float
@@ -235,13 +235,14 @@ class Generator:
     """Holds the model, encoder and memory so repeated generations are warm."""
 
     def __init__(self, model: MotionModel | None = None, encoder: TextEncoder | None = None, retriever: Retriever | None = None,
-                 turns: TurnModel | None = None):
+                 stats: ActionStats | None = None):
         self.model = model or MotionModel()
         self.encoder = encoder or get_encoder()
         check_encoder_id(self.model.meta["encoder_id"], f"model {self.model.id}", self.encoder.encoder_id)
-        # a model folder exported before the turn model existed has none: its turns are the model's
-        self.turns = turns or (load_turn_model(verify_file(TURNS_ASSET), self.encoder.encoder_id)
-                               if TURNS_ASSET in read_manifest()["files"] else None)
+        # a model folder exported before the action statistics existed has none: its turns are the
+        # model's and its durations the pose memory's per-cluster medians
+        self.stats = stats or (load_action_stats(verify_file(STATS_ASSET), self.encoder.encoder_id)
+                               if STATS_ASSET in read_manifest()["files"] else None)
         if retriever is None:
             memory_sha = sha256_file(verify_file(MEMORY_ASSET))
             if memory_sha != self.model.meta["memory_sha256"]:
@@ -262,13 +263,15 @@ class Generator:
         return subs, emb, self._plans([s.text for s in subs], emb[1:], [s.simultaneous_with for s in subs])
 
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
-        clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
         known = nearest_known(self.retriever.memory, texts, emb)
-        learned = self.turns.turn_of(emb) if self.turns is not None else [None] * len(emb)
+        if self.stats is not None:
+            learned, seconds = self.stats.turn_of(emb), self.stats.seconds_of(emb)
+        else:
+            clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
+            learned, seconds = [None] * len(emb), [float(self.retriever.memory.cluster_seconds[c]) for c in clusters]
         plans = []
-        for text, c, j, k, turn in zip(texts, clusters, simultaneous_with, known, learned):
-            plan = SubActionPlan(text, float(self.retriever.memory.cluster_seconds[c]), j, None if k.known else k.warning(),
-                                 None if turn is None else float(np.degrees(turn)))
+        for text, secs, j, k, turn in zip(texts, seconds, simultaneous_with, known, learned):
+            plan = SubActionPlan(text, secs, j, None if k.known else k.warning(), None if turn is None else float(np.degrees(turn)))
             stated = stated_turn(text)  # the prompt's own words outrank the corpus
             plans.append(plan if stated is None else replace(plan, turn=stated.degrees, turn_stated=True,
                                                              turn_either_way=stated.either_way))
@@ -349,7 +352,7 @@ class Generator:
 
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
-        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection)
+        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection, texts=[e.text for e in timeline.entries])
         for i, e in enumerate(timeline.entries):
             if e.pose is not None:
                 guides[i] = self.retriever.guide(e.pose)
@@ -363,8 +366,8 @@ class Generator:
         # guides, then keys: on a frame both pull equally, the key wins
         targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
         targets += constraints.pose_targets(model.normalise)
-        if self.turns is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
-            warnings.append("these assets have no turn model (export the model folder again): how far each sub-action "
+        if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
+            warnings.append("these assets have no action statistics (export the model folder again): how far each sub-action "
                             "turns is left to the model")
         turn_seed = settings.seed if turn_seed is None else turn_seed
         turn_targets = turn_targets_of(spans, plans, turn_seed) if settings.turn_strength > 0 else []

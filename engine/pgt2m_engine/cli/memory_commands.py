@@ -1,4 +1,5 @@
-"""``pgt2m memory build | turns | info | show | add-images``: the pose memory and the turn model."""
+"""``pgt2m memory build | action-stats | info | show | add-images``: the pose memory and the action
+statistics."""
 
 from __future__ import annotations
 
@@ -14,9 +15,9 @@ import numpy as np
 
 from ..assets import assets_dir, sha256_file, update_manifest
 from ..errors import Pgt2mError
+from ..memory.action_stats import STATS_ASSET
 from ..memory.default import MEMORY_ASSET, default_memory_path, open_retriever
 from ..memory.store import load_memory
-from ..memory.turns import TURNS_ASSET
 from .memory_images import register_add_images
 
 SHOW_CLUSTERS = 3
@@ -40,12 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help=f"output (default assets/{MEMORY_ASSET})")
     p.set_defaults(func=_build)
 
-    p = msub.add_parser("turns", help="build the turn model from the corpus's training split",
-                        description="Measure the net heading change of every span each training sub-sentence was "
-                        "said over (memory/turns.py). Writing to the default location also updates assets/manifest.json.")
+    p = msub.add_parser("action-stats", help="build the action statistics (turns, durations) from the corpus's training split",
+                        description="Measure the net heading change and the length per performance of every span each "
+                        "training sub-sentence was said over (memory/action_stats.py). Writing to the default location "
+                        "also updates assets/manifest.json.")
     p.add_argument("--corpus", type=Path, help="corpus folder (default: the cached one)")
-    p.add_argument("--out", type=Path, help=f"output (default assets/{TURNS_ASSET})")
-    p.set_defaults(func=_turns)
+    p.add_argument("--out", type=Path, help=f"output (default assets/{STATS_ASSET})")
+    p.set_defaults(func=_action_stats)
 
     p = msub.add_parser("info", help="what a pose memory holds", description="Print k, texts, poses, pose sources, "
                         "encoder id and file size of a pose memory (default: the shipped one).")
@@ -96,19 +98,19 @@ def _record_asset(rel: str, path: Path, encoder_id: str, **extra) -> None:
     })
 
 
-def _turns(args: argparse.Namespace) -> int:
+def _action_stats(args: argparse.Namespace) -> int:
     from ..corpus.build import Corpus
-    from ..memory.turns import build_turn_model, save_turn_model
+    from ..memory.action_stats import build_action_stats, save_action_stats
     from ..text.encoder import TextEncoder
 
-    model = build_turn_model(Corpus(args.corpus), TextEncoder(threads=2))
-    default = assets_dir() / TURNS_ASSET
-    out = save_turn_model(model, args.out or default)
+    model = build_action_stats(Corpus(args.corpus), TextEncoder(threads=2))
+    default = assets_dir() / STATS_ASSET
+    out = save_action_stats(model, args.out or default)
     if out.resolve() == default.resolve():
-        _record_asset(TURNS_ASSET, out, model.encoder_id)
+        _record_asset(STATS_ASSET, out, model.encoder_id)
     known = sum(t is not None for t in model.turn_of(model.emb))
     print(f"wrote {out}: {len(model.text)} sub-sentences, {len(model.occ_turn)} occurrences; "
-          f"{known} sub-sentences have an agreed turn")
+          f"{known} sub-sentences have an agreed turn; median {np.median(model.occ_seconds):.2f} s per performance")
     return 0
 
 
@@ -158,7 +160,7 @@ def _show(args: argparse.Namespace) -> int:
     clean_prompt(args.text)
     retriever = open_retriever(args.memory)
     emb = get_encoder().encode([args.text])[0]
-    groups = retriever.candidates(emb, np.random.default_rng(args.seed), args.clusters, args.per_cluster)
+    groups = retriever.candidates(emb, np.random.default_rng(args.seed), args.clusters, args.per_cluster, args.text)
     rows = [
         (f'"{args.text}" -> cluster {g[0].cluster}  cos {g[0].similarity:.2f}',
          [(pose_positions(c.pose), f"#{c.pose_id} {c.text}") for c in g])

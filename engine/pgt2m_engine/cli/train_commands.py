@@ -54,7 +54,8 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     p.add_argument("checkpoint", help="checkpoint.pt of a training run")
     p.add_argument("--out", help="model folder to write (default: the shipped assets/)")
     p.add_argument("--memory", help="with --out: the pose memory to put in it (default the shipped one)")
-    p.add_argument("--turns", help="with --out: the turn model to put in it (pgt2m memory turns --corpus DIR --out FILE; "
+    p.add_argument("--action-stats", help="with --out: the action statistics to put in it (pgt2m memory action-stats --corpus DIR "
+                   "--out FILE; "
                    "default the shipped one)")
     p.set_defaults(func=_export)
 
@@ -65,7 +66,7 @@ def _export(args: argparse.Namespace) -> int:
     from ..model.export import export
 
     out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None,
-                 turns=Path(args.turns) if args.turns else None)
+                 stats=Path(args.action_stats) if args.action_stats else None)
     if args.out:
         print(f"wrote the model folder {args.out} (generate with it: pgt2m generate ... --model {args.out})")
     else:

@@ -143,14 +143,14 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     path = cache / key
     # the row, the model it names and every engine default it generates with: a newly exported
     # model or a changed default must not reuse old motions
+    from ..memory.action_stats import STATS_ASSET
     from ..memory.default import MEMORY_ASSET
-    from ..memory.turns import TURNS_ASSET
 
     meta = _model_meta(row.model)
     settings = asdict(replace(row, name="", label="")) | {
         "generation": _settings(row, defaults.SECONDS, 0).provenance(), "model_id": meta["id"], "model_steps": meta["steps"],
         "memory_sha256": sha256_file(Path(row.memory)) if row.memory else _asset_sha(MEMORY_ASSET),
-        "turns_sha256": _asset_sha(TURNS_ASSET)}
+        "action_stats_sha256": _asset_sha(STATS_ASSET)}
     if path.is_file():
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:

@@ -5,7 +5,9 @@ Draws use a seeded generator, so the same prompt and seed give the same guides. 
 paper's uniform draw, poses are weighted towards the cluster's key texts closest to the query
 (softmax of cosine / ``TEMPERATURE``): sentence embeddings cluster strongly by style words, so a
 cluster can hold "waves the left hand" next to "waves the right hand", and a uniform draw would
-often guide the wrong arm. Variety within near-equal texts is kept. A user's pick
+often guide the wrong arm. Variety within near-equal texts is kept. The cosine alone still gives
+"raises the left hand" a third of the draws for "raises the right hand" (:mod:`..text.sides`),
+so when the query names a side, poses filed under the other side are left out. A user's pick
 (a pose id) overrides the draw. For training, poses taken from the sample's own source clip can
 be excluded, so the model learns to use a guide as a prior for the action rather than to copy
 the exact target pose (which it could not get at generation time).
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..text.sides import side_named, sides_disagree
 from .overlay import UserPoses
 from .store import PoseMemory, PoseMemoryError
 
@@ -61,6 +64,9 @@ class Retriever:
         ]
         key_emb = memory.key_emb[memory.pose_key].astype(np.float32)
         self._pose_key_emb = key_emb if user is None or not len(user) else np.concatenate([key_emb, user.embeddings])
+        key_side = np.array([side_named(str(t)) for t in memory.key_text], dtype=object)
+        user_side = [side_named(t) for t in user.texts] if user is not None else []
+        self._pose_side = np.concatenate([key_side[memory.pose_key], np.array(user_side, dtype=object)])
 
     def nearest_clusters(self, embeddings: np.ndarray, top: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Cluster ids and cosine similarities ``(n, top)`` for unit embeddings ``(n, d)``."""
@@ -102,20 +108,22 @@ class Retriever:
         return float(heights[pose_id]) if heights is not None and 0 <= pose_id < len(heights) else float("nan")
 
     def draw(
-        self, embeddings: np.ndarray, rng: np.random.Generator, exclude_clips: set[str] | None = None, fixed: bool = False
+        self, embeddings: np.ndarray, rng: np.random.Generator, exclude_clips: set[str] | None = None, fixed: bool = False,
+        texts: list[str] | None = None,
     ) -> list[Guide]:
         """One guide per query embedding ``(n, d)``: a random pose of its nearest cluster.
 
         ``exclude_clips``: poses from these source clips are skipped (falling back to the next
         nearest cluster if none is left). ``fixed``: always the cluster's first pose (the paper's
-        "no random selection" ablation).
+        "no random selection" ablation). ``texts``: the queries' texts, whose sides (left,
+        right) the poses must not contradict.
         """
         queries = np.atleast_2d(np.asarray(embeddings, dtype=np.float32))
         ids, sims = self.nearest_clusters(queries, top=min(4, self.memory.k))
         out = []
-        for emb, row, srow in zip(queries, ids, sims):
+        for emb, row, srow, text in zip(queries, ids, sims, texts or [""] * len(queries)):
             for c, s in zip(row, srow):
-                pool = self._pools[c]
+                pool = self._same_side(self._pools[c], text)
                 if exclude_clips:
                     pool = pool[~np.isin(self._clip_of(pool), list(exclude_clips))]
                 if len(pool):
@@ -127,15 +135,26 @@ class Retriever:
                 out.append(self.guide(int(self._pools[c][0]), c, float(srow[0])))
         return out
 
-    def candidates(self, embedding: np.ndarray, rng: np.random.Generator, top_clusters: int = 3, per_cluster: int = 6) -> list[list[Guide]]:
-        """For the add-on: the ``top_clusters`` best clusters, ``per_cluster`` distinct poses each."""
+    def candidates(self, embedding: np.ndarray, rng: np.random.Generator, top_clusters: int = 3, per_cluster: int = 6,
+                   text: str = "") -> list[list[Guide]]:
+        """For the add-on: the ``top_clusters`` best clusters, ``per_cluster`` distinct poses each
+        (none filed under the other side than ``text`` names, where the cluster has others)."""
         ids, sims = self.nearest_clusters(embedding, top=min(top_clusters, self.memory.k))
         out = []
         for c, s in zip(ids[0], sims[0]):
-            pool = self._pools[c]
+            pool = self._same_side(self._pools[c], text)
             pick = rng.choice(pool, size=min(per_cluster, len(pool)), replace=False, p=self._weights(pool, np.ravel(embedding)))
             out.append([self.guide(int(p), int(c), float(s)) for p in pick])
         return out
+
+    def _same_side(self, pool: np.ndarray, text: str) -> np.ndarray:
+        """``pool`` without the poses filed under the other side than ``text`` names, unless that
+        leaves none."""
+        side = side_named(text)
+        if side is None:
+            return pool
+        keep = pool[[not sides_disagree(side, p) for p in self._pose_side[pool]]]
+        return keep if len(keep) else pool
 
     def _weights(self, pool: np.ndarray, query: np.ndarray) -> np.ndarray:
         """Draw probabilities over ``pool`` favouring key texts close to ``query (d,)``."""

@@ -70,16 +70,9 @@ class DatasetKeyframes:
         if sample not in self._cache:
             if len(self._cache) > 512:
                 self._cache.clear()
-            s = self.corpus.samples[sample]
-            clip = self.corpus.materialize(s)
-            rot = clip.rotations
-            dist = np.zeros(len(rot))
-            for seg, sa in zip(s["segments"], s["sub_actions"]):
-                a, b = (sa["span"] if len(s["segments"]) > 1 else (0, len(rot)))
-                start = self.corpus.clip(seg["clip"], 0, 1)
-                neutral = (mirror(start) if s["mirror"] else start).rotations
-                dist[a:b] = np.linalg.norm(body_shape(rot[a:b]) - body_shape(neutral), axis=-1).mean(axis=-1)
-            self._cache[sample] = (rot, dist, clip.root_translation[:, 2])
+            clip = self.corpus.materialize(self.corpus.samples[sample])
+            dist = distance_from_neutral(self.corpus, sample, clip.rotations)
+            self._cache[sample] = (clip.rotations, dist, clip.root_translation[:, 2])
         return self._cache[sample]
 
     def poses_for(self, text: str, occurrences: list[Occurrence], count: int, rng: np.random.Generator) -> list[PoseValue]:
@@ -99,6 +92,19 @@ class DatasetKeyframes:
             phase = (frame - occ.start) / max(occ.stop - occ.start - 1, 1)
             out.append(PoseValue(encode_pose(rot[frame]), f"{seg['clip']}{tag}@{clip_frame}", seg["clip"], phase, float(height[frame])))
         return out
+
+
+def distance_from_neutral(corpus: Corpus, sample: int, rotations: np.ndarray) -> np.ndarray:
+    """Each frame's mean joint distance ``(F,)`` (m) of a sample's body pose (rotations ``(F, 22,
+    4)``, heading-free, root fixed) from the neutral pose its segment's source clip starts in."""
+    s = corpus.samples[sample]
+    dist = np.zeros(len(rotations))
+    for seg, sa in zip(s["segments"], s["sub_actions"]):
+        a, b = (sa["span"] if len(s["segments"]) > 1 else (0, len(rotations)))
+        start = corpus.clip(seg["clip"], 0, 1)
+        neutral = (mirror(start) if s["mirror"] else start).rotations
+        dist[a:b] = np.linalg.norm(body_shape(rotations[a:b]) - body_shape(neutral), axis=-1).mean(axis=-1)
+    return dist
 
 
 def body_shape(rotations: np.ndarray) -> np.ndarray:

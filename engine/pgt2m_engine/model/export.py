@@ -24,9 +24,9 @@ from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_m
 from ..atomic import atomic_path, write_text
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
+from ..memory.action_stats import STATS_ASSET, load_action_stats
 from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM
-from ..memory.turns import TURNS_ASSET, load_turn_model
 from ..memory.store import load_memory
 from .network import ModelConfig, PoseGuidedT2M
 
@@ -58,12 +58,12 @@ def load_checkpoint(path: str | Path) -> tuple[PoseGuidedT2M, dict]:
 
 
 def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None = None, model_id: str = "pgt2m-default",
-           turns: Path | None = None) -> Path:
+           stats: Path | None = None) -> Path:
     """Write the ONNX graphs and ``model.json`` to ``out/model`` and return that folder.
 
     ``out`` is an assets folder, by default the shipped ``assets/``. Any other becomes a complete
     model folder that ``pgt2m generate --model DIR`` and the add-on's assets preference use: the
-    shipped text encoder, the pose memory (``memory``) and the turn model (``turns``; both default
+    shipped text encoder, the pose memory (``memory``) and the action statistics (``stats``; both default
     the shipped ones) are copied in, and it gets its own manifest."""
     model, state = load_checkpoint(checkpoint)
     cfg = model.cfg
@@ -72,10 +72,10 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     if root.resolve() != shipped.resolve():
         if root.resolve().is_relative_to(shipped.resolve()):
             raise Pgt2mError(f"--out {out}: inside the shipped assets; leave --out out to replace the shipped model")
-        _complete_folder(root, shipped, memory, turns, state)
+        _complete_folder(root, shipped, memory, stats, state)
         model_id = root.name  # a user's model is not the shipped family
-    elif memory is not None or turns is not None:
-        raise Pgt2mError("--memory and --turns go with --out: the shipped assets keep their own pose memory and turn model")
+    elif memory is not None or stats is not None:
+        raise Pgt2mError("--memory and --action-stats go with --out: the shipped assets keep their own pose memory and action statistics")
     out = root / MODEL_DIR
     out.mkdir(parents=True, exist_ok=True)
     b, n, s = 2, 40, cfg.guide_slots
@@ -123,8 +123,8 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     return out
 
 
-def _complete_folder(root: Path, shipped: Path, memory: Path | None, turns: Path | None, state: dict) -> None:
-    """Copy the shipped text encoder, a pose memory and a turn model into ``root`` with their
+def _complete_folder(root: Path, shipped: Path, memory: Path | None, stats: Path | None, state: dict) -> None:
+    """Copy the shipped text encoder, a pose memory and action statistics into ``root`` with their
     manifest entries, after checking the memory was made for the model and both for its text
     encoder."""
     manifest = read_manifest(shipped)
@@ -135,12 +135,12 @@ def _complete_folder(root: Path, shipped: Path, memory: Path | None, turns: Path
     if sha256_file(memory_path) != state["memory_sha256"]:
         raise Pgt2mError(f"{memory_path}: not the pose memory this model was trained with "
                          "(pass that one with --memory)")
-    if turns is not None:
-        load_turn_model(turns, encoder_id=state["encoder_id"])
-    own = {MEMORY_ASSET: memory_path if memory_path != shipped_memory else None, TURNS_ASSET: Path(turns) if turns else None}
+    if stats is not None:
+        load_action_stats(stats, encoder_id=state["encoder_id"])
+    own = {MEMORY_ASSET: memory_path if memory_path != shipped_memory else None, STATS_ASSET: Path(stats) if stats else None}
     root.mkdir(parents=True, exist_ok=True)
     rels = [r for r in manifest["files"] if r.startswith("text_encoder/")]
-    for rel in rels + [MEMORY_ASSET, TURNS_ASSET]:
+    for rel in rels + [MEMORY_ASSET, STATS_ASSET]:
         src = own.get(rel) or verify_file(rel, shipped)
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(root / rel, suffix=Path(rel).suffix) as tmp:

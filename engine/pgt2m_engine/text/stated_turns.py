@@ -1,6 +1,6 @@
 """Turns a sub-action's own words state: "turns around", "turns 45 degrees to the right".
 
-The turn model (:mod:`~pgt2m_engine.memory.turns`) knows how far the corpus's actions turn, but
+The turn model (:mod:`~pgt2m_engine.memory.action_stats`) knows how far the corpus's actions turn, but
 only for what the corpus holds: its one "turns around" clip turns round and back (13 degrees net),
 and it holds no stated angles at all. An animator who writes "turns around" or "turns 45 degrees
 left" has said the angle, so the words decide, ahead of the turn model.
