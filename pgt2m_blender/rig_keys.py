@@ -101,14 +101,26 @@ def scene_constraints(context: bpy.types.Context, settings, obj: bpy.types.Objec
         keys = rig_keys(context, obj, settings.seconds, settings.bake_scale_root)
         notes.append(f"{len(keys)} keyed poses of '{obj.name}' used" if keys else
                      f"'{obj.name}' has no keys in the clip's frames: nothing to pass through")
+    before = None
     if settings.continue_from_pose:
-        scene = context.scene
-        current = (scene.frame_current, scene.frame_subframe)
-        try:
-            scene.frame_set(scene.frame_start)
-            start = pose_key(obj, context.evaluated_depsgraph_get(), 0, settings.bake_scale_root)
-        finally:
-            scene.frame_set(current[0], subframe=current[1])
+        start, before = start_and_before(context, obj, settings.bake_scale_root)
         keys = [start] + [k for k in keys if k.frame != 0]
     path = curve_path(context, settings.path_object, obj, settings.bake_scale_root) if settings.path_object else None
-    return Constraints(keys, path), notes
+    return Constraints(keys, path, before), notes
+
+
+def start_and_before(context: bpy.types.Context, obj: bpy.types.Object, scale_root: bool) -> tuple[Key, Key]:
+    """The rig's pose at the scene's start frame as the clip's start key, and its pose one
+    generated frame (1/20 s) earlier, so the clip goes on at the velocity the rig arrives with (a
+    rig standing still there starts from rest). The scene's current frame is restored."""
+    scene = context.scene
+    current = (scene.frame_current, scene.frame_subframe)
+    earlier = scene.frame_start - bake.scene_fps(scene) / GENERATED_FPS
+    try:
+        scene.frame_set(scene.frame_start)
+        start = pose_key(obj, context.evaluated_depsgraph_get(), 0, scale_root)
+        scene.frame_set(int(np.floor(earlier)), subframe=float(earlier - np.floor(earlier)))
+        before = pose_key(obj, context.evaluated_depsgraph_get(), -1, scale_root)
+    finally:
+        scene.frame_set(current[0], subframe=current[1])
+    return start, before

@@ -58,14 +58,20 @@ def test_continue_from_the_current_pose_starts_where_the_last_clip_ends(scene):
     obj = _new_rig()
     bpy.ops.pgt2m.bake()
     end = scene.frame_end
-    before = _joints(obj, end)
+    first = np.array([_joints(obj, f) for f in (end - 2, end - 1, end)])
     s = scene.pgt2m
     s.prompt, s.continue_from_pose = "a person waves with the right hand", True
     scene.frame_start = end
     assert bpy.ops.pgt2m.generate() == {"FINISHED"}
     bpy.ops.pgt2m.bake()
     assert scene.frame_start == end and obj.animation_data.nla_tracks  # the first clip kept in the NLA
-    np.testing.assert_allclose(_joints(obj, end), before, atol=2e-3)
+    np.testing.assert_allclose(_joints(obj, end), first[-1], atol=2e-3)
+    # and goes on at the velocity the rig arrived with: no pop where the clips meet
+    assert state.SESSION.last.clip.generation["carries_velocity"]
+    p = np.concatenate([first[:-1], [_joints(obj, f) for f in (end, end + 1, end + 2)]])
+    jumps = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1).max(axis=1) * bake.scene_fps(scene)
+    print(f"largest joint velocity jump where the clips meet: {jumps.max():.2f} m/s")
+    assert jumps.max() < 1.5  # 0.92 m/s; 2.58 with the pose alone (the corpus's 99th percentile: 3.19)
 
 
 def _keep_keys(obj, frames):

@@ -9,12 +9,12 @@ import pytest
 from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.cli import main
 from pgt2m_engine.clip import MotionClip, load_clip, save_clip
-from pgt2m_engine.clip_ops import facing_angle
+from pgt2m_engine.clip_ops import carry_momentum, facing_angle
 from pgt2m_engine.constraints import ConstraintError, GroundPath, RootKey, fit_root, follow_path, trajectory
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.evaluation.control import key_errors, loop_positions, path_distance, velocity_jumps
 from pgt2m_engine.features import FEATURE_DIM, decode
-from pgt2m_engine.keys import Key, key_from_clip, load_keys, start_key
+from pgt2m_engine.keys import Key, key_from_clip, load_keys, start_from, start_pose
 from pgt2m_engine.sampling.windows import blend, plan_windows
 from pgt2m_engine.timeline import Timeline, TimelineEntry, TimelineError, load_timeline, to_json
 
@@ -125,9 +125,11 @@ def _clip(frames=30):
 def test_keys_files_and_start_poses_are_read_and_checked(tmp_path):
     clip = _clip()
     save_clip(clip, tmp_path / "c.npz")
-    key = start_key(str(tmp_path / "c.npz") + ":5")
+    key, before = start_pose(str(tmp_path / "c.npz") + ":5")
     np.testing.assert_allclose(key.rotations, clip.rotations[5], atol=1e-6)
-    assert start_key(str(tmp_path / "c.npz")).frame == 0  # the last frame, placed at frame 0
+    np.testing.assert_allclose(before.rotations, clip.rotations[4], atol=1e-6)  # a 20 fps clip: the frame before
+    assert start_pose(str(tmp_path / "c.npz"))[0].frame == 0  # the last frame, placed at frame 0
+    assert start_pose(str(tmp_path / "c.npz") + ":0")[1] is None  # nothing before it: no velocity to carry
     np.savez(tmp_path / "k.npz", times=np.array([0.0, 1.5]), rotations=clip.rotations[[0, 9]].astype(np.float32))
     keys = load_keys(tmp_path / "k.npz")
     assert [k.frame for k in keys] == [0, 30] and keys[0].root is None
@@ -142,6 +144,46 @@ def test_keys_files_and_start_poses_are_read_and_checked(tmp_path):
         Constraints([Key(400, clip.rotations[0], None)]).check(120, loop=False, in_place=False)
     with pytest.raises(ConstraintError, match="loop"):
         Constraints(path=GroundPath(np.array([[0.0, 0], [1, 0]]))).check(120, loop=True, in_place=False)
+
+
+def test_the_pose_before_a_start_pose_is_taken_1_20_s_earlier_at_any_frame_rate():
+    clip = replace(_clip(), fps=40.0)  # frame 10 is 0.25 s, 1/20 s earlier is frame 8
+    start, before = start_from(clip, 10)
+    np.testing.assert_allclose(before.root, clip.root_translation[8])
+    clip30 = replace(clip, fps=30.0)  # 1.5 frames earlier: halfway between frames 8 and 9
+    _, between = start_from(clip30, 10)
+    np.testing.assert_allclose(between.root, (clip.root_translation[8] + clip.root_translation[9]) / 2)
+    with pytest.raises(ConstraintError, match="before the start needs a start pose"):
+        Constraints([], before=before).check(40, loop=False, in_place=False)
+
+
+def test_carrying_momentum_keeps_the_start_pose_takes_the_arriving_step_and_fades_out():
+    still = MotionClip(np.tile([1.0, 0, 0, 0], (30, 22, 1)), np.tile([0.0, 0, 0.9], (30, 1)), 20.0)  # holds still
+    turned = np.tile([np.cos(0.05), 0, 0, np.sin(0.05)], (22, 1))  # 0.1 rad about Z
+    before = turned * [1, -1, -1, -1]  # every joint arrives turning 0.1 rad a frame, the root moving 5 cm a frame
+    out = carry_momentum(still, before, np.array([-0.05, 0, 0.9]), 10)
+    np.testing.assert_allclose(out.rotations[0], still.rotations[0], atol=1e-12)  # the start pose stays exact
+    np.testing.assert_allclose(out.root_translation[0], still.root_translation[0], atol=1e-12)
+    np.testing.assert_allclose(out.rotations[1], turned, atol=1e-9)  # the first step is the arriving one
+    np.testing.assert_allclose(out.root_translation[1] - out.root_translation[0], [0.05, 0, 0], atol=1e-9)
+    assert np.all(np.diff(out.root_translation[:4, 0]) > 0)  # it goes on, slowing
+    np.testing.assert_array_equal(out.rotations[10:], still.rotations[10:])  # back to the clip by frame 10
+    np.testing.assert_array_equal(out.root_translation[10:], still.root_translation[10:])
+
+
+def test_a_continued_clip_goes_on_at_the_velocity_it_arrives_with(gen):
+    from pgt2m_engine.evaluation.control import seam_jump
+    from pgt2m_engine.generate import Settings
+
+    first = gen.generate("a person walks forward", Settings(seconds=6.0)).clip
+    start, before = start_from(first)
+    jumps = []
+    for b in (None, before):
+        nxt = gen.generate("a person waves with the right hand", Settings(seconds=5.0), Constraints([start], before=b)).clip
+        np.testing.assert_allclose(nxt.positions()[0], first.positions()[-1], atol=1e-5)
+        jumps.append(seam_jump(np.concatenate([first.positions()[:-1], nxt.positions()]), 20.0, first.num_frames - 1))
+    print(f"largest velocity jump where the clips meet: {jumps[0]:.2f} m/s with the pose alone, {jumps[1]:.2f} carrying")
+    assert jumps[1] < 0.85 * jumps[0] and nxt.generation["carries_velocity"]
 
 
 def test_keys_a_metre_apart_in_one_frame_get_a_warning_naming_the_frames():

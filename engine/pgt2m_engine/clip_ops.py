@@ -1,4 +1,5 @@
-"""Operations on motions as arrays: resample, face -Y and stand on the ground, mirror, blend.
+"""Operations on motions as arrays: resample, face -Y and stand on the ground, mirror, blend,
+carry a continued motion's momentum.
 
 Pure functions over ``rotations (F, 22, 4)`` and ``root_translation (F, 3)``; the clip
 dataclass wraps them.
@@ -12,7 +13,7 @@ import numpy as np
 
 from .clip import MotionClip
 from .kinematics import forward_kinematics
-from .rotations import qcontinuous, qmul, qrot, qslerp, yaw_quat
+from .rotations import axis_angle_from_quat, qconj, qcontinuous, qmul, qrot, qslerp, quat_from_axis_angle, yaw_quat
 from .skeleton import FOOT_JOINTS, JOINT_INDEX, MIRROR_INDEX, PARENTS, SOLE_HEIGHT
 
 # Ground = this percentile of the per-frame lowest sole: robust to a few frames of foot noise.
@@ -73,6 +74,28 @@ def blend_towards(clip: MotionClip, other: MotionClip, weights: np.ndarray) -> M
     b = np.where(np.sum(clip.rotations * other.rotations, axis=-1, keepdims=True) < 0, -other.rotations, other.rotations)
     rot = qslerp(clip.rotations, b, np.broadcast_to(w[:, None], clip.rotations.shape[:2]))
     root = clip.root_translation * (1 - w[:, None]) + other.root_translation * w[:, None]
+    return replace(clip, rotations=rot, root_translation=root)
+
+
+def carry_momentum(clip: MotionClip, rotations_before: np.ndarray, root_before: np.ndarray, frames: int) -> MotionClip:
+    """``clip``, which starts at the last pose of a motion it continues, leaving that pose at the
+    velocity the motion arrived with: ``rotations_before (22, 4)`` and ``root_before (3,)`` are
+    the pose one frame before the clip's first. Each joint's rotation and the root get an offset
+    ``d * t * (1 - t / frames)^2`` at frame ``t`` (scaled to ``d`` at ``t = 1``), where ``d`` is
+    the difference of the arriving and the clip's own velocity: zero at the first frame (the
+    start pose stays exact), the arriving step to the second, and back to the clip with zero
+    slope at ``frames``. Games call this
+    inertialization; keying only the start pose keeps the position but not the velocity, and the
+    body's fastest joint then jumps by up to 3.5 m/s in one frame."""
+    t = np.arange(min(frames, clip.num_frames), dtype=np.float64)
+    if len(t) < 2:
+        return clip
+    rot, root = clip.rotations.copy(), clip.root_translation.copy()
+    arriving = axis_angle_from_quat(qmul(rot[0], qconj(rotations_before)))
+    own = axis_angle_from_quat(qmul(rot[1], qconj(rot[0])))
+    shape = t * (1.0 - t / frames) ** 2 / (1.0 - 1.0 / frames) ** 2  # 1 at the second frame: its step is the arriving one
+    rot[: len(t)] = qmul(quat_from_axis_angle((arriving - own)[None] * shape[:, None, None]), rot[: len(t)])
+    root[: len(t)] += ((root[0] - root_before) - (root[1] - root[0]))[None] * shape[:, None]
     return replace(clip, rotations=rot, root_translation=root)
 
 

@@ -1,5 +1,5 @@
 """What a user fixes about a motion besides its text: keyed poses (a start pose, an animator's
-keys) and a ground path. :class:`Constraints` is checked once, before sampling, and applied to
+keys), the velocity a continued motion arrives with, and a ground path. :class:`Constraints` is checked once, before sampling, and applied to
 every x0 estimate inside the sampling loop (poses by imputation, the root by projection).
 
 A path file (``--path FILE.json``) is ``{"points": [[x, y], ...], "times": [t, ...]}``: world
@@ -14,7 +14,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .clip import GENERATED_FPS
+from .clip import GENERATED_FPS, MotionClip
+from .clip_ops import carry_momentum
 from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
 from .features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
 from .keys import Key, check_keys, key_features, key_warnings, root_keys
@@ -24,6 +25,7 @@ from .sampling.guidance import PoseTarget
 HEIGHT = np.array([0])
 MAX_PATH_POINTS = 100_000
 PATH_START_GAP = 0.3  # m between a start pose and the start of a path that is worth a warning
+CARRY_FRAMES = 10  # a continued motion's velocity fades into the new clip's own over 0.5 s
 
 
 def load_path(path: str) -> GroundPath:
@@ -50,14 +52,20 @@ def load_path(path: str) -> GroundPath:
 @dataclass
 class Constraints:
     """Keys (frames at 20 fps) and an optional ground path. With a path, the path places the
-    root on the ground and keys fix the body pose and the root height only."""
+    root on the ground and keys fix the body pose and the root height only. ``before``: the pose
+    one frame before a start pose (the motion the clip continues), so the clip leaves the start
+    pose at the velocity that motion arrived with (``clip_ops.carry_momentum``)."""
 
     keys: list[Key] = field(default_factory=list)
     path: GroundPath | None = None
+    before: Key | None = None
 
     def check(self, n_frames: int, loop: bool, in_place: bool) -> None:
         """One line for constraints that cannot apply to a clip of ``n_frames``."""
         check_keys(self.keys, n_frames)
+        if self.before is not None and (self._start is None or self.before.rotations is None or self.before.root is None):
+            raise ConstraintError("the pose before the start needs a start pose (a key at frame 0 with its position) "
+                                  "and a pose and position of its own")
         if loop and (self.keys or self.path is not None):
             raise ConstraintError("a loop cannot also have keys, a start pose or a path: it has no fixed start or end")
         if self.path is not None:
@@ -93,6 +101,18 @@ class Constraints:
     def _root_keys(self) -> list[RootKey]:
         return root_keys(self.keys)
 
+    @property
+    def _start(self) -> Key | None:
+        return next((k for k in self.keys if k.frame == 0 and k.rotations is not None and k.root is not None), None)
+
+    def carry(self, clip: MotionClip) -> MotionClip:
+        """The decoded ``clip`` leaving its start pose at the velocity of the motion before it
+        (unchanged without ``before``), faded out by the next key."""
+        if self.before is None:
+            return clip
+        frames = min([CARRY_FRAMES] + [k.frame for k in self.keys if k.frame > 0])
+        return carry_momentum(clip, self.before.rotations, self.before.root, frames)
+
     def fit(self, features: np.ndarray, loop: bool) -> tuple[np.ndarray, Placement, float]:
         """Denormalised ``features (N, 140)`` with the root meeting the path or keyed positions,
         where decoding starts, and how far (m) the motion runs past the path's end."""
@@ -113,4 +133,6 @@ class Constraints:
             out["keys"] = len(self.keys)
         if self.path is not None:
             out["path_points"] = len(self.path.points)
+        if self.before is not None:
+            out["carries_velocity"] = True
         return out

@@ -404,6 +404,9 @@ class Generator:
         clip = decode(feats, GENERATED_FPS, placement.xy, placement.heading)
         if not constraints.fixes_height():
             clip = on_ground(clip)  # the predicted root height drifts by a few cm
+        # a continued motion's velocity, not only its pose, at frame 0 (before the feet are fixed,
+        # so the carried swing does not slide a planted foot)
+        clip = constraints.carry(clip)
         times["decode"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

@@ -1,5 +1,6 @@
-"""Keyed poses a generated motion must pass through: the start pose of a continued clip, an
-animator's keys (in-betweening), the frames kept when one sub-action is regenerated.
+"""Keyed poses a generated motion must pass through: the start pose of a continued clip (with
+the pose just before it, for its velocity), an animator's keys (in-betweening), the frames kept
+when one sub-action is regenerated.
 
 A key fixes, at one frame, the body pose (local rotations) and/or the root position; with both,
 also the heading. ``--keys FILE.npz`` holds ``rotations (K, 22, 4)`` and/or ``root_translation
@@ -20,7 +21,7 @@ from .constraints import ConstraintError, RootKey
 from .features import encode
 from .kinematics import forward_kinematics
 from .limits import check_file_size, npz_member_shapes
-from .rotations import qnormalize
+from .rotations import qnormalize, qslerp
 from .skeleton import NUM_JOINTS, PARENTS, REST_OFFSETS
 
 MAX_KEYS = 10_000
@@ -77,14 +78,29 @@ def keys_outside(clip: MotionClip, span: tuple[int, int]) -> list[Key]:
     return [key_from_clip(clip, f, f) for f in range(clip.num_frames) if not a <= f < b]
 
 
-def start_key(spec: str) -> Key:
-    """``CLIP.npz[:FRAME]`` (default the last frame): the pose a new clip starts from."""
+def start_from(clip: MotionClip, frame: int = -1) -> tuple[Key, Key | None]:
+    """The start key of a new clip that continues ``clip`` from ``frame``, and ``clip``'s pose
+    one generated frame (1/20 s) earlier, whose step to the start the new clip goes on at (None
+    where ``clip`` has nothing that early)."""
+    start = key_from_clip(clip, frame)
+    t = frame % clip.num_frames - clip.fps / GENERATED_FPS  # in the clip's own frames
+    if t < 0:
+        return start, None
+    i = int(np.floor(t))
+    j, w = min(i + 1, clip.num_frames - 1), t - i
+    rot = qslerp(clip.rotations[i], clip.rotations[j], w)
+    root = clip.root_translation[i] * (1 - w) + clip.root_translation[j] * w
+    return start, Key(-1, rot, root.astype(np.float64))
+
+
+def start_pose(spec: str) -> tuple[Key, Key | None]:
+    """``CLIP.npz[:FRAME]`` (default the last frame): :func:`start_from` that clip."""
     path, frame = spec, -1
     head, sep, tail = spec.rpartition(":")
     if sep and tail.lstrip("-").isdigit():
         path, frame = head, int(tail)
     try:
-        return key_from_clip(load_clip(path), frame)
+        return start_from(load_clip(path), frame)
     except ConstraintError as exc:
         raise ConstraintError(f"--start-pose {spec}: {exc}") from None
 

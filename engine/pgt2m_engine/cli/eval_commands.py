@@ -73,10 +73,13 @@ def _probes(args: argparse.Namespace) -> int:
     from .. import defaults
     from ..control import Constraints
     from ..generate import Generator, Settings
-    from ..keys import start_key
+    from ..keys import start_pose
 
     base = Settings(sampler=args.sampler or defaults.SAMPLER, steps=args.steps or defaults.STEPS)
-    constraints = Constraints([start_key(args.start_pose)]) if args.start_pose else None
+    constraints = None
+    if args.start_pose:
+        start, before = start_pose(args.start_pose)
+        constraints = Constraints([start], before=before)
     results = run_probes(Generator(), seeds=tuple(range(args.seeds)), base=base, constraints=constraints)
     if args.on_data:
         from ..corpus.build import Corpus

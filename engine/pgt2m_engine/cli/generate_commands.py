@@ -13,7 +13,7 @@ from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control import Constraints, load_path
 from ..generate import Settings, describe_turn
-from ..keys import load_keys, start_key
+from ..keys import load_keys, start_pose
 from ..sampling import SAMPLERS
 from ..timeline import load_timeline, to_json
 
@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeline", type=Path, metavar="FILE.json", help="generate this timeline of sub-actions (texts, start/end "
                    "seconds, optional guide pose ids; docs/timeline.md) instead of a prompt")
     p.add_argument("--start-pose", metavar="CLIP.npz[:FRAME]", help="start from this pose (default the clip's last frame): "
-                   "the new motion continues that clip without a pop")
+                   "the new motion continues that clip, at the velocity it arrives with, without a pop")
     p.add_argument("--keys", type=Path, metavar="FILE.npz", help="keyed poses and/or root positions the motion passes through "
                    "at their times (in-betweening; docs/timeline.md)")
     p.add_argument("--path", type=Path, metavar="FILE.json", help="ground path the root follows: {\"points\": [[x, y], ...], "
@@ -145,10 +145,11 @@ def run(args: argparse.Namespace) -> int:
 def _constraints(args: argparse.Namespace) -> Constraints:
     """The keys and path the options name, read and checked before the model loads."""
     keys = load_keys(args.keys) if args.keys else []
+    before = None
     if args.start_pose:
-        start = start_key(args.start_pose)
+        start, before = start_pose(args.start_pose)
         keys = [start] + [k for k in keys if k.frame != 0]
-    return Constraints(keys, load_path(str(args.path)) if args.path else None)
+    return Constraints(keys, load_path(str(args.path)) if args.path else None, before)
 
 
 def _generate(args: argparse.Namespace, settings: Settings) -> int:

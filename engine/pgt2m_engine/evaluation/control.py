@@ -112,7 +112,7 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     over the seeds, its target and whether it is met. ``gen``: a :class:`~pgt2m_engine.generate.Generator`."""
     from ..control import Constraints
     from ..generate import Settings
-    from ..keys import key_from_clip
+    from ..keys import key_from_clip, start_from
     from ..timeline import Timeline, TimelineEntry
 
     corpus = corpus or Corpus()
@@ -132,8 +132,9 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
         seams.append(max(seam_jump(pos, r.clip.fps, e) for e in edges))
         elsewhere.append(float(velocity_jumps(pos, r.clip.fps)[~near_seams(len(pos), edges)].max()))
         first = gen.generate("a person walks forward", Settings(seconds=6.0, seed=seed)).clip
+        start, before = start_from(first)
         nxt = gen.generate("a person waves with the right hand", Settings(seconds=5.0, seed=seed),
-                           Constraints([key_from_clip(first, -1)])).clip
+                           Constraints([start], before=before)).clip
         both = np.concatenate([first.positions()[:-1], nxt.positions()])
         cont.append(seam_jump(both, first.fps, first.num_frames - 1))
         walk = gen.generate("a person walks forward", Settings(seconds=8.0, seed=seed), Constraints(path=S_PATH)).clip
