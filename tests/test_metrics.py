@@ -126,3 +126,11 @@ def test_table_end_to_end_is_cached_and_paired(tmp_path, shared_data):
     assert len(list(tmp_path.glob("ours-r*.npz"))) == 2
     again = build_table(rows, repeats=2, limit=64, mm=(2, 3), cache=tmp_path, log=logs.append)
     assert again[3]["fid"] == ours["fid"]  # read back from the cache, not regenerated
+
+
+def test_a_rows_model_folder_brings_the_memory_it_was_trained_with(tmp_path):
+    from pgt2m_engine.evaluation.table import Row, _row_memory
+
+    assert _row_memory(Row("ours", "shipped")) is None
+    assert _row_memory(Row("no_pose", "ablation", model=str(tmp_path))) == tmp_path / "pose_memory" / "memory.npz"
+    assert _row_memory(Row("k32", "k=32", memory=str(tmp_path / "m.npz"))) == tmp_path / "m.npz"

@@ -105,6 +105,9 @@ S_PATH = GroundPath(np.stack([np.linspace(0.0, 10.0, 101), -1.5 * np.sin(np.lins
 TIMELINE_40S = ((  # (text, start, end): five sub-actions over 40 s
     "a person walks forward", 0, 10), ("a person waves with the right hand", 10, 16), ("a person jogs in a circle", 16, 26),
     ("a person bows", 26, 32), ("a person kicks with the right leg", 32, 40))
+# the same with a jog the corpus has: its jog in a circle (none in the corpus) strikes the ground
+# harder than any real jog, seam or not, and this tells the seams from that
+TIMELINE_40S_STRAIGHT = TIMELINE_40S[:2] + (("a person jogs forward", 16, 26),) + TIMELINE_40S[3:]
 
 
 def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None = None) -> list[dict]:
@@ -123,14 +126,17 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
         rows.append({"what": what, "worst": max(values), "mean": float(np.mean(values)), "target": target, "unit": unit,
                      "ok": max(values) <= target})
 
-    timeline = Timeline(tuple(TimelineEntry(t, a, b) for t, a, b in TIMELINE_40S), 40.0)
-    seams, elsewhere, fits, cont, loops = [], [], [], [], []
+    timeline, straight = (Timeline(tuple(TimelineEntry(t, a, b) for t, a, b in tl), 40.0)
+                          for tl in (TIMELINE_40S, TIMELINE_40S_STRAIGHT))
+    seams, elsewhere, straight_seams, fits, cont, loops = [], [], [], [], [], []
     for seed in seeds:
         r = gen.generate_timeline(timeline, Settings(seed=seed))
         pos = r.clip.positions()
         edges = window_seams(r.clip.num_frames, gen.model.max_frames)
         seams.append(max(seam_jump(pos, r.clip.fps, e) for e in edges))
         elsewhere.append(float(velocity_jumps(pos, r.clip.fps)[~near_seams(len(pos), edges)].max()))
+        pos = gen.generate_timeline(straight, Settings(seed=seed)).clip.positions()
+        straight_seams.append(max(seam_jump(pos, r.clip.fps, e) for e in edges))
         first = gen.generate("a person walks forward", Settings(seconds=6.0, seed=seed)).clip
         start, before = start_from(first)
         nxt = gen.generate("a person waves with the right hand", Settings(seconds=5.0, seed=seed),
@@ -144,6 +150,7 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
             loops.append(seam_jump(loop_positions(clip), clip.fps, clip.num_frames - 1))
     row("velocity jump where windows meet (40 s timeline)", seams, p99, "m/s")
     row("velocity jump of the same clips away from window seams (for comparison)", elsewhere, p99, "m/s")
+    row("velocity jump where windows meet, the same timeline jogging forward", straight_seams, p99, "m/s")
     row("velocity jump where a clip continues another", cont, p99, "m/s")
     row("velocity jump at a loop's seam (walk, wave)", loops, p99, "m/s")
     row("mean distance to an S-shaped path (8 s walk)", fits, 0.10, "m")

@@ -38,7 +38,7 @@ class Row:
     steps: int = defaults.STEPS
     split_text: bool = True
     random_selection: bool = True
-    memory: str = ""  # pose memory file; "" = the shipped one
+    memory: str = ""  # pose memory file; "" = the model folder's, or the shipped one
     real: bool = False
 
 
@@ -116,6 +116,16 @@ def _mm_samples(test: TestSet, repeat: int, texts: int) -> np.ndarray:
     return np.random.default_rng(2000 + repeat).choice(len(test.features), min(texts, len(test.features)), replace=False)
 
 
+def _row_memory(row: Row) -> Path | None:
+    """The pose memory a row retrieves from: its own, else its model folder's (the one that model
+    was trained with), else None for the shipped one."""
+    from ..memory.default import MEMORY_ASSET
+
+    if row.memory:
+        return Path(row.memory)
+    return Path(row.model) / MEMORY_ASSET if row.model else None
+
+
 @functools.lru_cache(maxsize=1)  # the repeats of a row share one loaded model
 def _generator(row: Row, threads: int = 2):
     from ..generate import Generator, MotionModel
@@ -123,8 +133,8 @@ def _generator(row: Row, threads: int = 2):
     from ..memory.store import load_memory
 
     model = MotionModel(Path(row.model) if row.model else None, threads=threads)
-    retriever = Retriever(load_memory(row.memory)) if row.memory else None
-    return Generator(model=model, retriever=retriever)
+    memory = _row_memory(row)
+    return Generator(model=model, retriever=Retriever(load_memory(memory)) if memory else None)
 
 
 def _seconds(features: np.ndarray) -> float:
@@ -149,7 +159,7 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     meta = _model_meta(row.model)
     settings = asdict(replace(row, name="", label="")) | {
         "generation": _settings(row, defaults.SECONDS, 0).provenance(), "model_id": meta["id"], "model_steps": meta["steps"],
-        "memory_sha256": sha256_file(Path(row.memory)) if row.memory else _asset_sha(MEMORY_ASSET),
+        "memory_sha256": sha256_file(memory) if (memory := _row_memory(row)) else _asset_sha(MEMORY_ASSET),
         "action_stats_sha256": _asset_sha(STATS_ASSET)}
     if path.is_file():
         with np.load(path) as z:

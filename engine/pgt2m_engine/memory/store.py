@@ -21,7 +21,8 @@ key text, so a cluster holds ``m_t x m_p`` poses (paper eq. 4). Arrays:
 =================  ==================  ===================================================
 
 ``pose_phase`` places a guide pose inside its sub-action's frames at generation, and
-``cluster_seconds`` is the duration model that divides a clip among its sub-actions.
+``cluster_seconds`` divides a clip among its sub-actions where no action statistics (the
+durations per performance, :mod:`.action_stats`) came with the model.
 ``pose_height`` (NaN, or absent in memories built before it, where unknown) places a guide pose
 at the height it was taken at: a crouch is a crouch, not a stoop over straight legs.
 """
