@@ -91,8 +91,8 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
                        description="A cycle: the last frame runs into the first; the bake adds Cycles modifiers, so it "
                        "repeats seamlessly (the root's travel carries on from cycle to cycle)")
     continue_from_pose: BoolProperty(name="Continue from current pose", default=False,
-                                     description="Start from the rig's pose at the scene's start frame, so the new "
-                                     "motion chains onto the one before without a pop")
+                                     description="Start from the rig's pose at the scene's start frame, moving as the rig "
+                                     "arrives there, so the new motion chains onto the one before without a pop")
     use_keys: BoolProperty(name="Use my keys", default=False,
                            description="The poses keyed on the rig within the clip's frames are kept at their frames: "
                            "the motion fills in between them (in-betweening), following the prompt")

@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help=f"classifier-free guidance scale (default {defaults.GUIDANCE:g})")
     p.add_argument("--sampler", default=defaults.SAMPLER, help=f"{', '.join(SAMPLERS)} (default {defaults.SAMPLER})")
     p.add_argument("--durations", metavar="S1,S2,...", help="seconds of each sub-action, in order (scaled to fill --seconds); "
-                   "default: the typical duration of each action in the training data")
+                   "default: how long one performance of each action lasts in the training data")
     p.add_argument("--pose-strength", type=float, default=defaults.POSE_STRENGTH,
                    help=f"0..1: how hard each guide pose is imposed at its frame (default {defaults.POSE_STRENGTH:g}; 0 = the model alone)")
     p.add_argument("--turn-strength", type=float, default=defaults.TURN_STRENGTH,
