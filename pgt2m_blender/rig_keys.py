@@ -105,22 +105,30 @@ def scene_constraints(context: bpy.types.Context, settings, obj: bpy.types.Objec
     if settings.continue_from_pose:
         start, before = start_and_before(context, obj, settings.bake_scale_root)
         keys = [start] + [k for k in keys if k.frame != 0]
+        if before is None and actions.action_fcurves(obj):
+            notes.append(f"'{obj.name}' has no keys before the start frame in its action: the clip starts from "
+                         "its pose, not its motion")
     path = curve_path(context, settings.path_object, obj, settings.bake_scale_root) if settings.path_object else None
     return Constraints(keys, path, before), notes
 
 
-def start_and_before(context: bpy.types.Context, obj: bpy.types.Object, scale_root: bool) -> tuple[Key, Key]:
+def start_and_before(context: bpy.types.Context, obj: bpy.types.Object, scale_root: bool) -> tuple[Key, Key | None]:
     """The rig's pose at the scene's start frame as the clip's start key, and its pose one
-    generated frame (1/20 s) earlier, so the clip goes on at the velocity the rig arrives with (a
-    rig standing still there starts from rest). The scene's current frame is restored."""
+    generated frame (1/20 s) earlier, so the clip goes on at the velocity the rig arrives with;
+    None where the rig's action has no key before the start frame (no action, or the clip baked
+    there before, whose first key Blender holds backwards: that would read as standing still).
+    The scene's current frame is restored."""
     scene = context.scene
     current = (scene.frame_current, scene.frame_subframe)
     earlier = scene.frame_start - bake.scene_fps(scene) / GENERATED_FPS
+    moving = any(f < scene.frame_start for f in keyed_frames(obj))
+    before = None
     try:
         scene.frame_set(scene.frame_start)
         start = pose_key(obj, context.evaluated_depsgraph_get(), 0, scale_root)
-        scene.frame_set(int(np.floor(earlier)), subframe=float(earlier - np.floor(earlier)))
-        before = pose_key(obj, context.evaluated_depsgraph_get(), -1, scale_root)
+        if moving:
+            scene.frame_set(int(np.floor(earlier)), subframe=float(earlier - np.floor(earlier)))
+            before = pose_key(obj, context.evaluated_depsgraph_get(), -1, scale_root)
     finally:
         scene.frame_set(current[0], subframe=current[1])
     return start, before

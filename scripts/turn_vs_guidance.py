@@ -2,7 +2,7 @@
 heading change of three turn prompts over 6 s, seeds 0-2.
 
 Usage: .venv/bin/python scripts/turn_vs_guidance.py [--turn-strength S] [GUIDANCE ...]   (default 1.0 1.5 2.5;
-S default the engine's: 0 shows the model's own turns, without the turn model)"""
+S default the engine's: 0 shows the model's own turns, without the action statistics' turns)"""
 import argparse
 
 from pgt2m_engine import defaults

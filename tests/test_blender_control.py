@@ -72,6 +72,9 @@ def test_continue_from_the_current_pose_starts_where_the_last_clip_ends(scene):
     jumps = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1).max(axis=1) * bake.scene_fps(scene)
     print(f"largest joint velocity jump where the clips meet: {jumps.max():.2f} m/s")
     assert jumps.max() < 1.5  # 0.92 m/s; 2.58 with the pose alone (the corpus's 99th percentile: 3.19)
+    # again, now that the new clip's action starts there: its first key held backwards is no motion
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    assert "carries_velocity" not in state.SESSION.last.clip.generation
 
 
 def _keep_keys(obj, frames):

@@ -15,6 +15,7 @@ from pgt2m_engine.control import Constraints
 from pgt2m_engine.evaluation.control import key_errors, loop_positions, path_distance, velocity_jumps
 from pgt2m_engine.features import FEATURE_DIM, decode
 from pgt2m_engine.keys import Key, key_from_clip, load_keys, start_from, start_pose
+from pgt2m_engine.rotations import qconj, qmul, quat_from_axis_angle
 from pgt2m_engine.sampling.windows import blend, plan_windows
 from pgt2m_engine.timeline import Timeline, TimelineEntry, TimelineError, load_timeline, to_json
 
@@ -169,6 +170,24 @@ def test_carrying_momentum_keeps_the_start_pose_takes_the_arriving_step_and_fade
     assert np.all(np.diff(out.root_translation[:4, 0]) > 0)  # it goes on, slowing
     np.testing.assert_array_equal(out.rotations[10:], still.rotations[10:])  # back to the clip by frame 10
     np.testing.assert_array_equal(out.root_translation[10:], still.root_translation[10:])
+    # a clip turning about another axis of its own: the first step is still exactly the arriving one
+    spin = quat_from_axis_angle(np.arange(30)[:, None, None] * np.array([0.3, 0.0, 0.0]) + np.zeros((30, 22, 3)))
+    moving = replace(still, rotations=spin)
+    about_y = quat_from_axis_angle(np.tile([0.0, -0.3, 0.0], (22, 1)))  # arrives turning 0.3 rad about y
+    out = carry_momentum(moving, about_y, np.array([0.0, 0, 0.9]), 10)
+    np.testing.assert_allclose(qmul(out.rotations[1], qconj(out.rotations[0])), qconj(about_y), atol=1e-9)
+
+
+def test_a_pose_before_that_jumps_is_a_cut_not_motion_and_keys_close_by_leave_no_room():
+    start = Key(0, np.tile([1.0, 0, 0, 0], (22, 1)), np.array([0.0, 0, 0.9]))
+    near = Key(-1, start.rotations, np.array([-0.05, 0, 0.9]))
+    far = Key(-1, start.rotations, np.array([-1.0, 0, 0.9]))  # 1 m in 1/20 s
+    assert Constraints([start], before=near).provenance() == {"keys": 1, "carries_velocity": True}
+    assert Constraints([start], before=far).provenance() == {"keys": 1}
+    assert any("too far" in w for w in Constraints([start], before=far).warnings())
+    assert "carries_velocity" not in Constraints([start, Key(1, start.rotations)], before=near).provenance()
+    with pytest.raises(ConstraintError, match=r"\(22, 4\)"):
+        Constraints([start], before=Key(-1, np.array([1.0, 0, 0, 0]), near.root)).check(40, loop=False, in_place=False)
 
 
 def test_a_continued_clip_goes_on_at_the_velocity_it_arrives_with(gen):

@@ -118,6 +118,9 @@ def test_a_query_naming_a_side_gets_no_pose_filed_under_the_other():
 
     assert [side_named(t) for t in ["a person raises the Right hand", "waves the left hand", "raises both hands",
                                     "swaps from left to right", "turns left."]] == ["right", "left", None, None, "left"]
+    assert [side_named(t) for t in ["a person left the room", "walks right away", "all right, waves",
+                                    "right after that waves the left hand", "has left, then turns right"]] == [
+        None, None, None, "left", "right"]
     mem = make_memory(k=2, texts_per=3)
     sides = np.array(["raises the left hand", "raises the right hand", "raises both hands"] * 2)
     mem = replace(mem, key_text=sides)

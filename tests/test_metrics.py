@@ -132,5 +132,12 @@ def test_a_rows_model_folder_brings_the_memory_it_was_trained_with(tmp_path):
     from pgt2m_engine.evaluation.table import Row, _row_memory
 
     assert _row_memory(Row("ours", "shipped")) is None
-    assert _row_memory(Row("no_pose", "ablation", model=str(tmp_path))) == tmp_path / "pose_memory" / "memory.npz"
+    folder = tmp_path / "no_pose"
+    (folder / "model").mkdir(parents=True)
+    (folder / "model" / "model.json").write_text("{}")
+    assert _row_memory(Row("no_pose", "ablation", model=str(folder))) is None  # none in it: the shipped one
+    (folder / "pose_memory").mkdir()
+    (folder / "pose_memory" / "memory.npz").write_bytes(b"")
+    assert _row_memory(Row("no_pose", "ablation", model=str(folder))) == folder / "pose_memory" / "memory.npz"
+    assert _row_memory(Row("no_pose", "ablation", model=str(folder / "model"))) is None  # the bare model: shipped
     assert _row_memory(Row("k32", "k=32", memory=str(tmp_path / "m.npz"))) == tmp_path / "m.npz"

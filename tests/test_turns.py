@@ -73,7 +73,7 @@ def test_turns_the_words_state(text, degrees, either_way):
 
 
 @pytest.mark.parametrize("text", [
-    "a person turns left",  # a direction alone: how far is the turn model's to say
+    "a person turns left",  # a direction alone: how far is the action statistics' to say
     "someone turns the head to the left",  # the head turns, not the body
     "a person walks around",  # not a turning verb
     "a person looks around",
@@ -151,7 +151,7 @@ def test_performances_count_returns_to_rest_and_moving_on_counts_once():
     assert performances(np.zeros(10), still[:10], 20.0) == 1
 
 
-def test_bad_turn_model_files_are_one_line_errors(tmp_path):
+def test_bad_action_stats_files_are_one_line_errors(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(ActionStatsError, match="corrupted"):
         load_action_stats(tmp_path / "junk.npz")
@@ -195,7 +195,7 @@ def test_steering_makes_each_span_turn_its_target_and_leaves_other_frames():
 
 
 @needs_model
-def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leaves_it_to_the_model():
+def test_a_generated_turn_ends_where_the_statistics_say_and_strength_zero_leaves_it_to_the_model():
     from pgt2m_engine.generate import Generator, Settings
 
     gen = Generator()
@@ -210,7 +210,7 @@ def test_a_generated_turn_ends_where_the_turn_model_says_and_strength_zero_leave
 
 
 @needs_model
-def test_a_stated_turn_outranks_the_turn_model():
+def test_a_stated_turn_outranks_the_action_statistics():
     """The corpus's one "turns around" clip turns round and back; the words say half a turn."""
     from pgt2m_engine.generate import Generator, Settings
 

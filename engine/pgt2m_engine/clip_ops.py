@@ -91,10 +91,10 @@ def carry_momentum(clip: MotionClip, rotations_before: np.ndarray, root_before: 
     if len(t) < 2:
         return clip
     rot, root = clip.rotations.copy(), clip.root_translation.copy()
-    arriving = axis_angle_from_quat(qmul(rot[0], qconj(rotations_before)))
-    own = axis_angle_from_quat(qmul(rot[1], qconj(rot[0])))
-    shape = t * (1.0 - t / frames) ** 2 / (1.0 - 1.0 / frames) ** 2  # 1 at the second frame: its step is the arriving one
-    rot[: len(t)] = qmul(quat_from_axis_angle((arriving - own)[None] * shape[:, None, None]), rot[: len(t)])
+    # the rotation that turns the clip's second frame into the first moved on by the arriving step
+    d = axis_angle_from_quat(qmul(qmul(rot[0], qconj(rotations_before)), qmul(rot[0], qconj(rot[1]))))
+    shape = t * (1.0 - t / frames) ** 2 / (1.0 - 1.0 / frames) ** 2  # 1 at the second frame
+    rot[: len(t)] = qmul(quat_from_axis_angle(d[None] * shape[:, None, None]), rot[: len(t)])
     root[: len(t)] += ((root[0] - root_before) - (root[1] - root[0]))[None] * shape[:, None]
     return replace(clip, rotations=rot, root_translation=root)
 

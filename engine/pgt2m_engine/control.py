@@ -18,14 +18,19 @@ from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import carry_momentum
 from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
 from .features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
-from .keys import Key, check_keys, key_features, key_warnings, root_keys
+from .keys import MAX_ROOT_SPEED, Key, check_keys, key_features, key_warnings, root_keys
 from .limits import read_json
+from .rotations import axis_angle_from_quat, qconj, qmul
 from .sampling.guidance import PoseTarget
+from .skeleton import NUM_JOINTS
 
 HEIGHT = np.array([0])
 MAX_PATH_POINTS = 100_000
 PATH_START_GAP = 0.3  # m between a start pose and the start of a path that is worth a warning
 CARRY_FRAMES = 10  # a continued motion's velocity fades into the new clip's own over 0.5 s
+# a pose before the start farther than this in 1/20 s is a cut or a jump, not motion to carry on
+MAX_CARRY_STEP_M = MAX_ROOT_SPEED / GENERATED_FPS
+MAX_CARRY_TURN = 0.5  # radians one joint turns in 1/20 s
 
 
 def load_path(path: str) -> GroundPath:
@@ -63,9 +68,11 @@ class Constraints:
     def check(self, n_frames: int, loop: bool, in_place: bool) -> None:
         """One line for constraints that cannot apply to a clip of ``n_frames``."""
         check_keys(self.keys, n_frames)
-        if self.before is not None and (self._start is None or self.before.rotations is None or self.before.root is None):
+        b = self.before
+        if b is not None and (self._start is None or b.rotations is None or b.root is None
+                              or np.shape(b.rotations) != (NUM_JOINTS, 4) or np.shape(b.root) != (3,)):
             raise ConstraintError("the pose before the start needs a start pose (a key at frame 0 with its position) "
-                                  "and a pose and position of its own")
+                                  f"and a pose ({NUM_JOINTS}, 4) and position (3,) of its own")
         if loop and (self.keys or self.path is not None):
             raise ConstraintError("a loop cannot also have keys, a start pose or a path: it has no fixed start or end")
         if self.path is not None:
@@ -77,6 +84,9 @@ class Constraints:
 
     def warnings(self) -> list[str]:
         out = key_warnings(self.keys)
+        if self.before is not None and self._carried is None:
+            out.append("the pose before the start pose is too far from it for 1/20 s (a cut, not motion): the clip "
+                       "starts from the pose alone")
         start = next((k for k in self.keys if k.frame == 0 and k.root is not None), None)
         if self.path is not None and start is not None:
             gap = float(np.linalg.norm(self.path.points[0] - start.root[:2]))
@@ -105,13 +115,25 @@ class Constraints:
     def _start(self) -> Key | None:
         return next((k for k in self.keys if k.frame == 0 and k.rotations is not None and k.root is not None), None)
 
+    @property
+    def _carried(self) -> tuple[Key, int] | None:
+        """The pose before the start and the frames its velocity fades over, where there is one
+        to carry: not a jump away from the start pose, and room before the next key."""
+        start, before = self._start, self.before
+        if before is None or start is None:
+            return None
+        step = float(np.linalg.norm(start.root - before.root))
+        turn = float(np.linalg.norm(axis_angle_from_quat(qmul(start.rotations, qconj(before.rotations))), axis=-1).max())
+        frames = min([CARRY_FRAMES] + [k.frame for k in self.keys if k.frame > 0])
+        return (before, frames) if step <= MAX_CARRY_STEP_M and turn <= MAX_CARRY_TURN and frames >= 2 else None
+
     def carry(self, clip: MotionClip) -> MotionClip:
         """The decoded ``clip`` leaving its start pose at the velocity of the motion before it
-        (unchanged without ``before``), faded out by the next key."""
-        if self.before is None:
+        (unchanged where there is none to carry), faded out by the next key."""
+        if self._carried is None:
             return clip
-        frames = min([CARRY_FRAMES] + [k.frame for k in self.keys if k.frame > 0])
-        return carry_momentum(clip, self.before.rotations, self.before.root, frames)
+        before, frames = self._carried
+        return carry_momentum(clip, before.rotations, before.root, frames)
 
     def fit(self, features: np.ndarray, loop: bool) -> tuple[np.ndarray, Placement, float]:
         """Denormalised ``features (N, 140)`` with the root meeting the path or keyed positions,
@@ -133,6 +155,6 @@ class Constraints:
             out["keys"] = len(self.keys)
         if self.path is not None:
             out["path_points"] = len(self.path.points)
-        if self.before is not None:
+        if self._carried is not None:
             out["carries_velocity"] = True
         return out

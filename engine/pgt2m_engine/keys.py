@@ -11,6 +11,7 @@ also the heading. ``--keys FILE.npz`` holds ``rotations (K, 22, 4)`` and/or ``ro
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,7 +98,7 @@ def start_pose(spec: str) -> tuple[Key, Key | None]:
     """``CLIP.npz[:FRAME]`` (default the last frame): :func:`start_from` that clip."""
     path, frame = spec, -1
     head, sep, tail = spec.rpartition(":")
-    if sep and tail.lstrip("-").isdigit():
+    if sep and re.fullmatch(r"-?\d+", tail):
         path, frame = head, int(tail)
     try:
         return start_from(load_clip(path), frame)

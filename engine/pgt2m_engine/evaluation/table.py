@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..clip import GENERATED_FPS
-from ..assets import sha256_file
+from ..assets import assets_dir, sha256_file
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from .. import defaults
@@ -118,12 +118,16 @@ def _mm_samples(test: TestSet, repeat: int, texts: int) -> np.ndarray:
 
 def _row_memory(row: Row) -> Path | None:
     """The pose memory a row retrieves from: its own, else its model folder's (the one that model
-    was trained with), else None for the shipped one."""
+    was trained with), else None for the shipped one. Every row lays prompts out and turns with
+    the shipped action statistics."""
     from ..memory.default import MEMORY_ASSET
 
     if row.memory:
         return Path(row.memory)
-    return Path(row.model) / MEMORY_ASSET if row.model else None
+    if not row.model:
+        return None
+    root = model_files(Path(row.model))[0]
+    return root / MEMORY_ASSET if root != assets_dir() and (root / MEMORY_ASSET).is_file() else None
 
 
 @functools.lru_cache(maxsize=1)  # the repeats of a row share one loaded model

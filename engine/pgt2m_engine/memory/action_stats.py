@@ -123,6 +123,8 @@ def build_action_stats(corpus: Corpus, encoder: TextEncoder) -> ActionStats:
     from .sources import distance_from_neutral
 
     occ = collect_sub_sentences(corpus, "train")
+    if not occ:
+        raise ActionStatsError(f"{corpus.folder}: no training captions to measure (an empty training split)")
     texts = sorted(occ)
     measured: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
     occ_text, occ_turn, occ_seconds = [], [], []
@@ -173,7 +175,8 @@ def load_action_stats(path: str | os.PathLike, encoder_id: str | None = None) ->
             and np.issubdtype(model.emb.dtype, np.floating) and model.occ_text.ndim == 1
             and np.issubdtype(model.occ_text.dtype, np.integer) and np.issubdtype(model.occ_turn.dtype, np.floating)
             and model.occ_text.shape == model.occ_turn.shape == model.occ_seconds.shape
-            and np.issubdtype(model.occ_seconds.dtype, np.floating) and bool(np.all(model.occ_seconds > 0))
+            and np.issubdtype(model.occ_seconds.dtype, np.floating)
+            and bool(np.all(np.isfinite(model.occ_seconds) & (model.occ_seconds > 0)))
             and len(model.occ_text) > 0 and 0 <= model.occ_text.min() <= model.occ_text.max() < n
             and np.bincount(model.occ_text, minlength=n).min() > 0)  # every text was said somewhere
     if not fits:

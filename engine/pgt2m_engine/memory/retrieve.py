@@ -114,14 +114,14 @@ class Retriever:
         """One guide per query embedding ``(n, d)``: a random pose of its nearest cluster.
 
         ``exclude_clips``: poses from these source clips are skipped (falling back to the next
-        nearest cluster if none is left). ``fixed``: always the cluster's first pose (the paper's
-        "no random selection" ablation). ``texts``: the queries' texts, whose sides (left,
-        right) the poses must not contradict.
+        nearest cluster if none is left). ``fixed``: always the cluster's first pose (of the
+        text's side; the paper's "no random selection" ablation). ``texts``: the queries' texts,
+        whose sides (left, right) the poses must not contradict.
         """
         queries = np.atleast_2d(np.asarray(embeddings, dtype=np.float32))
         ids, sims = self.nearest_clusters(queries, top=min(4, self.memory.k))
         out = []
-        for emb, row, srow, text in zip(queries, ids, sims, texts or [""] * len(queries)):
+        for emb, row, srow, text in zip(queries, ids, sims, texts or [""] * len(queries), strict=True):
             for c, s in zip(row, srow):
                 pool = self._same_side(self._pools[c], text)
                 if exclude_clips:

@@ -13,13 +13,17 @@ import re
 
 SIDES = ("left", "right")
 _WORDS = re.compile(r"[a-z]+")
+# the same words naming no side: "right away", "all right", "left the room", "has left"
+_NOT_A_SIDE = {("right", "away"), ("right", "after"), ("right", "before"), ("right", "now"), ("all", "right"),
+               ("left", "the"), ("has", "left"), ("have", "left"), ("had", "left")}
 
 
 def side_named(text: str) -> str | None:
     """"left" or "right" when the text names that side alone; None for neither or both."""
-    words = set(_WORDS.findall(text.lower()))
-    named = [s for s in SIDES if s in words]
-    return named[0] if len(named) == 1 else None
+    words = ["", *_WORDS.findall(text.lower()), ""]
+    named = {w for before, w, after in zip(words, words[1:], words[2:])
+             if w in SIDES and (w, after) not in _NOT_A_SIDE and (before, w) not in _NOT_A_SIDE}
+    return named.pop() if len(named) == 1 else None
 
 
 def sides_disagree(a: str | None, b: str | None) -> bool:

@@ -1,9 +1,9 @@
 """Turns a sub-action's own words state: "turns around", "turns 45 degrees to the right".
 
-The turn model (:mod:`~pgt2m_engine.memory.action_stats`) knows how far the corpus's actions turn, but
-only for what the corpus holds: its one "turns around" clip turns round and back (13 degrees net),
+The action statistics (:mod:`~pgt2m_engine.memory.action_stats`) know how far the corpus's
+actions turn, but only for what the corpus holds: its one "turns around" clip turns round and back (13 degrees net),
 and it holds no stated angles at all. An animator who writes "turns around" or "turns 45 degrees
-left" has said the angle, so the words decide, ahead of the turn model.
+left" has said the angle, so the words decide, ahead of the statistics.
 
 A stated turn needs a turning verb (turn, rotate, pivot, swivel, spin) or "does/makes a ..."
 followed, through words that can only describe the turn itself ("to the", "slowly", "all the
