@@ -9,7 +9,7 @@ import pytest
 from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.cli import main
 from pgt2m_engine.clip import MotionClip, load_clip, save_clip
-from pgt2m_engine.clip_ops import carry_momentum, facing_angle
+from pgt2m_engine.clip_ops import carry_momentum
 from pgt2m_engine.constraints import ConstraintError, GroundPath, RootKey, fit_root, follow_path, trajectory
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.evaluation.control import key_errors, loop_positions, path_distance, velocity_jumps
