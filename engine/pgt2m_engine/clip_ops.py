@@ -84,9 +84,9 @@ def carry_momentum(clip: MotionClip, rotations_before: np.ndarray, root_before: 
     ``d * t * (1 - t / frames)^2`` at frame ``t`` (scaled to ``d`` at ``t = 1``), where ``d`` is
     the difference of the arriving and the clip's own velocity: zero at the first frame (the
     start pose stays exact), the arriving step to the second, and back to the clip with zero
-    slope at ``frames``. Games call this
-    inertialization; keying only the start pose keeps the position but not the velocity, and the
-    body's fastest joint then jumps by up to 3.5 m/s in one frame."""
+    slope at ``frames``. Games call this inertialization; keying only the start pose keeps the
+    position but not the velocity, and the body's fastest joint then jumps by up to 3.5 m/s in
+    one frame."""
     t = np.arange(min(frames, clip.num_frames), dtype=np.float64)
     if len(t) < 2:
         return clip

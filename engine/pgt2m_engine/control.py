@@ -1,6 +1,7 @@
 """What a user fixes about a motion besides its text: keyed poses (a start pose, an animator's
-keys), the velocity a continued motion arrives with, and a ground path. :class:`Constraints` is checked once, before sampling, and applied to
-every x0 estimate inside the sampling loop (poses by imputation, the root by projection).
+keys), the velocity a continued motion arrives with, and a ground path. :class:`Constraints` is
+checked once, before sampling, and applied to every x0 estimate inside the sampling loop (poses
+by imputation, the root by projection).
 
 A path file (``--path FILE.json``) is ``{"points": [[x, y], ...], "times": [t, ...]}``: world
 metres, Z up as in Blender, ``times`` (seconds, optional) when the root passes each point.
@@ -115,7 +116,7 @@ class Constraints:
     def _start(self) -> Key | None:
         return next((k for k in self.keys if k.frame == 0 and k.rotations is not None and k.root is not None), None)
 
-    @property
+    @cached_property
     def _carried(self) -> tuple[Key, int] | None:
         """The pose before the start and the frames its velocity fades over, where there is one
         to carry: not a jump away from the start pose, and room before the next key."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..text.sides import side_named, sides_disagree
+from ..text.sides import SIDES, side_named
 from .overlay import UserPoses
 from .store import PoseMemory, PoseMemoryError
 
@@ -64,9 +64,10 @@ class Retriever:
         ]
         key_emb = memory.key_emb[memory.pose_key].astype(np.float32)
         self._pose_key_emb = key_emb if user is None or not len(user) else np.concatenate([key_emb, user.embeddings])
-        key_side = np.array([side_named(str(t)) for t in memory.key_text], dtype=object)
-        user_side = [side_named(t) for t in user.texts] if user is not None else []
-        self._pose_side = np.concatenate([key_side[memory.pose_key], np.array(user_side, dtype=object)])
+        # the side each pose's text names ("" for none), to keep a query's side (see _same_side)
+        key_side = np.array([side_named(str(t)) or "" for t in memory.key_text], dtype="U5")
+        user_side = np.array([side_named(t) or "" for t in user.texts] if user is not None else [], dtype="U5")
+        self._pose_side = np.concatenate([key_side[memory.pose_key], user_side])
 
     def nearest_clusters(self, embeddings: np.ndarray, top: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Cluster ids and cosine similarities ``(n, top)`` for unit embeddings ``(n, d)``."""
@@ -153,7 +154,7 @@ class Retriever:
         side = side_named(text)
         if side is None:
             return pool
-        keep = pool[[not sides_disagree(side, p) for p in self._pose_side[pool]]]
+        keep = pool[self._pose_side[pool] != SIDES[1 - SIDES.index(side)]]
         return keep if len(keep) else pool
 
     def _weights(self, pool: np.ndarray, query: np.ndarray) -> np.ndarray:

@@ -1,9 +1,8 @@
 """Which side of the body a text names.
 
 The sentence encoder hardly tells the sides apart: "a person raises the left hand" is 0.979
-cosine to "... the right hand", closer than "the person raises the right hand" (0.989) is to it
-by less than a style word moves it. So retrieval, which ranks a cluster's texts by cosine, also
-checks the side each one names (:mod:`~pgt2m_engine.memory.retrieve`). Other opposites
+cosine to "a person raises the right hand", while "the person raises the right hand" is 0.989.
+So retrieval, which ranks a cluster's texts by cosine, also checks the side each one names (:mod:`~pgt2m_engine.memory.retrieve`). Other opposites
 ("forwards" / "backwards", 0.85) the encoder keeps apart.
 """
 
@@ -25,7 +24,3 @@ def side_named(text: str) -> str | None:
              if w in SIDES and (w, after) not in _NOT_A_SIDE and (before, w) not in _NOT_A_SIDE}
     return named.pop() if len(named) == 1 else None
 
-
-def sides_disagree(a: str | None, b: str | None) -> bool:
-    """True when both sides are named and differ."""
-    return a is not None and b is not None and a != b
