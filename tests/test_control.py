@@ -268,7 +268,9 @@ def test_a_path_is_followed_and_regenerating_one_part_keeps_the_rest(gen):
 
 
 def test_a_key_on_a_guide_poses_frame_is_the_key(gen):
-    """Guide poses and keys fix the same columns (root height and rotations): the key wins."""
+    """Guide poses and keys fix the same columns (root height and rotations): the key keeps its
+    frame and the guide pose moves out of its way (two poses a frame apart would be a jump)."""
+    from pgt2m_engine.sampling.guidance import GUIDE_GAP
     from pgt2m_engine.generate import Settings
 
     source = gen.generate("a person waves with the right hand", Settings(seconds=4.0, seed=2, **FAST)).clip
@@ -276,7 +278,7 @@ def test_a_key_on_a_guide_poses_frame_is_the_key(gen):
     frame = first.guide_frames[0]
     key = Key(frame, source.rotations[60], np.array([0.0, 0.0, source.root_translation[60, 2]]))
     r = gen.generate("a person bows", Settings(seconds=4.0, **FAST), Constraints([key]))
-    assert r.guide_frames[0] == frame and key_errors(r.clip, [key])["joint_m"] < 0.02
+    assert abs(r.guide_frames[0] - frame) >= GUIDE_GAP and key_errors(r.clip, [key])["joint_m"] < 0.02
 
 
 def test_regenerating_keeps_the_direction_of_a_turn_said_without_one(gen):

@@ -52,3 +52,53 @@ def test_one_step_keeps_the_forward_marginal(name):
     assert abs(x_prev.mean() - np.sqrt(a_p) * 0.7) < 0.01
     assert abs(x_prev.var() - (1 - a_p)) < 0.01
 
+
+
+def _smooth_motion(n: int = 60) -> np.ndarray:
+    t = np.arange(n)[:, None] / 20.0
+    return np.sin(2 * np.pi * 0.8 * t + np.arange(140)[None] * 0.1)[None].astype(np.float32)  # (1, n, 140)
+
+
+def test_imputation_hits_the_target_and_keeps_the_motions_velocity_around_it():
+    """A displacement, not a pull: the guide's frame is its pose, and the frames around move by a
+    smooth offset with the motion's own velocities, rather than stopping at the pose."""
+    from pgt2m_engine.features import ROTATION_FEATURES
+    from pgt2m_engine.sampling.guidance import FALLOFF_FRAMES, REACH, PoseTarget, impute
+
+    x0 = _smooth_motion()
+    target = PoseTarget(30, np.full(132, 2.0, np.float32))
+    out = impute(x0, [target])[0]
+    np.testing.assert_allclose(out[30, ROTATION_FEATURES], 2.0, atol=1e-6)
+    assert np.array_equal(out[:, :4], x0[0, :, :4]) and np.array_equal(out[:, 136:], x0[0, :, 136:])
+    # every frame moves by the guide frame's difference times a Gaussian: the motion's own
+    # velocities plus a smooth offset (a pull would have held the neighbours at the pose)
+    bump = np.exp(-0.5 * ((np.arange(60) - 30) / FALLOFF_FRAMES) ** 2)
+    bump[np.abs(np.arange(60) - 30) > REACH * FALLOFF_FRAMES] = 0.0
+    gap = 2.0 - x0[0, 30, ROTATION_FEATURES]
+    np.testing.assert_allclose(out[:, ROTATION_FEATURES] - x0[0, :, ROTATION_FEATURES], bump[:, None] * gap[None], atol=1e-5)
+    assert np.array_equal(impute(x0, [PoseTarget(30, target.values, strength=0.0)]), x0)
+
+
+def test_overlapping_targets_each_hit_their_own_frame_and_blend_in_between():
+    from pgt2m_engine.sampling.guidance import PoseTarget, impute
+
+    x0 = np.zeros((1, 40, 140), np.float32)
+    out = impute(x0, [PoseTarget(f, np.full(132, float(f), np.float32)) for f in range(10, 20)])[0]
+    np.testing.assert_allclose(out[10:20, 4], np.arange(10, 20), atol=1e-5)  # keys on every frame: each exact
+    a = impute(x0, [PoseTarget(10, np.full(132, 1.0, np.float32)), PoseTarget(16, np.full(132, -1.0, np.float32))])[0, :, 4]
+    assert a[10] == pytest.approx(1.0) and a[16] == pytest.approx(-1.0)
+    assert np.all(np.diff(a[10:17]) < 0)  # from one to the other without overshooting back
+    # on one frame the later target wins (a key after a guide pose)
+    b = impute(x0, [PoseTarget(5, np.full(132, 1.0, np.float32)), PoseTarget(5, np.full(132, 3.0, np.float32))])[0, 5, 4]
+    assert b == pytest.approx(3.0)
+
+
+def test_guide_frames_keep_apart_from_each_other_and_from_keys():
+    from pgt2m_engine.sampling.guidance import spread_frames
+
+    # two sub-actions done at once share a span and would put their poses two frames apart
+    assert spread_frames([50, 52], [(0, 100), (0, 100)], [], 8) == [50, 58]
+    assert spread_frames([50, 52], [(0, 100), (0, 100)], [], 8, first={1}) == [44, 52]  # a pick stays put
+    assert spread_frames([3], [(0, 40)], [0], 8) == [8]  # away from the start key
+    assert spread_frames([5, 6], [(0, 10), (0, 10)], [], 8) == [5, None]  # no room: not imputed
+    assert spread_frames([20], [(0, 40)], [], 8) == [20]

@@ -32,7 +32,7 @@ from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
-from .sampling.guidance import PoseTarget, impute, key_weights
+from .sampling.guidance import GUIDE_GAP, PoseTarget, impute, key_weights, spread_frames
 from .sampling.windows import Window, blend, plan_windows
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
@@ -129,7 +129,7 @@ class Result:
     guides: list[Guide]
     timings: dict[str, float]
     spans: list[tuple[int, int]]  # frames of each sub-action
-    guide_frames: list[int]  # the frame each guide pose was placed at
+    guide_frames: list[int | None]  # the frame each guide pose was imputed at (None: no room, not imputed)
     warnings: list[str]  # e.g. a sub-action outside what the model was trained on
     timeline: Timeline  # the sub-actions' layout in seconds (editable, pgt2m generate --timeline)
 
@@ -362,9 +362,10 @@ class Generator:
         t0 = time.perf_counter()
         windows = plan_windows(n, model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
-        guide_frames = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
-        # guides, then keys: on a frame both pull equally, the key wins
-        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames)]
+        at_phase = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
+        keyed = [k.frame for k in constraints.keys if k.rotations is not None]
+        guide_frames = spread_frames(at_phase, spans, keyed, GUIDE_GAP, picked)
+        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames) if f is not None]
         targets += constraints.pose_targets(model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no action statistics (export the model folder again): how far each sub-action "
@@ -428,7 +429,7 @@ class Generator:
         scale = settings.fps / GENERATED_FPS
         clip.text = prompt if prompt is not None else "; ".join(e.text for e in timeline.entries)
         clip.sub_actions = [e.text for e in timeline.entries]
-        clip.guides = [g.as_record() | {"picked": i in picked, "frames": [round(a * scale), round(b * scale)], "guide_frame": round(f * scale)}
+        clip.guides = [g.as_record() | {"picked": i in picked, "frames": [round(a * scale), round(b * scale)], "guide_frame": None if f is None else round(f * scale)}
                        for i, (g, (a, b), f) in enumerate(zip(guides, spans, guide_frames))]
         clip.seed = settings.seed
         clip.model = model.id

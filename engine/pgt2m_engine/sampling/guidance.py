@@ -1,11 +1,14 @@
 """Pose guidance by imputation (numpy; used inside the sampling loop, never by a sampler).
 
 Each guide pose is placed at a frame of its sub-action's span. After every x0 prediction, the
-rotation features around that frame are pulled towards the guide's (Lugmayr et al. 2022's
-RePaint-style imputation done on the x0 estimate, as MDM does for in-betweening): at the frame
-itself by ``strength``, at its neighbours by a Gaussian falloff, so the model fills in the motion
-leading to and away from the pose. The last sampling step returns the x0 estimate, so with
-``strength = 1`` the guide's pose is exactly the pose at its frame.
+rotation features around that frame are moved towards the guide's (Lugmayr et al. 2022's
+RePaint-style imputation done on the x0 estimate, as MDM does for in-betweening): the frame
+itself by ``strength`` of its difference from the guide, its neighbours by the same difference
+times a Gaussian falloff. That is a displacement, as in motion warping (Witkin & Popovic 1995):
+the neighbours keep the motion's own velocities, offset smoothly, where pulling each of them
+towards the guide's pose would freeze them there and snap back after. The last sampling step
+returns the x0 estimate, so with ``strength = 1`` the guide's pose is exactly the pose at its
+frame.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from ..features import ROTATION_FEATURES
 
 FALLOFF_FRAMES = 3.0  # Gaussian sigma (frames) of the pull on the neighbouring frames
 REACH = 4.0  # beyond this many sigmas the pull is left out (below 0.04 %)
+GUIDE_GAP = 8  # frames: guide poses no closer than this to each other or to a keyed pose
 
 
 @dataclass(frozen=True)
@@ -33,13 +37,14 @@ class PoseTarget:
 
 
 def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
-    """``x0 (1, N, 140)`` with its features blended towards ``targets``; the blend weight is a
-    target's strength at its frame and falls off as a Gaussian around it.
+    """``x0 (1, N, 140)`` displaced towards ``targets``: each frame by its nearby targets'
+    differences from their own frames, weighted by strength and a Gaussian falloff.
 
-    Where targets' pulls overlap, each frame follows the one pulling hardest there, so a keyed
-    frame is exactly its key even with keys on every frame, and a guide pose's frame is the guide
-    next to keyed frames; on a tie the later target wins (a key after a guide pose on the same
-    frame). Targets on different columns are applied in the order they come (later ones win)."""
+    Where targets' reaches overlap, the displacement blends theirs by inverse squared distance
+    (Shepard), so it changes smoothly from one target to the next and each target's own frame
+    takes its own (a keyed frame is exactly its key even with keys on every frame); on one frame
+    the later target wins (a key after a guide pose on the same frame). Targets on different
+    columns are applied in the order they come."""
     out = x0.copy()
     frames = out[0]  # a view: (N, 140), so slice-then-columns indexing keeps its axes in order
     n = frames.shape[0]
@@ -52,17 +57,25 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
         else:
             groups.append([target])
     for group in groups:
-        weight, winner = np.zeros(n), np.full(n, -1)
+        cols = _column_index(group[0].columns)
+        before = frames[:, cols].astype(np.float64)
+        shift, share = np.zeros_like(before), np.zeros(n)
+        own = np.full(n, -1)
         for i, target in enumerate(group):
-            lo, hi, w = _falloff(target.frame, n)
-            w = target.strength * w
-            better = w >= weight[lo:hi]
-            weight[lo:hi][better], winner[lo:hi][better] = w[better], i
-        hit = np.flatnonzero(winner >= 0)
-        values = np.stack([t.values for t in group])[winner[hit]]
-        w = weight[hit, None]
-        cols = group[0].columns
-        frames[hit[:, None], _column_index(cols)[None]] = (1 - w) * frames[hit][:, cols] + w * values
+            own[target.frame] = i
+        for i, target in enumerate(group):
+            lo, hi, g = _falloff(target.frame, n)
+            dist2 = (np.arange(lo, hi) - target.frame) ** 2.0
+            weight = np.where(dist2 > 0, g / np.maximum(dist2, 1.0), 0.0)
+            gap = target.strength * (target.values - before[target.frame])
+            shift[lo:hi] += weight[:, None] * g[:, None] * gap
+            share[lo:hi] += weight
+        moved = share > 0
+        shift[moved] /= share[moved, None]
+        for f in np.flatnonzero(own >= 0):  # a target's own frame: exactly its own difference
+            target = group[own[f]]
+            shift[f] = target.strength * (target.values - before[f])
+        frames[:, cols] = before + shift
     return out.astype(x0.dtype)
 
 
@@ -88,3 +101,24 @@ def _column_index(columns: slice | np.ndarray) -> np.ndarray:
 
 def _same_columns(a: slice | np.ndarray, b: slice | np.ndarray) -> bool:
     return np.array_equal(_column_index(a), _column_index(b))
+
+
+def spread_frames(frames: list[int], spans: list[tuple[int, int]], taken: list[int], gap: int,
+                  first: set[int] = frozenset()) -> list[int | None]:
+    """Guide frames at least ``gap`` frames from each other and from ``taken`` (keyed poses'):
+    each guide's ``frames[i]``, else the nearest frame of its span ``[a, b)`` that far from the
+    rest, else None (its sub-action has no room: the guide is left to condition the denoiser
+    without being imputed). Two poses imputed closer than that would have the body jump from one
+    to the other (sub-actions done at once share a span). The guides in ``first`` (the user's
+    picks) are placed before the others."""
+    placed: list[int] = list(taken)
+    out: list[int | None] = [None] * len(frames)
+    for i in sorted(range(len(frames)), key=lambda i: i not in first):
+        (a, b), f = spans[i], frames[i]
+        options = np.arange(a, b)
+        if placed:
+            options = options[np.abs(options[:, None] - np.array(placed)[None]).min(axis=1) >= gap]
+        if len(options):
+            out[i] = int(options[np.abs(options - f).argmin()])
+            placed.append(out[i])
+    return out
