@@ -72,6 +72,32 @@ def test_turns_the_words_state(text, degrees, either_way):
     assert stated_turn(text) == StatedTurn(degrees, either_way)
 
 
+@pytest.mark.parametrize("text, degrees, either_way", [
+    ("a person walks in a circle", 360.0, True),
+    ("a person jogs around in circles", 360.0, True),
+    ("someone runs in two big circles clockwise", -720.0, False),
+    ("a person walks slowly in a counterclockwise circle", 360.0, False),
+    ("a person is walking forward in a circle to the right", -360.0, False),
+])
+def test_moving_in_a_circle_turns_once_round_per_circle_as_it_goes(text, degrees, either_way):
+    from pgt2m_engine.text.stated_turns import StatedTurn, stated_turn
+
+    assert stated_turn(text) == StatedTurn(degrees, either_way, circling=True)
+
+
+@pytest.mark.parametrize("text", [
+    "a person moves the arms in circles",  # the arms go round, not the body
+    "a person waves the hand in a circle",
+    "a person stands in a circle",  # no way round
+    "a person walks in the circle of friends",  # a place
+    "a person draws a circle",
+])
+def test_circles_that_are_no_path(text):
+    from pgt2m_engine.text.stated_turns import stated_turn
+
+    assert stated_turn(text) is None
+
+
 @pytest.mark.parametrize("text", [
     "a person turns left",  # a direction alone: how far is the action statistics' to say
     "someone turns the head to the left",  # the head turns, not the body
@@ -192,6 +218,35 @@ def test_steering_makes_each_span_turn_its_target_and_leaves_other_frames():
     _, h0 = trajectory(f)
     _, h1 = trajectory(half)
     assert h1[49] - h1[10] == pytest.approx((h0[49] - h0[10] + np.pi / 2) / 2, abs=1e-5)
+
+
+def test_a_circling_turn_follows_the_ground_covered_and_closes_the_path():
+    """Constant curvature: a circle whatever the speed, where spreading the turn evenly in time
+    over a walk that speeds up would draw a spiral."""
+    f = np.zeros((101, FEATURE_DIM), np.float32)
+    f[:, 2] = np.linspace(0.02, 0.1, 101)  # forward, faster and faster (m/frame)
+    f[:, 3] = 0.01 * np.sin(np.arange(101))  # the model's own wobble, replaced
+    root, h = trajectory(steer_turns(f, [TurnTarget(0, 101, 2 * np.pi, circling=True)]))
+    assert h[100] - h[0] == pytest.approx(2 * np.pi, abs=1e-5)
+    assert np.linalg.norm(root[100, :2] - root[0, :2]) < 0.05 * np.abs(np.diff(root[:, :2], axis=0)).sum()
+    _, even = trajectory(steer_turns(f, [TurnTarget(0, 101, 2 * np.pi)]))
+    assert even[100] - even[0] == pytest.approx(2 * np.pi, abs=1e-5)
+    still = f.copy()
+    still[:, 1:3] = 0.0  # on the spot: as any other turn
+    np.testing.assert_array_equal(steer_turns(still, [TurnTarget(0, 101, np.pi, circling=True)]),
+                                  steer_turns(still, [TurnTarget(0, 101, np.pi)]))
+
+
+@needs_model
+def test_walking_in_a_circle_comes_back_round_to_its_start():
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    (plan,) = gen.plan("a person walks in a circle")
+    assert (abs(plan.turn), plan.turn_stated, plan.turn_circling) == (360.0, True, True)
+    p = gen.generate("a person walks in a circle", Settings(seconds=8.0, steps=3)).clip.positions()
+    assert abs(np.degrees(np.unwrap(facing_angle(p)))[-1] - np.degrees(np.unwrap(facing_angle(p)))[0]) > 330
+    assert np.linalg.norm(p[-1, 0, :2] - p[0, 0, :2]) < 1.0
 
 
 @needs_model

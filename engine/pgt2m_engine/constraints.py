@@ -110,25 +110,37 @@ def fit_root(features: np.ndarray, keys: list[RootKey]) -> tuple[np.ndarray, Pla
     return with_trajectory(features, pos, h), Placement(pos[0].copy(), float(h[0]))
 
 
+CIRCLE_MIN_TRAVEL = 0.5  # m: a circling span covering less turns on the spot, evenly over its frames
+
+
 @dataclass(frozen=True)
 class TurnTarget:
     """A sub-action's net heading change: from frame ``start`` to frame ``stop - 1`` the body
-    turns by ``turn`` radians (counter-clockwise seen from above positive)."""
+    turns by ``turn`` radians (counter-clockwise seen from above positive); ``circling``: at a
+    rate in proportion to the ground it covers, so its path is a circle (or arc)."""
 
     start: int
     stop: int
     turn: float
+    circling: bool = False
 
 
 def steer_turns(features: np.ndarray, targets: list[TurnTarget], strength: float = 1.0) -> np.ndarray:
     """Features whose heading changes over each target's span add up to its turn (by ``strength``:
     1 = exactly), the difference spread evenly over the span's frames, so the model's own turning
-    keeps its shape and the path curves with the heading. Later targets win where spans overlap."""
+    keeps its shape and the path curves with the heading. A circling target's heading instead
+    changes with the distance each frame covers (constant curvature: the model wanders off a
+    circle it was never shown; in place, evenly). Later targets win where spans overlap."""
     f = features.copy()
     for t in targets:
         if t.stop - t.start < 2:
             continue
-        f[t.start : t.stop - 1, 3] += strength * (t.turn - f[t.start : t.stop - 1, 3].sum()) / (t.stop - t.start - 1)
+        rate = f[t.start : t.stop - 1, 3]
+        step = np.linalg.norm(f[t.start : t.stop - 1, 1:3], axis=-1)
+        if t.circling and step.sum() > CIRCLE_MIN_TRAVEL:
+            rate += strength * (t.turn * step / step.sum() - rate)
+        else:
+            rate += strength * (t.turn - rate.sum()) / len(rate)
     return f
 
 

@@ -112,7 +112,8 @@ class SubActionPlan:
     proposal (seconds of one performance; scaled to fill the clip), which sub-action it happens
     during, a warning when the model was not trained on anything like it, and its net turn
     (degrees, counter-clockwise positive; None where the model decides): the one its words state
-    (``turn_stated``; with ``turn_either_way`` only its size was said), else the action statistics'."""
+    (``turn_stated``; with ``turn_either_way`` only its size was said; ``turn_circling``: moving
+    in a circle), else the action statistics'."""
 
     text: str
     seconds: float
@@ -121,6 +122,7 @@ class SubActionPlan:
     turn: float | None = None
     turn_stated: bool = False
     turn_either_way: bool = False
+    turn_circling: bool = False
 
 
 @dataclass
@@ -147,11 +149,11 @@ def turn_targets_of(spans: list[tuple[int, int]], plans: list[SubActionPlan], se
     A turn said without a direction ("turns around") goes the way ``seed`` draws: left for some
     seeds, right for others, the same for the same seed."""
     directions = np.random.default_rng([seed, TURN_DIRECTION_STREAM]).choice([-1.0, 1.0], len(plans))
-    best: dict[tuple[int, int], float] = {}
+    best: dict[tuple[int, int], tuple[float, bool]] = {}
     for span, plan, direction in zip(spans, plans, directions):
-        if plan.turn is not None and abs(plan.turn) >= abs(best.get(span, 0.0)):
-            best[span] = direction * abs(plan.turn) if plan.turn_either_way else plan.turn
-    return [TurnTarget(a, b, float(np.radians(t))) for (a, b), t in best.items()]
+        if plan.turn is not None and abs(plan.turn) >= abs(best.get(span, (0.0,))[0]):
+            best[span] = (direction * abs(plan.turn) if plan.turn_either_way else plan.turn, plan.turn_circling)
+    return [TurnTarget(a, b, float(np.radians(t)), circling) for (a, b), (t, circling) in best.items()]
 
 
 def describe_turn(turn: float | None, either_way: bool = False) -> str:
@@ -274,7 +276,7 @@ class Generator:
             plan = SubActionPlan(text, secs, j, None if k.known else k.warning(), None if turn is None else float(np.degrees(turn)))
             stated = stated_turn(text)  # the prompt's own words outrank the corpus
             plans.append(plan if stated is None else replace(plan, turn=stated.degrees, turn_stated=True,
-                                                             turn_either_way=stated.either_way))
+                                                             turn_either_way=stated.either_way, turn_circling=stated.circling))
         return plans
 
     def timeline(self, prompt: str, settings: Settings = Settings()) -> Timeline:

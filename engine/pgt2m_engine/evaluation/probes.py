@@ -58,6 +58,15 @@ def heading_travel(p: Positions) -> float:
     return float(np.degrees(np.abs(np.diff(np.unwrap(facing_angle(p)))).sum()))
 
 
+def circle_gap(p: Positions) -> float:
+    """How far (m) the pelvis ends from where it started on the ground, after turning 300..420
+    degrees along a path of at least 3 m (else infinity: no circle)."""
+    path = float(np.linalg.norm(np.diff(p[:, 0, :2], axis=0), axis=1).sum())
+    if not 300 <= abs(heading_change(p)) <= 420 or path < 3.0:
+        return float("inf")
+    return float(np.linalg.norm(p[-1, 0, :2] - p[0, 0, :2]))
+
+
 def rise_above(p: Positions, joint: str, ref: str) -> float:
     """Highest ``joint`` gets above ``ref`` (m; negative: never above)."""
     return float((p[:, J[joint], 2] - p[:, J[ref], 2]).max())
@@ -252,6 +261,8 @@ PROBES: list[Probe] = [
     # turns
     _one("turn around", "turn", "a person turns around", "ends 150..210 deg round",
          lambda p: abs(heading_change(p)), lambda v: 150 <= v <= 210, "turns around"),
+    _one("walk in a circle", "turn", "a person walks in a circle", "turns 300..420 deg over >= 3 m, ends <= 1 m from its start",
+         circle_gap, lambda v: v <= 1.0, seconds=8.0),
     _one("straight walk", "turn", "a person walks forward", "heading drifts < 20 deg in 5 s",
          lambda p: abs(heading_change(p)), lambda v: v < 20, "walks forward"),
     # styles

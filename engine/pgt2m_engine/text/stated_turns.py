@@ -14,6 +14,10 @@ punctuation mark ends the search: "turns the head to the left" states nothing, n
 left around the corner" ("around" with an object is a place). A direction (left, right,
 clockwise, counterclockwise) signs the angle, unless a noun follows it ("pivots on the left
 foot"); without one the turn may go either way, and the seed picks which.
+
+Moving "in a circle" turns once round whatever the verb ("walks in a circle", "jogs around in
+circles", "runs in two big circles clockwise"), where only words about the body's own way of
+moving come between the verb and the circle: "moves the arms in circles" turns the arms.
 """
 
 from __future__ import annotations
@@ -40,6 +44,12 @@ FILLER = DETERMINERS | frozenset("""
 to towards toward itself himself herself themselves oneself body whole all way about by of in on
 at turn turns rotation rotations circle circles face facing place spot
 """.split())
+CIRCLES = frozenset({"circle", "circles"})
+CIRCLE_SHAPES = frozenset("full big small wide large tight complete whole".split())  # "in a big circle"
+STILL_VERBS = frozenset("stand sit lie kneel wait stay rest crouch squat".split())  # "stands in a circle": no way round
+MAX_CIRCLE_WORDS = 4  # words between "in" and "circle", or after it up to a direction
+# how a body moves, between its verb and "in a circle": "jogs forward in a circle"
+MANNER = frozenset("forward forwards backward backwards fast quick slow steadily again continuously".split())
 UNITS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve thirteen "
                                     "fourteen fifteen sixteen seventeen eighteen nineteen".split())}
 TENS = {w: 10 * i for i, w in enumerate("_ _ twenty thirty forty fifty sixty seventy eighty ninety".split()) if w != "_"}
@@ -59,6 +69,7 @@ class StatedTurn:
 
     degrees: float
     either_way: bool
+    circling: bool = False  # "walks in a circle": turning as it goes, not on the spot
 
 
 def stated_turn(text: str) -> StatedTurn | None:
@@ -70,7 +81,48 @@ def stated_turn(text: str) -> StatedTurn | None:
             found = _amount_after(words[i + 1 : i + 1 + MAX_SCAN], spin=lemma == "spin")
             if found is not None:
                 return found
+    return _circling(words)
+
+
+def _circling(words: list[str]) -> StatedTurn | None:
+    """A full turn per circle for moving "in a circle" / "in N circles", signed by a direction
+    said with it; None where no motion verb leads to it through the body's own words."""
+    for i, word in enumerate(words):
+        if word != "in":
+            continue
+        count, sign, j = 1, None, i + 1
+        while j < len(words) and j <= i + MAX_CIRCLE_WORDS and words[j] not in CIRCLES:
+            if words[j].isdigit():
+                count = int(words[j])
+            elif words[j] in DIRECTIONS:
+                sign = DIRECTIONS[words[j]]
+            elif words[j] not in DETERMINERS and words[j] not in CIRCLE_SHAPES:
+                break
+            j += 1
+        if j >= len(words) or words[j] not in CIRCLES or words[j + 1 : j + 2] == ["of"] or not _moved_by_verb(words[:i]):
+            continue  # "in the circle of friends": a place
+        for after in words[j + 1 : j + 1 + MAX_CIRCLE_WORDS]:  # "... clockwise", "... to the left"
+            if after in DIRECTIONS:
+                sign = DIRECTIONS[after] if sign is None else sign
+                break
+            if after not in FILLER:
+                break
+        degrees = 360.0 * count
+        if 0 < degrees <= MAX_DEGREES:
+            return StatedTurn(degrees if sign is None else sign * degrees, sign is None, circling=True)
     return None
+
+
+def _moved_by_verb(before: list[str]) -> bool:
+    """Whether the words before a circle end in a motion verb followed only by words about the
+    way the body moves ("walks slowly around"), not by an object ("moves the arms")."""
+    for word in reversed(before):
+        lemma = verb_lemma(word, typos=False)
+        if lemma:
+            return lemma not in STILL_VERBS
+        if not (word in AROUND or word in MANNER or word.endswith("ly")):
+            return False
+    return False
 
 
 def _tokens(text: str) -> list[str]:
