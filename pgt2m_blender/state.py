@@ -79,7 +79,7 @@ class Session:
         ``cluster``-th nearest cluster. ``draw`` counts "another pose" presses: each gives a
         new, reproducible sample."""
         gen = self.generator()
-        emb = gen.encoder.encode([text])[0]
+        emb = gen.embed([text])[0]
         rng = np.random.default_rng([seed, sub_index, draw, cluster])
         groups = gen.retriever.candidates(emb, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER, text=text)
         return groups[min(cluster, len(groups) - 1)]
@@ -94,7 +94,7 @@ class Session:
         The retriever is reopened so the new pose can be picked and retrieved at once.
         """
         gen = self.generator()
-        emb = gen.encoder.encode([text])[0]
+        emb = gen.embed([text])[0]
         index = add_user_pose(user_poses_path(), text, emb, encode_pose(rotations), source, gen.encoder.encoder_id)
         with self._lock:
             gen.retriever = open_retriever()

@@ -85,6 +85,20 @@ def test_moving_in_a_circle_turns_once_round_per_circle_as_it_goes(text, degrees
     assert stated_turn(text) == StatedTurn(degrees, either_way, circling=True)
 
 
+@pytest.mark.parametrize("text, model_text", [
+    ("a person jogs in a circle", "a person jogs"),
+    ("someone runs in two big circles clockwise and then stops", "someone runs and then stops"),
+    ("A person walks in a counter-clockwise circle.", "A person walks."),
+    ("a person walks in a circle, then jogs in circles to the left", "a person walks, then jogs"),
+    ("a person moves the arms in circles", "a person moves the arms in circles"),
+    ("a person turns one hundred eighty degrees", "a person turns one hundred eighty degrees"),
+])
+def test_the_denoiser_reads_the_text_without_the_circles_the_turn_draws(text, model_text):
+    from pgt2m_engine.text.stated_turns import without_circles
+
+    assert without_circles(text) == model_text
+
+
 @pytest.mark.parametrize("text", [
     "a person moves the arms in circles",  # the arms go round, not the body
     "a person waves the hand in a circle",
@@ -244,6 +258,7 @@ def test_walking_in_a_circle_comes_back_round_to_its_start():
     gen = Generator()
     (plan,) = gen.plan("a person walks in a circle")
     assert (abs(plan.turn), plan.turn_stated, plan.turn_circling) == (360.0, True, True)
+    np.testing.assert_array_equal(gen.embed(["a person walks in a circle"]), gen.encoder.encode(["a person walks"]))
     p = gen.generate("a person walks in a circle", Settings(seconds=8.0, steps=3)).clip.positions()
     assert abs(np.degrees(np.unwrap(facing_angle(p)))[-1] - np.degrees(np.unwrap(facing_angle(p)))[0]) > 330
     assert np.linalg.norm(p[-1, 0, :2] - p[0, 0, :2]) < 1.0

@@ -37,7 +37,7 @@ from .sampling.windows import Window, blend, plan_windows
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
 from .text.split import SubAction, split_prompt
-from .text.stated_turns import stated_turn
+from .text.stated_turns import stated_turn, without_circles
 from .timeline import Timeline, TimelineEntry
 
 
@@ -253,6 +253,11 @@ class Generator:
         self.retriever = retriever or open_retriever()
         split_prompt("a person stands")  # load spaCy now, not inside the first generation
 
+    def embed(self, texts: list[str]) -> np.ndarray:
+        """Sentence embeddings ``(N, E)`` of ``texts`` as the denoiser and the pose memory read
+        them: without the circles the stated turns draw (:func:`~pgt2m_engine.text.stated_turns.without_circles`)."""
+        return self.encoder.encode([without_circles(t) for t in texts])
+
     def plan(self, prompt: str) -> list[SubActionPlan]:
         """The prompt's sub-actions with proposed durations and coverage warnings (for a panel
         that shows them before generating)."""
@@ -261,7 +266,7 @@ class Generator:
     def _plan(self, prompt: str) -> tuple[list[SubAction], np.ndarray, list[SubActionPlan]]:
         """Sub-actions, embeddings ``(1 + n, E)`` of the prompt and each sub-action, and plans."""
         subs = split_prompt(prompt)
-        emb = self.encoder.encode([prompt] + [s.text for s in subs])
+        emb = self.embed([prompt] + [s.text for s in subs])
         return subs, emb, self._plans([s.text for s in subs], emb[1:], [s.simultaneous_with for s in subs])
 
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
@@ -322,7 +327,7 @@ class Generator:
         settings.check()
         t0 = time.perf_counter()
         texts = [e.text for e in timeline.entries]
-        emb = self.encoder.encode(texts)
+        emb = self.embed(texts)
         plans = self._plans(texts, emb, [0 if e.simultaneous else None for e in timeline.entries])
         times = {"split_encode": time.perf_counter() - t0}
         return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None, turn_seed)
@@ -471,7 +476,7 @@ class Generator:
             f_text[:] = prompt_emb
         own = [w for w, m in enumerate(members) if prompt_emb is None or len(m) < k]
         if own:
-            f_text[own] = self.encoder.encode([", then ".join(timeline.entries[i].text for i in members[w]) for w in own])
+            f_text[own] = self.embed([", then ".join(timeline.entries[i].text for i in members[w]) for w in own])
         length = len(windows[0].frames)
         sub_text = np.zeros((len(windows), slots, emb.shape[1]), np.float32)
         poses = np.zeros((len(windows), slots, guides[0].pose.shape[0]), np.float32)

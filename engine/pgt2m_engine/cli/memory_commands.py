@@ -152,6 +152,7 @@ def _show(args: argparse.Namespace) -> int:
     from ..render.sheet import make_pose_sheet
     from ..text.encoder import get_encoder
     from ..text.split import clean_prompt
+    from ..text.stated_turns import without_circles
 
     if args.out.suffix.lower() != ".png":
         raise Pgt2mError(f"--out {args.out}: the sheet is a .png")
@@ -159,7 +160,7 @@ def _show(args: argparse.Namespace) -> int:
         raise Pgt2mError("--clusters and --per-cluster must be at least 1")
     clean_prompt(args.text)
     retriever = open_retriever(args.memory)
-    emb = get_encoder().encode([args.text])[0]
+    emb = get_encoder().encode([without_circles(args.text)])[0]  # as generation reads it
     groups = retriever.candidates(emb, np.random.default_rng(args.seed), args.clusters, args.per_cluster, args.text)
     rows = [
         (f'"{args.text}" -> cluster {g[0].cluster}  cos {g[0].similarity:.2f}',

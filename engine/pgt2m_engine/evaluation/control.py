@@ -105,8 +105,7 @@ S_PATH = GroundPath(np.stack([np.linspace(0.0, 10.0, 101), -1.5 * np.sin(np.lins
 TIMELINE_40S = ((  # (text, start, end): five sub-actions over 40 s
     "a person walks forward", 0, 10), ("a person waves with the right hand", 10, 16), ("a person jogs in a circle", 16, 26),
     ("a person bows", 26, 32), ("a person kicks with the right leg", 32, 40))
-# the same with a jog the corpus has: its jog in a circle (none in the corpus) strikes the ground
-# harder than any real jog, seam or not, and this tells the seams from that
+# the same with a jog the corpus has (it has no circles: the stated turn draws this one)
 TIMELINE_40S_STRAIGHT = TIMELINE_40S[:2] + (("a person jogs forward", 16, 26),) + TIMELINE_40S[3:]
 
 
@@ -149,7 +148,8 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
             clip = gen.generate(prompt, Settings(seconds=4.0, seed=seed, loop=True)).clip
             loops.append(seam_jump(loop_positions(clip), clip.fps, clip.num_frames - 1))
     row("velocity jump where windows meet (40 s timeline)", seams, p99, "m/s")
-    row("velocity jump of the same clips away from window seams (for comparison)", elsewhere, p99, "m/s")
+    rows.append({"what": "velocity jump of the same clips away from window seams (for comparison)", "worst": max(elsewhere),
+                 "mean": float(np.mean(elsewhere)), "target": None, "unit": "m/s", "ok": True})
     row("velocity jump where windows meet, the same timeline jogging forward", straight_seams, p99, "m/s")
     row("velocity jump where a clip continues another", cont, p99, "m/s")
     row("velocity jump at a loop's seam (walk, wave)", loops, p99, "m/s")

@@ -41,7 +41,7 @@ def sample_picks(gen: Generator, prompts: list[str], n: int, seed: int = 0) -> l
         prompt = prompts[k % len(prompts)]
         subs = gen.plan(prompt)
         i = int(rng.integers(len(subs)))
-        emb = gen.encoder.encode([subs[i].text])[0]
+        emb = gen.embed([subs[i].text])[0]
         group = gen.retriever.candidates(emb, rng, top_clusters=1, per_cluster=6, text=subs[i].text)[0]
         out.append((prompt, i, group[int(rng.integers(len(group)))].pose_id))
     return out

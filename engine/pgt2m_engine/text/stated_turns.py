@@ -81,14 +81,33 @@ def stated_turn(text: str) -> StatedTurn | None:
             found = _amount_after(words[i + 1 : i + 1 + MAX_SCAN], spin=lemma == "spin")
             if found is not None:
                 return found
-    return _circling(words)
+    found = _circling(words)
+    return found[0] if found else None
 
 
-def _circling(words: list[str]) -> StatedTurn | None:
-    """A full turn per circle for moving "in a circle" / "in N circles", signed by a direction
-    said with it; None where no motion verb leads to it through the body's own words."""
-    for i, word in enumerate(words):
-        if word != "in":
+def without_circles(text: str) -> str:
+    """``text`` without the words of each circle it moves in ("a person jogs in a circle
+    clockwise" -> "a person jogs"): the text the denoiser reads. The corpus holds no circles, and
+    a text with one is new to the model (its jogs strike the ground twice as hard as any real
+    jog), while the stated turn draws the circle (:func:`stated_turn`) and leaves the model the
+    gait it knows."""
+    words, spans = _tokenize(text)
+    cuts, start = [], 0
+    while (found := _circling(words, start)) is not None:
+        _, first, last = found
+        cuts.append((spans[first][0], spans[last][1]))
+        start = last + 1
+    for a, b in reversed(cuts):
+        text = text[:a].rstrip() + text[b:]
+    return text
+
+
+def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] | None:
+    """A full turn per circle for moving "in a circle" / "in N circles" (from ``words[start]``
+    on), signed by a direction said with it, and the first and last of its words; None where no
+    motion verb leads to it through the body's own words."""
+    for i in range(start, len(words)):
+        if words[i] != "in":
             continue
         count, sign, j = 1, None, i + 1
         while j < len(words) and j <= i + MAX_CIRCLE_WORDS and words[j] not in CIRCLES:
@@ -101,15 +120,16 @@ def _circling(words: list[str]) -> StatedTurn | None:
             j += 1
         if j >= len(words) or words[j] not in CIRCLES or words[j + 1 : j + 2] == ["of"] or not _moved_by_verb(words[:i]):
             continue  # "in the circle of friends": a place
-        for after in words[j + 1 : j + 1 + MAX_CIRCLE_WORDS]:  # "... clockwise", "... to the left"
-            if after in DIRECTIONS:
-                sign = DIRECTIONS[after] if sign is None else sign
+        last = j
+        for k in range(j + 1, min(j + 1 + MAX_CIRCLE_WORDS, len(words))):  # "... clockwise", "... to the left"
+            if words[k] in DIRECTIONS:
+                sign, last = DIRECTIONS[words[k]] if sign is None else sign, k
                 break
-            if after not in FILLER:
+            if words[k] not in FILLER:
                 break
         degrees = 360.0 * count
         if 0 < degrees <= MAX_DEGREES:
-            return StatedTurn(degrees if sign is None else sign * degrees, sign is None, circling=True)
+            return StatedTurn(degrees if sign is None else sign * degrees, sign is None, circling=True), i, last
     return None
 
 
@@ -128,20 +148,27 @@ def _moved_by_verb(before: list[str]) -> bool:
 def _tokens(text: str) -> list[str]:
     """Lower-case words, numbers (number words read as digits: "one hundred eighty" -> "180") and
     punctuation; "counter clockwise" is one word."""
-    text = re.sub(r"\b(counter|anti)[\s-]+clockwise", r"\1clockwise", text.lower())
+    return _tokenize(text)[0]
+
+
+def _tokenize(text: str) -> tuple[list[str], list[tuple[int, int]]]:
+    """:func:`_tokens` and the character range of ``text`` each one was read from."""
     out: list[str] = []
-    for tok in _TOKEN_RE.findall(text.replace("-", " ")):
+    spans: list[tuple[int, int]] = []
+    for match in _TOKEN_RE.finditer(text.lower().replace("-", " ")):
+        tok, span = match.group(), match.span()
         value = UNITS.get(tok, TENS.get(tok))
         last = int(out[-1]) if out and out[-1].isdigit() else None
         if tok == "hundred" and last is not None and 0 < last <= MAX_HUNDREDS:
-            out[-1] = str(last * 100)
+            out[-1], spans[-1] = str(last * 100), (spans[-1][0], span[1])
         elif value is not None and last is not None and (last % 100 == 0 < last and value < 100 or last % 10 == 0 < last < 100 and value < 10):
-            out[-1] = str(last + value)  # "forty five", "one hundred eighty"
-        elif value is not None:
-            out.append(str(value))
+            out[-1], spans[-1] = str(last + value), (spans[-1][0], span[1])  # "forty five", "one hundred eighty"
+        elif tok == "clockwise" and out and out[-1] in ("counter", "anti"):
+            out[-1], spans[-1] = out[-1] + tok, (spans[-1][0], span[1])
         else:
-            out.append(tok)
-    return out
+            out.append(str(value) if value is not None else tok)
+            spans.append(span)
+    return out, spans
 
 
 def _is_noun_after(words: list[str], i: int) -> bool:
