@@ -136,6 +136,10 @@ class Result:
     timeline: Timeline  # the sub-actions' layout in seconds (editable, pgt2m generate --timeline)
 
 
+# bumped whenever the same model, assets and settings generate other motion (how guide poses are
+# imputed, what the denoiser reads): caches of generated motion (pgt2m eval table) key on it
+SAMPLING_REVISION = 2
+
 # the seed's own random stream for the directions of turns said without one: drawing them from
 # the sampling noise's stream would change every motion of that seed
 TURN_DIRECTION_STREAM = 1

@@ -22,7 +22,7 @@ from ..assets import assets_dir, sha256_file
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from .. import defaults
-from ..generate import Settings, model_files
+from ..generate import SAMPLING_REVISION, Settings, model_files
 from . import metrics
 from .evaluator import Evaluator
 
@@ -164,7 +164,7 @@ def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: 
     settings = asdict(replace(row, name="", label="")) | {
         "generation": _settings(row, defaults.SECONDS, 0).provenance(), "model_id": meta["id"], "model_steps": meta["steps"],
         "memory_sha256": sha256_file(memory) if (memory := _row_memory(row)) else _asset_sha(MEMORY_ASSET),
-        "action_stats_sha256": _asset_sha(STATS_ASSET)}
+        "action_stats_sha256": _asset_sha(STATS_ASSET), "sampling_revision": SAMPLING_REVISION}
     if path.is_file():
         with np.load(path) as z:
             if json.loads(str(z["settings"])) == settings:
