@@ -79,9 +79,8 @@ class Session:
         ``cluster``-th nearest cluster. ``draw`` counts "another pose" presses: each gives a
         new, reproducible sample."""
         gen = self.generator()
-        emb = gen.embed([text])[0]
         rng = np.random.default_rng([seed, sub_index, draw, cluster])
-        groups = gen.retriever.candidates(emb, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER, text=text)
+        groups = gen.candidates(text, rng, top_clusters=cluster + 1, per_cluster=CANDIDATES_PER_CLUSTER)
         return groups[min(cluster, len(groups) - 1)]
 
     def guide(self, pose_id: int) -> Guide:

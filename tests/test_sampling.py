@@ -102,3 +102,15 @@ def test_guide_frames_keep_apart_from_each_other_and_from_keys():
     assert spread_frames([3], [(0, 40)], [0], 8) == [8]  # away from the start key
     assert spread_frames([5, 6], [(0, 10), (0, 10)], [], 8) == [5, None]  # no room: not imputed
     assert spread_frames([20], [(0, 40)], [], 8) == [20]
+
+
+def test_a_weak_target_has_a_small_say_where_it_overlaps_a_strong_one():
+    from pgt2m_engine.sampling.guidance import PoseTarget, impute
+
+    x0 = np.zeros((1, 40, 140), np.float32)
+    key = PoseTarget(10, np.full(132, 1.0, np.float32))
+    alone = impute(x0, [key])[0, :, 4]
+    faint = impute(x0, [key, PoseTarget(18, np.full(132, -1.0, np.float32), strength=1e-6)])[0, :, 4]
+    np.testing.assert_allclose(faint, alone, atol=1e-4)  # as good as no second target
+    half = impute(x0, [PoseTarget(20, np.full(132, 2.0, np.float32), strength=0.5)])[0, :, 4]
+    assert half[20] == pytest.approx(1.0) and half[22] == pytest.approx(np.exp(-0.5 * (2 / 3) ** 2), rel=1e-5)

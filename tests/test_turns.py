@@ -78,6 +78,11 @@ def test_turns_the_words_state(text, degrees, either_way):
     ("someone runs in two big circles clockwise", -720.0, False),
     ("a person walks slowly in a counterclockwise circle", 360.0, False),
     ("a person is walking forward in a circle to the right", -360.0, False),
+    ("a person walks clockwise in a circle", -360.0, False),
+    ("a person walks to the left in a circle", 360.0, False),
+    ("a person walks in a circle twice", 720.0, True),
+    ("a person hops in a circle on the left foot", 360.0, True),  # the foot's side, not the circle's
+    ("A PERSON JOGS IN A CIRCLE", 360.0, True),
 ])
 def test_moving_in_a_circle_turns_once_round_per_circle_as_it_goes(text, degrees, either_way):
     from pgt2m_engine.text.stated_turns import StatedTurn, stated_turn
@@ -91,6 +96,9 @@ def test_moving_in_a_circle_turns_once_round_per_circle_as_it_goes(text, degrees
     ("A person walks in a counter-clockwise circle.", "A person walks."),
     ("a person walks in a circle, then jogs in circles to the left", "a person walks, then jogs"),
     ("a person moves the arms in circles", "a person moves the arms in circles"),
+    ("a person hops in a circle on the left foot", "a person hops on the left foot"),
+    ("a person walks in a circle twice", "a person walks"),
+    ("\u0130a person walks in a circle clockwise", "\u0130a person walks"),  # a letter whose lower case is longer
     ("a person turns one hundred eighty degrees", "a person turns one hundred eighty degrees"),
 ])
 def test_the_denoiser_reads_the_text_without_the_circles_the_turn_draws(text, model_text):

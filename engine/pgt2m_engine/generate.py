@@ -262,6 +262,12 @@ class Generator:
         them: without the circles the stated turns draw (:func:`~pgt2m_engine.text.stated_turns.without_circles`)."""
         return self.encoder.encode([without_circles(t) for t in texts])
 
+    def candidates(self, text: str, rng: np.random.Generator, top_clusters: int, per_cluster: int) -> list[list[Guide]]:
+        """The pose memory's candidate guide poses for one sub-action's ``text``, read as
+        generation reads it (:meth:`embed`): ``top_clusters`` groups of ``per_cluster``."""
+        text = without_circles(text)
+        return self.retriever.candidates(self.encoder.encode([text])[0], rng, top_clusters, per_cluster, text=text)
+
     def plan(self, prompt: str) -> list[SubActionPlan]:
         """The prompt's sub-actions with proposed durations and coverage warnings (for a panel
         that shows them before generating)."""
@@ -363,7 +369,8 @@ class Generator:
 
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
-        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection, texts=[e.text for e in timeline.entries])
+        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection,
+                                     texts=[without_circles(e.text) for e in timeline.entries])
         for i, e in enumerate(timeline.entries):
             if e.pose is not None:
                 guides[i] = self.retriever.guide(e.pose)
@@ -376,6 +383,8 @@ class Generator:
         at_phase = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
         guide_frames = spread_frames(at_phase, spans, keyed, GUIDE_GAP, picked)
+        warnings += [f"sub-action {i + 1} ({timeline.entries[i].text!r}): the picked pose has no frame {GUIDE_GAP} frames clear of "
+                     "the keyed poses, so it guides the motion without being imposed" for i in sorted(picked) if guide_frames[i] is None]
         targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames) if f is not None]
         targets += constraints.pose_targets(model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):

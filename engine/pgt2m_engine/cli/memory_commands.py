@@ -160,8 +160,9 @@ def _show(args: argparse.Namespace) -> int:
         raise Pgt2mError("--clusters and --per-cluster must be at least 1")
     clean_prompt(args.text)
     retriever = open_retriever(args.memory)
-    emb = get_encoder().encode([without_circles(args.text)])[0]  # as generation reads it
-    groups = retriever.candidates(emb, np.random.default_rng(args.seed), args.clusters, args.per_cluster, args.text)
+    text = without_circles(args.text)  # as generation reads it
+    groups = retriever.candidates(get_encoder().encode([text])[0], np.random.default_rng(args.seed), args.clusters,
+                                  args.per_cluster, text)
     rows = [
         (f'"{args.text}" -> cluster {g[0].cluster}  cos {g[0].similarity:.2f}',
          [(pose_positions(c.pose), f"#{c.pose_id} {c.text}") for c in g])

@@ -27,6 +27,8 @@ def pick_distance(gen: Generator, prompt: str, sub_action: int, pose_id: int, se
     settings = Settings(**{**settings.__dict__, "picks": {sub_action: pose_id}})
     result = gen.generate(prompt, settings)
     frame = result.guide_frames[sub_action]
+    if frame is None:
+        raise ValueError(f"{prompt!r}: the picked pose {pose_id} was not imposed (no room in sub-action {sub_action + 1})")
     got = body_shape(result.clip.rotations[frame : frame + 1])[0]
     want = body_shape(decode_pose(gen.retriever.guide(pose_id).pose)[None])[0]
     return PickDistance(prompt, sub_action, pose_id, frame, float(np.linalg.norm(got - want, axis=-1).mean() * 100))
@@ -41,7 +43,6 @@ def sample_picks(gen: Generator, prompts: list[str], n: int, seed: int = 0) -> l
         prompt = prompts[k % len(prompts)]
         subs = gen.plan(prompt)
         i = int(rng.integers(len(subs)))
-        emb = gen.embed([subs[i].text])[0]
-        group = gen.retriever.candidates(emb, rng, top_clusters=1, per_cluster=6, text=subs[i].text)[0]
+        group = gen.candidates(subs[i].text, rng, top_clusters=1, per_cluster=6)[0]
         out.append((prompt, i, group[int(rng.integers(len(group)))].pose_id))
     return out

@@ -38,6 +38,7 @@ from ..errors import Pgt2mError
 from ..ik import solve_rotations
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 from .pose import encode_pose, pose_positions
+from ..text.stated_turns import without_circles
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 VISIBLE = 0.5  # BlazePose visibility below this is a guess (MediaPipe's own drawing uses 0.5)
@@ -327,6 +328,7 @@ def add_images(
             except Pgt2mError as exc:  # no text, no person, unreadable: this image only
                 results.append(AddedImage(image.name, reason=str(exc)))
                 continue
-            index = add_user_pose(target, key, encoder.encode([key])[0], fit.pose, f"image:{image.name}", encoder.encoder_id)
+            embedding = encoder.encode([without_circles(key)])[0]  # filed as generation reads its text
+            index = add_user_pose(target, key, embedding, fit.pose, f"image:{image.name}", encoder.encoder_id)
             results.append(AddedImage(image.name, key, index, fit))
     return results

@@ -40,9 +40,11 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
     """``x0 (1, N, 140)`` displaced towards ``targets``: each frame by its nearby targets'
     differences from their own frames, weighted by strength and a Gaussian falloff.
 
-    Where targets' reaches overlap, the displacement blends theirs by inverse squared distance
-    (Shepard), so it changes smoothly from one target to the next and each target's own frame
-    takes its own (a keyed frame is exactly its key even with keys on every frame); on one frame
+    Where targets' reaches overlap, the displacement blends theirs with weights of strength x
+    falloff / squared distance (Shepard's inverse distance weighting, faded out with the falloff,
+    so a weak target has a small say), so it changes smoothly from one target to the next and
+    each target's own frame takes its own (by its strength: a keyed frame is exactly its key even
+    with keys on every frame); on one frame
     the later target wins (a key after a guide pose on the same frame). Targets on different
     columns are applied in the order they come."""
     out = x0.copy()
@@ -66,15 +68,15 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
         for i, target in enumerate(group):
             lo, hi, g = _falloff(target.frame, n)
             dist2 = (np.arange(lo, hi) - target.frame) ** 2.0
-            weight = np.where(dist2 > 0, g / np.maximum(dist2, 1.0), 0.0)
+            weight = np.where(dist2 > 0, target.strength * g / np.maximum(dist2, 1.0), 0.0)
             gap = target.strength * (target.values - before[target.frame])
             shift[lo:hi] += weight[:, None] * g[:, None] * gap
             share[lo:hi] += weight
         moved = share > 0
         shift[moved] /= share[moved, None]
-        for f in np.flatnonzero(own >= 0):  # a target's own frame: exactly its own difference
+        for f in np.flatnonzero(own >= 0):  # a target's own frame: its strength of its own difference, the rest the others'
             target = group[own[f]]
-            shift[f] = target.strength * (target.values - before[f])
+            shift[f] = target.strength * (target.values - before[f]) + (1 - target.strength) * shift[f]
         frames[:, cols] = before + shift
     return out.astype(x0.dtype)
 

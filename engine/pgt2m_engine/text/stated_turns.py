@@ -59,7 +59,7 @@ MAX_HUNDREDS = 36  # "thirty six hundred": no larger number word is an angle
 # every word the scan reads as part of the turn: anything else after a direction or number is a noun
 _TURN_WORDS = (FILLER | DIRECTIONS.keys() | AROUND | AMOUNTS.keys() | DEGREE_WORDS | TIMES.keys() | {"times", "time"}
                | CONNECTIVES)
-_TOKEN_RE = re.compile(r"[a-z]+|\d+(?:\.\d+)?|°|[,;:.!?()]")
+_TOKEN_RE = re.compile(r"[a-z]+|\d+(?:\.\d+)?|°|[,;:.!?()]", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -103,13 +103,16 @@ def without_circles(text: str) -> str:
 
 
 def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] | None:
-    """A full turn per circle for moving "in a circle" / "in N circles" (from ``words[start]``
-    on), signed by a direction said with it, and the first and last of its words; None where no
-    motion verb leads to it through the body's own words."""
+    """A full turn per circle for moving "in a circle" / "in N circles" / "in a circle twice"
+    (from ``words[start]`` on), signed by a direction said with it, and the first and last of its
+    words; None where no motion verb leads to it through the body's own words."""
     for i in range(start, len(words)):
         if words[i] != "in":
             continue
-        count, sign, j = 1, None, i + 1
+        count, j = 1, i + 1
+        sign = _moving_sign(words[:i])
+        if sign is False:
+            continue
         while j < len(words) and j <= i + MAX_CIRCLE_WORDS and words[j] not in CIRCLES:
             if words[j].isdigit():
                 count = int(words[j])
@@ -118,14 +121,17 @@ def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] |
             elif words[j] not in DETERMINERS and words[j] not in CIRCLE_SHAPES:
                 break
             j += 1
-        if j >= len(words) or words[j] not in CIRCLES or words[j + 1 : j + 2] == ["of"] or not _moved_by_verb(words[:i]):
+        if j >= len(words) or words[j] not in CIRCLES or words[j + 1 : j + 2] == ["of"]:
             continue  # "in the circle of friends": a place
         last = j
-        for k in range(j + 1, min(j + 1 + MAX_CIRCLE_WORDS, len(words))):  # "... clockwise", "... to the left"
-            if words[k] in DIRECTIONS:
+        for k in range(j + 1, min(j + 1 + MAX_CIRCLE_WORDS, len(words))):  # "... clockwise", "... to the left", "... twice"
+            if words[k] in TIMES:
+                count, last = count * TIMES[words[k]], k
+            elif words[k].isdigit() and words[k + 1 : k + 2] == ["times"]:
+                count, last = count * int(words[k]), k + 1
+            elif words[k] in DIRECTIONS and not (k + 1 < len(words) and _is_noun_after(words, k + 1)):  # not "on the left foot"
                 sign, last = DIRECTIONS[words[k]] if sign is None else sign, k
-                break
-            if words[k] not in FILLER:
+            elif words[k] not in FILLER and words[k] != "times":
                 break
         degrees = 360.0 * count
         if 0 < degrees <= MAX_DEGREES:
@@ -133,14 +139,19 @@ def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] |
     return None
 
 
-def _moved_by_verb(before: list[str]) -> bool:
-    """Whether the words before a circle end in a motion verb followed only by words about the
-    way the body moves ("walks slowly around"), not by an object ("moves the arms")."""
-    for word in reversed(before):
+def _moving_sign(before: list[str]) -> float | None | bool:
+    """For the words before a circle: False unless they end in a motion verb followed only by
+    words about the way the body moves ("walks slowly around", "runs clockwise"), not by an object
+    ("moves the arms"); else the direction said among those words, or None."""
+    sign = None
+    for k in range(len(before) - 1, -1, -1):
+        word = before[k]
         lemma = verb_lemma(word, typos=False)
         if lemma:
-            return lemma not in STILL_VERBS
-        if not (word in AROUND or word in MANNER or word.endswith("ly")):
+            return sign if lemma not in STILL_VERBS else False
+        if word in DIRECTIONS:
+            sign = DIRECTIONS[word]
+        elif not (word in AROUND or word in MANNER or word in ("to", "the") or word.endswith("ly")):
             return False
     return False
 
@@ -155,8 +166,8 @@ def _tokenize(text: str) -> tuple[list[str], list[tuple[int, int]]]:
     """:func:`_tokens` and the character range of ``text`` each one was read from."""
     out: list[str] = []
     spans: list[tuple[int, int]] = []
-    for match in _TOKEN_RE.finditer(text.lower().replace("-", " ")):
-        tok, span = match.group(), match.span()
+    for match in _TOKEN_RE.finditer(text.replace("-", " ")):  # not text.lower(): it may change the length
+        tok, span = match.group().lower(), match.span()
         value = UNITS.get(tok, TENS.get(tok))
         last = int(out[-1]) if out and out[-1].isdigit() else None
         if tok == "hundred" and last is not None and 0 < last <= MAX_HUNDREDS:
