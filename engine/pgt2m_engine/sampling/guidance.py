@@ -60,24 +60,28 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
             groups.append([target])
     for group in groups:
         cols = _column_index(group[0].columns)
-        before = frames[:, cols].astype(np.float64)
-        shift, share = np.zeros_like(before), np.zeros(n)
-        own = np.full(n, -1)
+        reaches = [_falloff(t.frame, n) for t in group]
+        hit = np.unique(np.concatenate([np.arange(lo, hi) for lo, hi, _ in reaches]))  # the frames any target moves
+        at = np.full(n, -1)
+        at[hit] = np.arange(len(hit))
+        before = frames[hit[:, None], cols[None]].astype(np.float64)
+        shift, share = np.zeros_like(before), np.zeros(len(hit))
+        own = {}
         for i, target in enumerate(group):
-            own[target.frame] = i
-        for i, target in enumerate(group):
-            lo, hi, g = _falloff(target.frame, n)
+            own[at[target.frame]] = i
+        for target, (lo, hi, g) in zip(group, reaches):
+            rows = slice(at[lo], at[lo] + hi - lo)  # a reach is a run of consecutive frames, so of rows
             dist2 = (np.arange(lo, hi) - target.frame) ** 2.0
             weight = np.where(dist2 > 0, target.strength * g / np.maximum(dist2, 1.0), 0.0)
-            gap = target.strength * (target.values - before[target.frame])
-            shift[lo:hi] += weight[:, None] * g[:, None] * gap
-            share[lo:hi] += weight
+            gap = target.strength * (target.values - before[at[target.frame]])
+            shift[rows] += weight[:, None] * g[:, None] * gap
+            share[rows] += weight
         moved = share > 0
         shift[moved] /= share[moved, None]
-        for f in np.flatnonzero(own >= 0):  # a target's own frame: its strength of its own difference, the rest the others'
-            target = group[own[f]]
-            shift[f] = target.strength * (target.values - before[f]) + (1 - target.strength) * shift[f]
-        frames[:, cols] = before + shift
+        for row, i in own.items():  # a target's own frame: its strength of its own difference, the rest the others'
+            target = group[i]
+            shift[row] = target.strength * (target.values - before[row]) + (1 - target.strength) * shift[row]
+        frames[hit[:, None], cols[None]] = before + shift
     return out.astype(x0.dtype)
 
 
