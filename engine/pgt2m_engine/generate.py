@@ -369,8 +369,8 @@ class Generator:
 
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)
-        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection,
-                                     texts=[without_circles(e.text) for e in timeline.entries])
+        read = [without_circles(e.text) for e in timeline.entries]  # as ``emb`` was made (:meth:`embed`)
+        guides = self.retriever.draw(emb, rng, fixed=not settings.random_selection, texts=read)
         for i, e in enumerate(timeline.entries):
             if e.pose is not None:
                 guides[i] = self.retriever.guide(e.pose)
@@ -379,7 +379,7 @@ class Generator:
 
         t0 = time.perf_counter()
         windows = plan_windows(n, model.max_frames, loop=settings.loop)
-        cond = self._window_conditions(windows, timeline, spans, emb, guides, prompt_emb)
+        cond = self._window_conditions(windows, timeline, read, spans, emb, guides, prompt_emb)
         at_phase = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
         guide_frames = spread_frames(at_phase, spans, keyed, GUIDE_GAP, picked)
@@ -469,11 +469,11 @@ class Generator:
         values = np.concatenate([[height], guide.pose])
         return PoseTarget(frame, self.model.normalise(values, HEIGHT_AND_ROTATIONS), HEIGHT_AND_ROTATIONS, strength)
 
-    def _window_conditions(self, windows: list[Window], timeline: Timeline, spans: list[tuple[int, int]], emb: np.ndarray,
-                           guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:
+    def _window_conditions(self, windows: list[Window], timeline: Timeline, read: list[str], spans: list[tuple[int, int]],
+                           emb: np.ndarray, guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:
         """The denoiser's condition for each window ``(K, ...)``: the sub-actions it overlaps fill its
         slots, in the timeline's order (as training fills them); its text is the whole prompt when
-        it holds all of them, else its sub-actions' texts joined."""
+        it holds all of them, else its sub-actions' texts as the model reads them (``read``) joined."""
         k, slots, n = len(spans), self.model.slots, max(b for _, b in spans)
         inside = np.zeros((k, n), bool)
         for i, (a, b) in enumerate(spans):
@@ -489,7 +489,7 @@ class Generator:
             f_text[:] = prompt_emb
         own = [w for w, m in enumerate(members) if prompt_emb is None or len(m) < k]
         if own:
-            f_text[own] = self.embed([", then ".join(timeline.entries[i].text for i in members[w]) for w in own])
+            f_text[own] = self.encoder.encode([", then ".join(read[i] for i in members[w]) for w in own])
         length = len(windows[0].frames)
         sub_text = np.zeros((len(windows), slots, emb.shape[1]), np.float32)
         poses = np.zeros((len(windows), slots, guides[0].pose.shape[0]), np.float32)

@@ -121,9 +121,10 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     p99 = corpus_jump_percentile(corpus)
     rows: list[dict] = []
 
-    def row(what: str, values: list[float], target: float, unit: str) -> None:
+    def row(what: str, values: list[float], target: float | None, unit: str) -> None:
+        """A measured row; without a target, one shown for comparison."""
         rows.append({"what": what, "worst": max(values), "mean": float(np.mean(values)), "target": target, "unit": unit,
-                     "ok": max(values) <= target})
+                     "ok": target is None or max(values) <= target})
 
     timeline, straight = (Timeline(tuple(TimelineEntry(t, a, b) for t, a, b in tl), 40.0)
                           for tl in (TIMELINE_40S, TIMELINE_40S_STRAIGHT))
@@ -148,8 +149,7 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
             clip = gen.generate(prompt, Settings(seconds=4.0, seed=seed, loop=True)).clip
             loops.append(seam_jump(loop_positions(clip), clip.fps, clip.num_frames - 1))
     row("velocity jump where windows meet (40 s timeline)", seams, p99, "m/s")
-    rows.append({"what": "velocity jump of the same clips away from window seams (for comparison)", "worst": max(elsewhere),
-                 "mean": float(np.mean(elsewhere)), "target": None, "unit": "m/s", "ok": True})
+    row("velocity jump of the same clips away from window seams (for comparison)", elsewhere, None, "m/s")
     row("velocity jump where windows meet, the same timeline jogging forward", straight_seams, p99, "m/s")
     row("velocity jump where a clip continues another", cont, p99, "m/s")
     row("velocity jump at a loop's seam (walk, wave)", loops, p99, "m/s")
@@ -169,11 +169,9 @@ def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None =
     row("keyed pose, mean joint error (in-between of test-clip poses)", errors["joint_m"], 0.02, "m")
     row("keyed root position error", errors["root_m"], 0.05, "m")
     row("keyed heading error", errors["heading_deg"], 5.0, "deg")
-    rows.append({"what": "corpus 99th percentile of frame-to-frame velocity jumps", "worst": p99, "mean": p99,
-                 "target": None, "unit": "m/s", "ok": True})
-    jog = corpus_jump_percentile(corpus, words=("jog", "run"))  # the 40 s timeline jogs from 16 to 26 s
-    rows.append({"what": "the same, over the corpus's jog and run clips only", "worst": jog, "mean": jog,
-                 "target": None, "unit": "m/s", "ok": True})
+    row("corpus 99th percentile of frame-to-frame velocity jumps", [p99], None, "m/s")
+    # the 40 s timeline jogs from 16 to 26 s
+    row("the same, over the corpus's jog and run clips only", [corpus_jump_percentile(corpus, words=("jog", "run"))], None, "m/s")
     return rows
 
 

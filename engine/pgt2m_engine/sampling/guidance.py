@@ -13,6 +13,7 @@ frame.
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,9 +45,8 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
     falloff / squared distance (Shepard's inverse distance weighting, faded out with the falloff,
     so a weak target has a small say), so it changes smoothly from one target to the next and
     each target's own frame takes its own (by its strength: a keyed frame is exactly its key even
-    with keys on every frame); on one frame
-    the later target wins (a key after a guide pose on the same frame). Targets on different
-    columns are applied in the order they come."""
+    with keys on every frame); on one frame the later target wins (a key after a guide pose on
+    the same frame). Targets on different columns are applied in the order they come."""
     out = x0.copy()
     frames = out[0]  # a view: (N, 140), so slice-then-columns indexing keeps its axes in order
     n = frames.shape[0]
@@ -66,20 +66,18 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
         at[hit] = np.arange(len(hit))
         before = frames[hit[:, None], cols[None]].astype(np.float64)
         shift, share = np.zeros_like(before), np.zeros(len(hit))
-        own = {}
-        for i, target in enumerate(group):
-            own[at[target.frame]] = i
+        own = {at[t.frame]: t for t in group}  # on one frame, the later target
         for target, (lo, hi, g) in zip(group, reaches):
             rows = slice(at[lo], at[lo] + hi - lo)  # a reach is a run of consecutive frames, so of rows
             dist2 = (np.arange(lo, hi) - target.frame) ** 2.0
-            weight = np.where(dist2 > 0, target.strength * g / np.maximum(dist2, 1.0), 0.0)
+            dist2[target.frame - lo] = np.inf  # its own frame is set below, not blended
             gap = target.strength * (target.values - before[at[target.frame]])
+            weight = target.strength * g / dist2
             shift[rows] += weight[:, None] * g[:, None] * gap
             share[rows] += weight
         moved = share > 0
         shift[moved] /= share[moved, None]
-        for row, i in own.items():  # a target's own frame: its strength of its own difference, the rest the others'
-            target = group[i]
+        for row, target in own.items():  # a target's own frame: its strength of its own difference, the rest the others'
             shift[row] = target.strength * (target.values - before[row]) + (1 - target.strength) * shift[row]
         frames[hit[:, None], cols[None]] = before + shift
     return out.astype(x0.dtype)
@@ -110,7 +108,7 @@ def _same_columns(a: slice | np.ndarray, b: slice | np.ndarray) -> bool:
 
 
 def spread_frames(frames: list[int], spans: list[tuple[int, int]], taken: list[int], gap: int,
-                  first: set[int] = frozenset()) -> list[int | None]:
+                  first: AbstractSet[int] = frozenset()) -> list[int | None]:
     """Guide frames at least ``gap`` frames from each other and from ``taken`` (keyed poses'):
     each guide's ``frames[i]``, else the nearest frame of its span ``[a, b)`` that far from the
     rest, else None (its sub-action has no room: the guide is left to condition the denoiser

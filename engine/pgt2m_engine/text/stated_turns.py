@@ -109,10 +109,7 @@ def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] |
     for i in range(start, len(words)):
         if words[i] != "in":
             continue
-        count, j = 1, i + 1
-        sign = _moving_sign(words[:i])
-        if sign is False:
-            continue
+        count, sign, j = 1, None, i + 1
         while j < len(words) and j <= i + MAX_CIRCLE_WORDS and words[j] not in CIRCLES:
             if words[j].isdigit():
                 count = int(words[j])
@@ -123,6 +120,10 @@ def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] |
             j += 1
         if j >= len(words) or words[j] not in CIRCLES or words[j + 1 : j + 2] == ["of"]:
             continue  # "in the circle of friends": a place
+        moving, said_before = _moving_verb(words[:i])
+        if not moving:
+            continue
+        sign = said_before if sign is None else sign
         last = j
         for k in range(j + 1, min(j + 1 + MAX_CIRCLE_WORDS, len(words))):  # "... clockwise", "... to the left", "... twice"
             if words[k] in TIMES:
@@ -139,21 +140,20 @@ def _circling(words: list[str], start: int = 0) -> tuple[StatedTurn, int, int] |
     return None
 
 
-def _moving_sign(before: list[str]) -> float | None | bool:
-    """For the words before a circle: False unless they end in a motion verb followed only by
-    words about the way the body moves ("walks slowly around", "runs clockwise"), not by an object
-    ("moves the arms"); else the direction said among those words, or None."""
+def _moving_verb(before: list[str]) -> tuple[bool, float | None]:
+    """Whether the words before a circle end in a motion verb followed only by words about the
+    way the body moves ("walks slowly around", "runs clockwise"), not by an object ("moves the
+    arms"), and the direction said among those words (None: none)."""
     sign = None
-    for k in range(len(before) - 1, -1, -1):
-        word = before[k]
+    for word in reversed(before):
         lemma = verb_lemma(word, typos=False)
         if lemma:
-            return sign if lemma not in STILL_VERBS else False
+            return lemma not in STILL_VERBS, sign
         if word in DIRECTIONS:
             sign = DIRECTIONS[word]
         elif not (word in AROUND or word in MANNER or word in ("to", "the") or word.endswith("ly")):
-            return False
-    return False
+            return False, None
+    return False, None
 
 
 def _tokens(text: str) -> list[str]:
