@@ -34,6 +34,7 @@ from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
 from .sampling.guidance import GUIDE_GAP, PoseTarget, impute, key_weights, spread_frames
 from .sampling.windows import Window, blend, plan_windows
+from .support import supported
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
 from .text.split import SubAction, split_prompt
@@ -65,6 +66,7 @@ class Settings:
     loop: bool = False  # a cycle: the last frame runs into the first (plus one closing frame)
     in_place: bool = False  # ground-plane root motion removed, kept as the clip's root_motion channel
     fps: float = GENERATED_FPS  # frame rate of the written clip (generated at 20 fps, then resampled)
+    seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0: the floor)
 
     def frames(self) -> int:
         """Frames generated at 20 fps; a loop's count is rounded up so its closing frame falls on a
@@ -81,7 +83,7 @@ class Settings:
         return {"sampler": self.sampler, "steps": self.steps, "guidance": self.guidance, "pose_strength": self.pose_strength,
                 "turn_strength": self.turn_strength,
                 "cleanup": self.cleanup, "split_text": self.split_text, "random_selection": self.random_selection,
-                "loop": self.loop, "in_place": self.in_place, "fps": self.fps}
+                "loop": self.loop, "in_place": self.in_place, "fps": self.fps, "seat_height": self.seat_height}
 
     def check(self) -> None:
         """The one validation of generation settings (the CLI and the add-on both call it);
@@ -100,6 +102,8 @@ class Settings:
             raise GenerationError(f"pose strength must be 0..1, got {self.pose_strength}")
         if not np.isfinite(self.turn_strength) or not 0 <= self.turn_strength <= 1:
             raise GenerationError(f"turn strength must be 0..1, got {self.turn_strength}")
+        if not np.isfinite(self.seat_height) or not 0 <= self.seat_height <= defaults.MAX_SEAT_HEIGHT:
+            raise GenerationError(f"seat height must be 0..{defaults.MAX_SEAT_HEIGHT:g} m, got {self.seat_height}")
         if self.fps not in defaults.FPS_CHOICES:
             raise GenerationError(f"fps must be one of {', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)}, got {self.fps:g}")
         if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):
@@ -425,6 +429,7 @@ class Generator:
         clip = decode(feats, GENERATED_FPS, placement.xy, placement.heading)
         if not constraints.fixes_height():
             clip = on_ground(clip)  # the predicted root height drifts by a few cm
+            clip = supported(clip, settings.seat_height)  # no floating: on the floor, a seat, or a jump
         # a continued motion's velocity, not only its pose, at frame 0 (before the feet are fixed,
         # so the carried swing does not slide a planted foot)
         clip = constraints.carry(clip)
