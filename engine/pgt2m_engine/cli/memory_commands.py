@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..assets import assets_dir, sha256_file, update_manifest
+from ..corpus.build import CORPUS_VERSION
 from ..errors import Pgt2mError
 from ..memory.action_stats import STATS_ASSET
 from ..memory.default import MEMORY_ASSET, default_memory_path, open_retriever
@@ -91,7 +92,7 @@ def _record_asset(rel: str, path: Path, encoder_id: str, **extra) -> None:
     """The manifest entry of a shipped asset built from the corpus by this command line."""
     update_manifest("files", rel, {
         "sha256": sha256_file(path), "bytes": path.stat().st_size, "made_by": "pgt2m " + shlex.join(sys.argv[1:]),
-        "source": "corpus-v1 training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
+        "source": f"corpus-v{CORPUS_VERSION} training split (Bandai-Namco Research Motion dataset, CMU Graphics Lab mocap)",
         "licence": "CC BY-NC 4.0 (trained on CC BY-NC 4.0 data; attribution: Kobayashi et al. 2023, arXiv:2306.08861; "
                    "CMU Graphics Lab Motion Capture Database)",
         "encoder_id": encoder_id, **extra,

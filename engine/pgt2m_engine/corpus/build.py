@@ -9,7 +9,8 @@ a rebuild gives the same split.
 
 Layout of the corpus folder::
 
-    motions.npz    rotations (N, 22, 4) f32, root (N, 3) f32, offsets (C + 1,) i64, ids (C,)
+    motions.npz    rotations (N, 22, 4) f32, root (N, 3) f32, offsets (C + 1,) i64, ids (C,),
+                   lifted (N,) f16 (m each frame was lowered onto the floor, support.py)
     motions.json   what motions.npz was made from, and per-clip retarget errors
     corpus.json    version and the blend length used to chain multi-action samples
     samples.jsonl  one JSON object per training sample (see :func:`build_corpus`)
@@ -42,13 +43,17 @@ from ..humanml3d import import_new_joints, read_split
 from ..importers import choose_map
 from tqdm import tqdm
 from ..retarget import retarget_bvh
+from ..support import supported
+from .observed import observed_phrases
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
 from .library import list_library_sources
 from .paths import cache_dir, require_shared_data, unpacked_raw
 from .source import Source
 
-CORPUS_VERSION = 1
+CORPUS_VERSION = 2  # 2: every clip held by the floor (support.py); captions say what the motion shows (observed.py)
 SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.1), ("test", 0.1))
+WINDOW_EVERY = 40  # frames: a long clip gives one counted window per this many (2 s)
+TRAIN_CROP_FRAMES = 160  # configs' [train] max_frames: a longer sample is seen in 8 s crops
 
 
 @dataclass(frozen=True)
@@ -59,14 +64,19 @@ class BuildConfig:
     segment_seconds: tuple[float, float] = (2.0, 4.0)  # window taken from each chained clip
     blend_frames: int = 8  # 0.4 s cross-fade at 20 fps
     workers: int = 2
+    windows_per_counted_clip: int = 3  # extra samples cut from a clip whose action has a count (kicks, steps)
+    window_seconds: tuple[float, float] = (1.5, 5.0)
 
 
 def _captions_digest() -> str:
     """Changes when the caption templates change, so the corpus is rebuilt."""
     from . import captions
 
+    from . import observed
+
     h = hashlib.sha1(Path(captions.__file__).read_bytes())
     h.update((Path(captions.__file__).parent / "cmu_captions.json").read_bytes())
+    h.update(Path(observed.__file__).read_bytes())
     return h.hexdigest()[:12]
 
 
@@ -125,7 +135,7 @@ def list_humanml3d_sources(root: Path) -> list[Source]:
     return out
 
 
-def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | tuple[str, str]:
+def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, np.ndarray, float, float] | tuple[str, str]:
     try:
         if src.path.endswith(".npy"):
             result = import_new_joints(src.path)
@@ -136,8 +146,9 @@ def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, float, float] | t
         return src.id, str(exc)
     except Exception as exc:  # one odd take must not stop a library's build: it is reported
         return src.id, f"cannot import ({exc.__class__.__name__}: {exc})"
-    c = result.clip
-    return src.id, c.rotations.astype(np.float32), c.root_translation.astype(np.float32), result.error_mean, result.error_max
+    c = supported(result.clip, seat_height=None)  # no seat in the scene: a pose held up by a platform stands on the floor
+    lifted = result.clip.root_translation[:, 2] - c.root_translation[:, 2]
+    return src.id, c.rotations.astype(np.float32), c.root_translation.astype(np.float32), lifted.astype(np.float16), result.error_mean, result.error_max
 
 
 def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: BuildConfig = BuildConfig(),
@@ -146,9 +157,10 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     a HumanML3D folder (``humanml3d``) a user owns, or from a studio's ``library`` (BVH folder,
     captions file; :mod:`library`), the last two in their own cache folders.
 
-    Each line of ``samples.jsonl``: ``{"id", "kind": "single"|"multi", "split", "mirror",
+    Each line of ``samples.jsonl``: ``{"id", "kind": "single"|"window"|"multi", "split", "mirror",
     "segments": [{"clip", "start", "stop"}], "captions": [...], "sub_actions": [{"texts": [...],
-    "span": [start, stop]}], "frames"}``.
+    "span": [start, stop]}], "frames"}``; a "window" is a piece of a training clip whose captions
+    count what that piece shows (two kicks, three steps).
     """
     skipped: list[list[str]] = []
     if library is not None:
@@ -194,22 +206,47 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     failed = skipped + failed
     clip_frames = {cid: len(r) for cid, r in zip(ids, rots)}
 
+    lookup = dict(zip(ids, zip(rots, roots)))
+
+    def phrases_of(cid: str, start: int = 0, stop: int | None = None, counts: bool = True) -> list[str]:
+        """The source's verb phrases, led by those that say what frames ``start:stop`` show."""
+        src = by_id[cid]
+        if not src.phrases:
+            return []
+        seen = observed_phrases(src.phrases[0], MotionClip(*(a[start:stop] for a in lookup[cid]), GENERATED_FPS).positions(), counts)
+        return list(dict.fromkeys(seen + src.phrases))
+
     samples: list[dict] = []
     for cid in ids:
         src = by_id[cid]
-        caps = src.captions or captions_for(src.subjects, src.phrases, src.manners, rng, config.captions_per_clip)
-        parts = src.phrases or src.captions
-        for mirrored in (False, True) if not src.captions else (False,):
-            samples.append({
-                "id": f"{cid}{'#m' if mirrored else ''}", "kind": "single", "split": src.split or split_of(cid, config.seed),
-                "mirror": mirrored, "segments": [{"clip": cid, "start": 0, "stop": clip_frames[cid]}],
-                "captions": [mirror_text(c) for c in caps] if mirrored else caps,
-                "sub_actions": _recorded_spans(src, clip_frames[cid]) or [
-                    {"texts": [mirror_text(p) for p in parts] if mirrored else parts, "span": [0, clip_frames[cid]]}],
-                "frames": clip_frames[cid],
-            })
+        n = clip_frames[cid]
+        # a count holds for the whole clip only where training sees it whole (crops are 8 s)
+        phrases = phrases_of(cid, counts=n <= TRAIN_CROP_FRAMES)
+        caps = src.captions or captions_for(src.subjects, phrases, src.manners, rng, config.captions_per_clip)
+        parts = phrases or src.captions
+        windows = [(0, n, caps, parts)]
+        split = src.split or split_of(cid, config.seed)
+        # in the train split, pieces of a counted action (kicks, steps), each captioned with its own count
+        for _ in range(max(config.windows_per_counted_clip, n // WINDOW_EVERY) if split == "train" and phrases else 0):
+            want = int(rng.uniform(*config.window_seconds) * GENERATED_FPS)
+            if want >= n:
+                break
+            a = int(rng.integers(0, n - want + 1))
+            seen = phrases_of(cid, a, a + want)
+            if seen != phrases_of(cid, a, a + want, counts=False):
+                windows.append((a, a + want, captions_for(src.subjects, seen, src.manners, rng, config.captions_per_clip), seen))
+        for w, (a, b, caps, parts) in enumerate(windows):
+            for mirrored in (False, True) if not src.captions else (False,):
+                samples.append({
+                    "id": f"{cid}{f'@{a}' if w else ''}{'#m' if mirrored else ''}", "kind": "window" if w else "single",
+                    "split": split,
+                    "mirror": mirrored, "segments": [{"clip": cid, "start": a, "stop": b}],
+                    "captions": [mirror_text(c) for c in caps] if mirrored else caps,
+                    "sub_actions": (_recorded_spans(src, n) if not w else []) or [
+                        {"texts": [mirror_text(p) for p in parts] if mirrored else parts, "span": [0, b - a]}],
+                    "frames": b - a,
+                })
 
-    lookup = dict(zip(ids, zip(rots, roots)))
     per_split: dict[str, list[str]] = {}
     for cid in ids:
         if by_id[cid].phrases:  # human captions (HumanML3D) are not chained: they have no verb phrases
@@ -226,15 +263,16 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
                 segs.append({"clip": cid, "start": start, "stop": min(n, start + want)})
             spans = _chain_spans(segs, lookup, config.blend_frames)
             subject = "a person"
-            phrase_choice = [str(rng.choice(by_id[s["clip"]].phrases)) for s in segs]
+            seg_phrases = [phrases_of(s["clip"], s["start"], s["stop"]) for s in segs]
+            phrase_choice = [str(rng.choice(p)) for p in seg_phrases]
             caps = list(dict.fromkeys(chain_caption(subject, phrase_choice, rng) for _ in range(config.captions_per_clip)))
             mirrored = bool(rng.integers(2))
             samples.append({
                 "id": f"multi/{split}/{k:05d}", "kind": "multi", "split": split, "mirror": mirrored, "segments": segs,
                 "captions": [mirror_text(c) for c in caps] if mirrored else caps,
                 "sub_actions": [
-                    {"texts": [mirror_text(p) if mirrored else p for p in by_id[s["clip"]].phrases], "span": list(sp)}
-                    for s, sp in zip(segs, spans)
+                    {"texts": [mirror_text(p) if mirrored else p for p in phrases], "span": list(sp)}
+                    for phrases, sp in zip(seg_phrases, spans)
                 ],
                 "frames": spans[-1][1],
             })
@@ -264,7 +302,7 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
     """Retarget every source clip, or reuse ``motions.npz`` if it was made from the same
     archives by the same corpus version (the slow step: minutes)."""
     meta_path = out / "motions.json"
-    key = {"version": CORPUS_VERSION, "archives": archives}
+    key = {"version": CORPUS_VERSION, "archives": archives, "lifted": True}
     if meta_path.is_file() and (out / "motions.npz").is_file():
         meta = json.loads(meta_path.read_text())
         if meta["key"] == key:
@@ -275,21 +313,23 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
             roots = [root_all[off[i] : off[i + 1]] for i in range(len(ids))]
             return ids, rots, roots, meta["failed"], [tuple(e) for e in meta["errors"]]
     by_id = {s.id: s for s in sources}
-    ids, rots, roots, failed, errors = [], [], [], [], []
+    ids, rots, roots, lifted, failed, errors = [], [], [], [], [], []
     with Pool(workers, initializer=_plain_worker) as pool:
         for res in tqdm(pool.imap(_import, sources, chunksize=8), total=len(sources), desc="importing clips", disable=None):
             if len(res) == 2:
                 failed.append(list(res))
                 continue
-            cid, rot, root, emean, emax = res
+            cid, rot, root, lift, emean, emax = res
             ids.append(cid)
             rots.append(rot)
             roots.append(root)
+            lifted.append(lift)
             errors.append((by_id[cid].dataset, emean, emax))
     offsets = np.concatenate([[0], np.cumsum([len(r) for r in rots])]).astype(np.int64)
     with atomic_path(out / "motions.npz", suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids))
+            np.savez(fh, rotations=np.concatenate(rots), root=np.concatenate(roots), offsets=offsets, ids=np.array(ids),
+                     lifted=np.concatenate(lifted))
     write_text(meta_path, json.dumps({"key": key, "failed": failed, "errors": errors}) + "\n")
     return ids, rots, roots, failed, errors
 
@@ -366,6 +406,8 @@ class Corpus:
             raise Pgt2mError(f"{self.folder}: no corpus here; run 'pgt2m data build' first")
         with np.load(self.folder / "motions.npz", allow_pickle=False) as npz:
             self._rot, self._root, off = npz["rotations"], npz["root"], npz["offsets"]
+            # how far each frame was lowered onto the floor from where it was captured (support.py)
+            self._lifted = npz["lifted"].astype(np.float32) if "lifted" in npz.files else np.zeros(len(self._root), np.float32)
             self._index = {str(cid): (int(off[i]), int(off[i + 1])) for i, cid in enumerate(npz["ids"])}
         self.samples = [json.loads(l) for l in (self.folder / "samples.jsonl").read_text().splitlines() if l]
         self.blend_frames = int(json.loads((self.folder / "corpus.json").read_text())["blend_frames"])
@@ -378,6 +420,13 @@ class Corpus:
         a, b = self._index[clip_id]
         stop = b - a if stop is None else stop
         return MotionClip(self._rot[a + start : a + stop], self._root[a + start : a + stop], GENERATED_FPS)
+
+    def lifted(self, clip_id: str, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """``(F,)`` metres each frame of a source clip was lowered to stand on the floor (0 where
+        the capture stood on it; a platform, a bar or a climb otherwise)."""
+        a, b = self._index[clip_id]
+        stop = b - a if stop is None else stop
+        return self._lifted[a + start : a + stop]
 
     def materialize(self, sample: dict) -> MotionClip:
         """The motion of a sample: its segments chained (multi-action) and mirrored as recorded."""
