@@ -17,7 +17,7 @@ import numpy as np
 from ..atomic import atomic_path
 from ..corpus.build import Corpus
 from ..errors import Pgt2mError
-from ..features import encode
+from ..features import ROTATION_FEATURES, encode
 from ..memory.retrieve import Retriever
 from tqdm import tqdm
 from ..text.encoder import TextEncoder
@@ -51,6 +51,8 @@ class TrainSet:
     sub_emb: np.ndarray
     clips: list[set[str]]
     spans: list[list[tuple[int, int]]]
+    rotation_mean: np.ndarray  # (132,) what un-normalises a frame's rotations into a pose
+    rotation_std: np.ndarray
 
 
 def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, mean: np.ndarray, std: np.ndarray) -> TrainSet:
@@ -93,6 +95,7 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
         caption_during=meta["caption_during"], sub_emb=sub_emb.astype(np.float32),
         clips=[{seg["clip"] for seg in s["segments"]} for s in samples],
         spans=[[tuple(sa["span"]) for sa in s["sub_actions"]] for s in samples],
+        rotation_mean=mean[ROTATION_FEATURES].astype(np.float32), rotation_std=std[ROTATION_FEATURES].astype(np.float32),
     )
 
 
@@ -139,10 +142,12 @@ def _governor(during: list[int | None], i: int) -> int:
 
 def make_batch(
     data: TrainSet, idx: np.ndarray, rng: np.random.Generator, retriever: Retriever | None, *, max_frames: int,
-    slots: int, split_text: bool = True, random_selection: bool = True, exclude_own: bool = True,
+    slots: int, split_text: bool = True, random_selection: bool = True, exclude_own: bool = True, own_pose: float = 0.0,
 ) -> Batch:
     """Crop, pad and condition samples ``idx``; ``retriever`` None gives zero guides (no-pose).
-    ``split_text`` False conditions every frame on the whole caption (the no-split ablation)."""
+    ``split_text`` False conditions every frame on the whole caption (the no-split ablation).
+    ``own_pose``: the share of sub-actions whose guide is a frame of their own span in the crop
+    (as a picked pose is at generation), so the model learns to follow a pose, not only the text."""
     b_n = len(idx)
     starts = []
     for i in idx:
@@ -173,4 +178,8 @@ def make_batch(
         if retriever is not None:
             guides = retriever.draw(queries[:k], rng, exclude_clips=data.clips[i] if exclude_own else None, fixed=not random_selection)
             poses[b, :k] = [g.pose for g in guides]
+            for j, (a, z) in enumerate(spans[:k]):
+                a, z = max(a - start, 0), min(z - start, len(crop))
+                if z > a and rng.random() < own_pose:
+                    poses[b, j] = crop[int(rng.integers(a, z)), ROTATION_FEATURES] * data.rotation_std + data.rotation_mean
     return Batch(x0, pad, text, sub_text, poses, frame_sub)

@@ -64,6 +64,7 @@ class TrainConfig:
     split_text: bool = True  # --no-split: retrieve with the whole caption
     random_selection: bool = True  # --no-random-selection: a fixed pose per cluster
     exclude_own_clip: bool = True
+    own_pose: float = 0.0  # share of guide poses taken from the sample's own sub-action span (a picked pose it must follow)
 
 
 @dataclass
@@ -253,7 +254,8 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
 
     def batch_of(data: TrainSet, idx: np.ndarray, r: np.random.Generator) -> Batch:
         return make_batch(data, idx, r, retriever, max_frames=tc.max_frames, slots=mc.guide_slots,
-                          split_text=tc.split_text, random_selection=tc.random_selection, exclude_own=tc.exclude_own_clip)
+                          split_text=tc.split_text, random_selection=tc.random_selection, exclude_own=tc.exclude_own_clip,
+                          own_pose=tc.own_pose)
 
     def validate() -> float:
         """Validation loss of the weights that get exported (the EMA's, when there is one)."""
