@@ -27,7 +27,7 @@ import numpy as np
 
 from .clip import GENERATED_FPS, MotionClip
 from .features import CONTACT_HEIGHT, CONTACT_SPEED
-from .kinematics import forward_kinematics
+from .kinematics import forward_kinematics, velocity_changes
 from .rotations import qconj, qmul, qrot, quat_between
 from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
 
@@ -67,11 +67,19 @@ MAX_PELVIS_DROP = 0.04
 # more from the thigh's forward direction rather than the noisy, nearly straight original.
 POLE_BLEND = 0.02
 
+# A leg the IK swings through a near-straight knee can snap between frames. Where a cleaned knee's
+# velocity changes by POP_EXCESS m/s more than the raw one's did, the leg rotations and root
+# height are eased towards their own average over POP_SMOOTH frames either side. (A pinned foot
+# stopping is meant: the feet are not judged.)
+POP_EXCESS = 2.5  # m/s: pinning a sliding foot itself changes a knee's velocity by up to 2.1 (tests' procedural walk)
+POP_SMOOTH = 2
+
 # (hip, knee, ankle, toe) joint indices of the left and right leg; leg i's ankle and toe are
 # columns i and i + 2 of a contact array.
 LEGS = tuple(
     tuple(JOINT_INDEX[f"{side}_{part}"] for part in ("hip", "knee", "ankle", "foot")) for side in ("left", "right")
 )
+KNEES = [knee for _, knee, _, _ in LEGS]
 # joints other than the feet: they cannot be lifted by the legs, so the root is raised for them
 BODY_JOINTS = np.setdiff1d(np.arange(NUM_JOINTS), FOOT_JOINTS)
 _UP = np.array([0.0, 0.0, 1.0])
@@ -178,7 +186,10 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
         _leg_rotations(rotations, glob, pos, new, leg)
     root = clip.root_translation.copy()
     root[:, 2] += offset
-    return replace(clip, rotations=rotations, root_translation=root)
+    blend = max(1, round(BLEND_SECONDS * clip.fps))
+    # per leg: a foot joint planted, or its pin fading in or out
+    held = np.stack([_ramp_max((contacts[:, leg] | contacts[:, leg + 2]).astype(np.float64), blend) for leg in (0, 1)], axis=1)
+    return _without_new_pops(replace(clip, rotations=rotations, root_translation=root), pos, held)
 
 
 def fix_feet_cyclic(clip: MotionClip, contacts: np.ndarray, offset: np.ndarray, pad: int = 20) -> MotionClip:
@@ -221,6 +232,45 @@ def _runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _smoothstep(x: np.ndarray | float) -> np.ndarray | float:
     return x * x * (3.0 - 2.0 * x)
+
+
+def _without_new_pops(clean: MotionClip, raw: np.ndarray, held: np.ndarray) -> MotionClip:
+    """``clean`` with the knee pops the cleanup made, and ``raw (F, 22, 3)`` (the positions before
+    it) did not have, eased out: on the frames where a leg is ``held (F, 2)`` (> 0: a foot
+    joint planted or its pin fading), its hip, knee and ankle rotations averaged over ``POP_SMOOTH`` frames either side,
+    blended in around each such frame (the root raised where that puts a sole into the floor).
+    A swing leg is the model's own and is left as it is."""
+    F = clean.num_frames
+    if F < 3:
+        return clean
+    rot, root = clean.rotations.copy(), clean.root_translation.copy()
+    ramp = max(1, round(ROOT_RAMP_SECONDS * clean.fps))
+    for _ in range(3):  # easing one pop can leave a smaller one beside it
+        now = forward_kinematics(rot, root, clean.rest_offsets, PARENTS)[0]
+        excess = velocity_changes(now[:, KNEES], clean.fps) - velocity_changes(raw[:, KNEES], clean.fps)
+        bad = np.r_[np.zeros((1, 2), bool), excess > POP_EXCESS, np.zeros((1, 2), bool)]
+        if not bad.any():
+            break
+        for leg in np.flatnonzero(bad.any(axis=0)):
+            joints = list(LEGS[leg][:3])
+            weight = (_ramp_max(bad[:, leg].astype(np.float64), POP_SMOOTH + 1) * (held[:, leg] > 0))[:, None, None]
+            q = rot[:, joints]
+            flip = np.einsum("fjc,fjc->fj", q[1:], q[:-1]) < 0  # q and -q are one rotation: one hemisphere over time
+            q = q * np.cumprod(np.r_[np.ones((1, len(joints))), np.where(flip, -1.0, 1.0)], axis=0)[..., None]
+            avg = _moving_average(q, POP_SMOOTH)
+            mixed = (1 - weight) * q + weight * avg / np.linalg.norm(avg, axis=-1, keepdims=True)
+            rot[:, joints] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
+        # a sole the easing put into the floor lifts the body, eased in and out as in step (1)
+        soles = forward_kinematics(rot, root, clean.rest_offsets, PARENTS)[0][:, FOOT_JOINTS, 2] - SOLE_HEIGHT
+        root[:, 2] += _ramp_max(np.maximum(0.0, -soles.min(axis=1)), ramp)
+    return replace(clean, rotations=rot, root_translation=root)
+
+
+def _moving_average(x: np.ndarray, half: int) -> np.ndarray:
+    """``x (F, ...)`` averaged over ``half`` frames either side (fewer at the ends)."""
+    pad = np.concatenate([np.repeat(x[:1], half, axis=0), x, np.repeat(x[-1:], half, axis=0)])
+    c = np.cumsum(np.concatenate([np.zeros_like(x[:1]), pad]), axis=0)
+    return (c[2 * half + 1 :] - c[: -2 * half - 1]) / (2 * half + 1)
 
 
 def _ramp_max(x: np.ndarray, frames: int) -> np.ndarray:

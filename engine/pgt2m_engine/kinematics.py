@@ -67,3 +67,9 @@ def children_of(parents: np.ndarray) -> list[list[int]]:
         if p >= 0:
             kids[p].append(j)
     return kids
+
+
+def velocity_changes(positions: np.ndarray, fps: float) -> np.ndarray:
+    """``(F - 2, J)`` each joint's velocity change (m/s) from one frame to the next at frames
+    1..F-2 of ``positions (F, J, 3)``: a pop shows as a spike."""
+    return np.linalg.norm(positions[2:] - 2 * positions[1:-1] + positions[:-2], axis=-1) * fps

@@ -15,7 +15,7 @@ from ..clip import MotionClip
 from ..clip_ops import facing_angle
 from ..constraints import GroundPath
 from ..corpus.build import Corpus
-from ..kinematics import forward_kinematics
+from ..kinematics import forward_kinematics, velocity_changes
 from ..keys import Key
 from ..sampling.windows import plan_windows
 from ..skeleton import PARENTS
@@ -25,8 +25,7 @@ SEAM_REACH = 3  # frames either side of a seam whose jumps count as the seam's
 
 def velocity_jumps(positions: np.ndarray, fps: float) -> np.ndarray:
     """``(F - 2,)`` largest joint velocity jump (m/s) at frames 1..F-2 of ``positions (F, J, 3)``."""
-    acc = positions[2:] - 2 * positions[1:-1] + positions[:-2]
-    return np.linalg.norm(acc, axis=-1).max(axis=1) * fps
+    return velocity_changes(positions, fps).max(axis=1)
 
 
 def corpus_jump_percentile(corpus: Corpus | None = None, q: float = 99.0, words: tuple[str, ...] = ()) -> float:
