@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pgt2m_engine.clip import MotionClip
-from pgt2m_engine.evaluation.physics import velocity_changes
+from pgt2m_engine.kinematics import velocity_changes
 from pgt2m_engine.rotations import quat_from_axis_angle
 from pgt2m_engine.skeleton import JOINT_INDEX, REST_OFFSETS
 from pgt2m_engine.support import PELVIS_ABOVE_SEAT, TOUCH, clearance, seatedness, supported, unsupported

@@ -53,9 +53,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=3, help="seeds per case (default 3)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=_control)
+    p = esub.add_parser("realism", help="could it pass for motion capture? ground, feet, pops, sides, counts, picks",
+                        description="Generate the realism prompts, the side, count, seat, jump and picked-pose checks and "
+                        "the real KIT-ML sentences (5 s, several seeds); measure foot skating, pops, frame-0 feet and "
+                        "floating on them and on the real test clips (evaluation/realism.py, docs/realism.md).")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per prompt (default 3)")
+    p.add_argument("--out", type=Path, help="also write the Markdown tables here")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.set_defaults(func=_realism)
     from .metric_commands import register_metrics
 
     register_metrics(esub)
+
+
+def _realism(args: argparse.Namespace) -> int:
+    from ..atomic import write_text
+    from ..evaluation.realism import format_realism, run_realism
+    from ..generate import Generator
+
+    result = run_realism(Generator(), seeds=args.seeds)
+    table = format_realism(result)
+    if args.out:
+        write_text(args.out, table + "\n")
+    if args.json:
+        print(json.dumps({"physics": result.physics.as_dict(), "real": result.real.as_dict(), "checks": result.checks,
+                          "sentences": result.sentences}, indent=1))
+    else:
+        print(table)
+    return 0
 
 
 def _control(args: argparse.Namespace) -> int:
