@@ -323,3 +323,31 @@ def test_assets_without_action_stats_generate_with_a_warning(tmp_path):
     with places.using("assets", root):
         r = Generator().generate("a person turns left", Settings(seconds=2.0, steps=2))
     assert r.clip.generation["turns"] == [None] and any("no action statistics" in w for w in r.warnings)
+
+
+def test_what_backs_an_action_is_counted_by_source_clip_and_reported_when_thin(tmp_path):
+    from dataclasses import replace
+
+    from pgt2m_engine.memory.coverage import Coverage
+
+    model = _model({"sits down": [0.0] * 4, "walks": [0.0] * 8})
+    # "sits down": four spans of one clip (and its mirror), captured 1.4 m up; "walks": eight clips on the floor
+    model = replace(model, clips=np.array(["cmu/001_08"] + [f"walk/{i}" for i in range(8)]),
+                    occ_clip=np.r_[[0] * 4, np.arange(1, 9)].astype(np.int32),
+                    occ_lifted=np.r_[[1.4] * 4, [0.0] * 8].astype(np.float16))
+    again = load_action_stats(save_action_stats(model, tmp_path / "b.npz"), "test-encoder")
+    q = np.zeros((2, 8), np.float32)
+    q[0, 0], q[1, 1] = 1.0, 1.0
+    sits, walks = again.backing(q)
+    assert sits.clips == ["cmu/001_08"] and sits.raised == 1.0 and sits.lifted == pytest.approx(1.4, abs=0.01)
+    assert len(walks.clips) == 8 and not walks.thin
+    known = Coverage("a person sits down", "sits down", 0.9)
+    assert known.warning(sits) == ("'a person sits down': only 1 training clip (cmu/001_08), all captured up on a support "
+                                   "about 1.4 m above the floor (lowered onto the floor here) in the training data; "
+                                   "expect a rough motion")
+    assert known.warning(walks) is None and known.warning(None) is None
+    unknown = Coverage("a person lies down", "sits down", 0.5)
+    assert unknown.warning(sits).startswith("'a person lies down' is not in the training data; nearest: 'sits down' "
+                                            "(similarity 0.50), from 1 training clip (cmu/001_08)")
+    # files made before corpus v2 carry no clips: nothing to say about them
+    assert _model({"a": [0.0] * 4}).backing(q[:1]) == [None]

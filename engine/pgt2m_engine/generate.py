@@ -286,13 +286,14 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         known = nearest_known(self.retriever.memory, texts, emb)
         if self.stats is not None:
-            learned, seconds = self.stats.turn_of(emb), self.stats.seconds_of(emb)
+            learned, seconds, backing = self.stats.turn_of(emb), self.stats.seconds_of(emb), self.stats.backing(emb)
         else:
             clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
             learned, seconds = [None] * len(emb), [float(self.retriever.memory.cluster_seconds[c]) for c in clusters]
+            backing = [None] * len(emb)
         plans = []
-        for text, secs, j, k, turn in zip(texts, seconds, simultaneous_with, known, learned):
-            plan = SubActionPlan(text, secs, j, None if k.known else k.warning(), None if turn is None else float(np.degrees(turn)))
+        for text, secs, j, k, turn, behind in zip(texts, seconds, simultaneous_with, known, learned, backing):
+            plan = SubActionPlan(text, secs, j, k.warning(behind), None if turn is None else float(np.degrees(turn)))
             stated = stated_turn(text)  # the prompt's own words outrank the corpus
             plans.append(plan if stated is None else replace(plan, turn=stated.degrees, turn_stated=True,
                                                              turn_either_way=stated.either_way, turn_circling=stated.circling))

@@ -20,7 +20,10 @@ best cosine, the phrasings of one action), pooling the spans they were said over
 File ``pgt2m-action-stats/1`` (``.npz``): ``encoder_id``, ``text (N,)``, ``emb f16 (N, d)`` unit
 embeddings of the training sub-sentences, and per span said over: ``occ_text i32 (M,)`` its
 text, ``occ_turn f32 (M,)`` its net heading change (radians, counter-clockwise seen from above
-positive) and ``occ_seconds f32 (M,)`` its length per performance (s).
+positive), ``occ_seconds f32 (M,)`` its length per performance (s); optionally (files made since
+corpus v2) ``clips (C,)`` the source clip ids, ``occ_clip i32 (M,)`` the span's clip and
+``occ_lifted f16 (M,)`` how far (m) its capture stood above the floor (a platform, a bar), which
+the coverage warning reports (:func:`backing`).
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from ..assets import check_encoder_id
 from ..atomic import atomic_path
 from ..clip_ops import facing_angle
 from ..errors import Pgt2mError
-from .coverage import UNKNOWN_BELOW
+from .coverage import LIFTED, UNKNOWN_BELOW, Backing
 
 if TYPE_CHECKING:  # build time only: generation must not import the corpus builder
     from ..corpus.build import Corpus
@@ -69,6 +72,22 @@ class ActionStats:
     occ_text: np.ndarray
     occ_turn: np.ndarray
     occ_seconds: np.ndarray
+    clips: np.ndarray | None = None
+    occ_clip: np.ndarray | None = None
+    occ_lifted: np.ndarray | None = None
+
+    def backing(self, embeddings: np.ndarray) -> list[Backing | None]:
+        """What motion backs each unit embedding ``(k, d)``'s nearest training texts: their
+        source clips, seconds and how high those were captured above the floor (None: a file
+        made before these were recorded)."""
+        if self.occ_clip is None:
+            return [None] * len(np.atleast_2d(embeddings))
+        out = []
+        for occ, _ in self._pooled(embeddings):
+            clips = sorted({str(self.clips[c]) for c in self.occ_clip[occ]})
+            lifted = self.occ_lifted[occ].astype(np.float32)
+            out.append(Backing(clips, float(np.median(lifted)), float((lifted > LIFTED).mean())))
+        return out
 
     def turn_of(self, embeddings: np.ndarray) -> list[float | None]:
         """Net heading change (radians) for each unit embedding ``(k, d)`` of a sub-action, None
@@ -127,7 +146,8 @@ def build_action_stats(corpus: Corpus, encoder: TextEncoder) -> ActionStats:
         raise ActionStatsError(f"{corpus.folder}: no training captions to measure (an empty training split)")
     texts = sorted(occ)
     measured: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
-    occ_text, occ_turn, occ_seconds = [], [], []
+    occ_text, occ_turn, occ_seconds, occ_clip, occ_lifted = [], [], [], [], []
+    clip_ids = {c: i for i, c in enumerate(corpus.clip_ids())}
     for t, text in enumerate(texts):
         for o in dict.fromkeys(occ[text]):  # Occurrence is frozen: equal spans of one sample count once
             if o.sample not in measured:
@@ -139,9 +159,21 @@ def build_action_stats(corpus: Corpus, encoder: TextEncoder) -> ActionStats:
             occ_turn.append(heading[o.stop - 1] - heading[o.start])
             count = performances(distance[o.start : o.stop], ground[o.start : o.stop], fps)
             occ_seconds.append((o.stop - o.start) / fps / count)
+            seg = _segment_of(corpus.samples[o.sample], o.start, o.stop)
+            occ_clip.append(clip_ids[seg["clip"]])
+            occ_lifted.append(float(corpus.lifted(seg["clip"], seg["start"], seg["stop"]).max(initial=0.0)))
     emb = np.concatenate([encoder.encode(texts[i : i + 256]) for i in range(0, len(texts), 256)])
     return ActionStats(encoder.encoder_id, np.array(texts), emb.astype(np.float16), np.array(occ_text, np.int32),
-                       np.array(occ_turn, np.float32), np.array(occ_seconds, np.float32))
+                       np.array(occ_turn, np.float32), np.array(occ_seconds, np.float32), np.array(list(clip_ids)),
+                       np.array(occ_clip, np.int32), np.array(occ_lifted, np.float16))
+
+
+def _segment_of(sample: dict, start: int, stop: int) -> dict:
+    """The source segment a sample's sub-action span ``start:stop`` was cut from (a chained
+    sample's k-th span is its k-th segment)."""
+    spans = [list(sa["span"]) for sa in sample["sub_actions"]]
+    k = spans.index([start, stop]) if [start, stop] in spans else 0
+    return sample["segments"][k] if len(sample["segments"]) == len(spans) else sample["segments"][0]
 
 
 def save_action_stats(model: ActionStats, path: str | os.PathLike) -> Path:
@@ -152,7 +184,9 @@ def save_action_stats(model: ActionStats, path: str | os.PathLike) -> Path:
             np.savez_compressed(fh, format=np.array(FORMAT_ID), encoder_id=np.array(model.encoder_id),
                                 text=np.asarray(model.text, dtype=str), emb=model.emb.astype(np.float16),
                                 occ_text=model.occ_text.astype(np.int32), occ_turn=model.occ_turn.astype(np.float32),
-                                occ_seconds=model.occ_seconds.astype(np.float32))
+                                occ_seconds=model.occ_seconds.astype(np.float32),
+                                **({} if model.occ_clip is None else {"clips": np.asarray(model.clips, dtype=str),
+                                   "occ_clip": model.occ_clip.astype(np.int32), "occ_lifted": model.occ_lifted.astype(np.float16)}))
     return path
 
 
@@ -163,7 +197,8 @@ def load_action_stats(path: str | os.PathLike, encoder_id: str | None = None) ->
         with np.load(path, allow_pickle=False) as npz:
             if "format" not in npz.files or str(npz["format"]) != FORMAT_ID:
                 raise ActionStatsError(f"{where}: not an action statistics file ({FORMAT_ID})")
-            model = ActionStats(str(npz["encoder_id"]), npz["text"], npz["emb"], npz["occ_text"], npz["occ_turn"], npz["occ_seconds"])
+            backing = [npz[k] for k in ("clips", "occ_clip", "occ_lifted")] if "occ_clip" in npz.files else [None] * 3
+            model = ActionStats(str(npz["encoder_id"]), npz["text"], npz["emb"], npz["occ_text"], npz["occ_turn"], npz["occ_seconds"], *backing)
     except FileNotFoundError:
         raise ActionStatsError(f"{where}: no such action statistics file") from None
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
@@ -178,7 +213,12 @@ def load_action_stats(path: str | os.PathLike, encoder_id: str | None = None) ->
             and np.issubdtype(model.occ_seconds.dtype, np.floating)
             and bool(np.all(np.isfinite(model.occ_seconds) & (model.occ_seconds > 0)))
             and len(model.occ_text) > 0 and 0 <= model.occ_text.min() <= model.occ_text.max() < n
-            and np.bincount(model.occ_text, minlength=n).min() > 0)  # every text was said somewhere
+            and np.bincount(model.occ_text, minlength=n).min() > 0  # every text was said somewhere
+            and (model.occ_clip is None or (model.clips.ndim == 1 and model.occ_clip.shape == model.occ_lifted.shape == model.occ_text.shape
+                                            and np.issubdtype(model.occ_clip.dtype, np.integer)
+                                            and np.issubdtype(model.occ_lifted.dtype, np.floating)
+                                            and 0 <= model.occ_clip.min() <= model.occ_clip.max() < len(model.clips)
+                                            and bool(np.isfinite(model.occ_lifted).all()))))
     if not fits:
         raise ActionStatsError(f"{where}: arrays do not fit together ({n} texts, emb {model.emb.shape}, "
                                f"{len(model.occ_text)} occurrences)")
