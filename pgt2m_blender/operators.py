@@ -276,7 +276,7 @@ def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
         fps = bake.scene_fps(scene)
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
                     pose_strength=settings.pose_strength, turn_strength=settings.turn_strength,
-                    picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
+                    seat_height=settings.seat_height, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
 
 
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:

@@ -47,6 +47,7 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
         col.prop(s, "steps")
         col.prop(s, "pose_strength")
         col.prop(s, "turn_strength")
+        col.prop(s, "seat_height")
         layout.operator(ops.PGT2M_OT_split.bl_idname, icon="TEXT")
         rig = rigs.active_rig(context)
         action = rig.animation_data.action if rig is not None and rig.animation_data else None

@@ -7,6 +7,7 @@ from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProper
 
 from pgt2m_engine.defaults import GUIDANCE as DEFAULT_GUIDANCE, STEPS as DEFAULT_STEPS, MAX_SECONDS
 from pgt2m_engine.defaults import POSE_STRENGTH as DEFAULT_POSE_STRENGTH, TURN_STRENGTH as DEFAULT_TURN_STRENGTH
+from pgt2m_engine.defaults import MAX_SEAT_HEIGHT, SEAT_HEIGHT as DEFAULT_SEAT_HEIGHT
 
 from . import preferences
 
@@ -74,6 +75,8 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     turn_strength: FloatProperty(name="Turn strength", default=DEFAULT_TURN_STRENGTH, min=0.0, max=1.0, subtype="FACTOR",
                                  description="How exactly each sub-action turns as far as its words or the training data "
                                  "say (0: the model decides)")
+    seat_height: FloatProperty(name="Seat height", default=DEFAULT_SEAT_HEIGHT, min=0.0, max=MAX_SEAT_HEIGHT, subtype="DISTANCE",
+                               unit="LENGTH", description="What a sitting character sits on (0: the floor)")
     sub_actions: CollectionProperty(type=PGT2M_SubAction)
     active_sub_action: IntProperty(name="Active sub-action", default=0)
     split_prompt: StringProperty(name="Split prompt", description="The prompt the sub-action list was made from")

@@ -77,7 +77,7 @@ def stored_generation(action: bpy.types.Action | None) -> dict[str, Any] | None:
         generation = None
     if not isinstance(generation, dict):
         raise BakeError(f"action '{action.name}': its {PROP_KEY} record's generation settings cannot be read")
-    for key in ("guidance", "steps", "sampler", "durations", "pose_strength", "turn_strength"):
+    for key in ("guidance", "steps", "sampler", "durations", "pose_strength", "turn_strength", "seat_height"):
         out[key] = generation.get(key, rec.get(key))  # older bakes stored them beside the record
     return out
 

@@ -16,7 +16,7 @@ def restore_settings(settings, stored: dict) -> list[str]:
         settings.guidance = float(stored["guidance"])
     if stored["steps"] is not None:
         settings.steps = int(stored["steps"])
-    for key in ("pose_strength", "turn_strength"):  # bakes from before these were settings used the defaults
+    for key in ("pose_strength", "turn_strength", "seat_height"):  # bakes from before these were settings used the defaults
         try:
             setattr(settings, key, float(stored[key]) if stored[key] is not None else getattr(Settings(), key))
         except (TypeError, ValueError):

@@ -68,15 +68,17 @@ def test_split_shows_the_turn_the_training_data_gives_a_sub_action(scene):
     assert scene.pgt2m.sub_actions[1].turn_note == "Turns 180 degrees either way, as the prompt says"
 
 
-def test_pose_and_turn_strength_reach_the_generation_and_come_back_from_a_bake(scene):
-    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength = 0.5, 0.0
+def test_pose_turn_strength_and_seat_height_reach_the_generation_and_come_back_from_a_bake(scene):
+    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength, scene.pgt2m.seat_height = 0.5, 0.0, 0.75
     assert bpy.ops.pgt2m.generate() == {"FINISHED"}
     generation = state.SESSION.last.clip.generation
     assert (generation["pose_strength"], generation["turn_strength"]) == (0.5, 0.0)
+    assert generation["seat_height"] == pytest.approx(0.75)
     assert bpy.ops.pgt2m.bake() == {"FINISHED"}
-    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength = 1.0, 1.0
+    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength, scene.pgt2m.seat_height = 1.0, 1.0, 0.45
     assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}
     assert (scene.pgt2m.pose_strength, scene.pgt2m.turn_strength) == (0.5, 0.0)
+    assert scene.pgt2m.seat_height == pytest.approx(0.75)
 
 
 def test_pick_generate_bake_save(scene, tmp_path):

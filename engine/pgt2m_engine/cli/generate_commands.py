@@ -55,6 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--turn-strength", type=float, default=defaults.TURN_STRENGTH,
                    help=f"0..1: how hard each sub-action's net turn is steered to the one its words state or its training texts turn "
                    f"(default {defaults.TURN_STRENGTH:g}; 0 = the model alone)")
+    p.add_argument("--seat-height", type=float, default=defaults.SEAT_HEIGHT, metavar="M",
+                   help=f"what a sitting body sits on, in metres (default {defaults.SEAT_HEIGHT:g}: a chair; 0: the floor)")
     p.add_argument("--model", type=Path, metavar="DIR", help="a model folder from pgt2m export-model --out DIR "
                    "(your own fine-tuned model) instead of the shipped one")
     p.add_argument("--json", action="store_true", help="print one JSON object per clip written (paths, frames, sub-actions, warnings)")
@@ -136,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
     settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength,
-                        turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps)
+                        turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps,
+                        seat_height=args.seat_height)
     settings.check()
     with model_folder(args.model):
         return _generate(args, settings)
