@@ -114,3 +114,14 @@ def test_a_weak_target_has_a_small_say_where_it_overlaps_a_strong_one():
     np.testing.assert_allclose(faint, alone, atol=1e-4)  # as good as no second target
     half = impute(x0, [PoseTarget(20, np.full(132, 2.0, np.float32), strength=0.5)])[0, :, 4]
     assert half[20] == pytest.approx(1.0) and half[22] == pytest.approx(np.exp(-0.5 * (2 / 3) ** 2), rel=1e-5)
+
+
+def test_a_posture_is_held_from_its_guide_frame_to_the_end_of_its_span_clear_of_keys():
+    from pgt2m_engine.sampling.guidance import HOLD_EVERY, held_frames
+
+    got = held_frames([30, 70], [(0, 50), (50, 100)], [True, False], taken=[40], gap=4)
+    assert [i for i, _ in got] == [0] * len(got)
+    frames = [f for _, f in got]
+    assert frames[0] == 30 + HOLD_EVERY and frames[-1] >= 50 - HOLD_EVERY and all(f < 50 for f in frames)
+    assert all(abs(f - 40) >= 4 for f in frames)
+    assert held_frames([None], [(0, 50)], [True], [], 4) == []

@@ -81,3 +81,14 @@ def test_a_squat_keeps_its_pelvis_over_its_feet_and_is_not_a_sit():
     for ankle in ("left_ankle", "right_ankle"):
         p[:, JOINT_INDEX[ankle], 1] = p[:, JOINT_INDEX["pelvis"], 1]
     assert seatedness(p).max() == 0.0
+
+
+@pytest.mark.parametrize("text, holds", [
+    ("a person sits down", True), ("sits on a chair", True), ("lies down on the floor", True), ("kneels", True),
+    ("a person squats down", True), ("sits up", False), ("stands up", False), ("walks forward", False),
+    ("squats", False),  # a squat is a movement, up and down again
+])
+def test_postures_that_a_sub_action_ends_in(text, holds):
+    from pgt2m_engine.text.postures import holds_posture
+
+    assert holds_posture(text) is holds

@@ -32,11 +32,12 @@ from .memory.coverage import nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
-from .sampling.guidance import GUIDE_GAP, PoseTarget, impute, key_weights, spread_frames
+from .sampling.guidance import GUIDE_GAP, PoseTarget, held_frames, impute, key_weights, spread_frames
 from .sampling.windows import Window, blend, plan_windows
 from .support import supported
 from .spans import SpanError, frame_weights, layout_spans
 from .text.encoder import TextEncoder, get_encoder
+from .text.postures import holds_posture
 from .text.split import SubAction, split_prompt
 from .text.stated_turns import stated_turn, without_circles
 from .timeline import Timeline, TimelineEntry
@@ -66,7 +67,7 @@ class Settings:
     loop: bool = False  # a cycle: the last frame runs into the first (plus one closing frame)
     in_place: bool = False  # ground-plane root motion removed, kept as the clip's root_motion channel
     fps: float = GENERATED_FPS  # frame rate of the written clip (generated at 20 fps, then resampled)
-    seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0: the floor)
+    seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0: the floor, a chair 0.45)
 
     def frames(self) -> int:
         """Frames generated at 20 fps; a loop's count is rounded up so its closing frame falls on a
@@ -391,6 +392,8 @@ class Generator:
         warnings += [f"sub-action {i + 1} ({timeline.entries[i].text!r}): the picked pose has no frame {GUIDE_GAP} frames clear of "
                      "the keyed poses, so it guides the motion without being imposed" for i in sorted(picked) if guide_frames[i] is None]
         targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames) if f is not None]
+        targets += [self._guide_target(guides[i], f, settings.pose_strength)
+                    for i, f in held_frames(guide_frames, spans, [holds_posture(t) for t in read], keyed, GUIDE_GAP)]
         targets += constraints.pose_targets(model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no action statistics (export the model folder again): how far each sub-action "

@@ -126,3 +126,19 @@ def spread_frames(frames: list[int], spans: list[tuple[int, int]], taken: list[i
             out[i] = int(options[np.abs(options - f).argmin()])
             placed.append(out[i])
     return out
+
+
+HOLD_EVERY = 2  # frames between the targets that hold a posture
+
+
+def held_frames(guide_frames: list[int | None], spans: list[tuple[int, int]], holds: list[bool], taken: list[int],
+                gap: int) -> list[tuple[int, int]]:
+    """``(sub-action, frame)`` pairs that keep a posture: for each sub-action that ``holds`` one
+    (:func:`~pgt2m_engine.text.postures.holds_posture`) and has a guide frame, every
+    :data:`HOLD_EVERY`-th frame after it to the end of its span, clear of ``taken`` (keyed
+    frames) by ``gap``."""
+    out = []
+    for i, (f, (_, b), hold) in enumerate(zip(guide_frames, spans, holds)):
+        if hold and f is not None:
+            out += [(i, t) for t in range(f + HOLD_EVERY, b, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]
+    return out
