@@ -477,3 +477,17 @@ def test_cli_file_errors_name_the_line(tmp_path, capsys):
     assert main(["split", "--json", "--backend", "rules", "--file", str(path)]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and f"{path}:2: the prompt is {MAX_PROMPT_CHARS + 1} characters long" in captured.err
+
+
+@needs_spacy
+@pytest.mark.parametrize("prompt, texts", [
+    ("a person first waves the left hand, then both hands", ["a person waves the left hand", "a person waves both hands"]),
+    ("a person kicks with the left leg, and then with the right leg",
+     ["a person kicks with the left leg", "a person kicks with the right leg"]),
+    ("a person walks forward, then turns around", ["a person walks forward", "a person turns around"]),
+])
+def test_an_elided_verb_after_then_is_a_sub_action_of_its_own(prompt, texts):
+    subs = split_prompt(prompt, backend="spacy")
+    assert [s.text for s in subs] == texts
+    assert all(0 <= s.span[0] < s.span[1] <= len(prompt) for s in subs)
+    assert prompt[subs[-1].span[0] : subs[-1].span[1]] in texts[-1]

@@ -157,7 +157,37 @@ def split_prompts(texts: Iterable[str], *, backend: str | None = None, batch_siz
     else:
         lowered = (_lower_same_length(clean) for clean, _ in cleaned)
         sentences = [_spacy_sentences(doc) for doc in nlp.pipe(lowered, batch_size=batch_size)]
-    return [_assemble(clean, index, sents) for (clean, index), sents in zip(cleaned, sentences)]
+    return [_with_elided_verbs(clean, index, _assemble(clean, index, sents)) for (clean, index), sents in zip(cleaned, sentences)]
+
+
+# "..., then both hands", "... and then with the right leg": a sequence connective followed by
+# words that are no clause of their own
+_ELIDED = re.compile(r"(?:,\s*|\s+)(?:and\s+)?then\s+")
+
+
+def _with_elided_verbs(clean: str, index: list[int], subs: list[SubAction]) -> list[SubAction]:
+    """Sub-actions with an elided verb made whole: "waves the left hand, then both hands" is two
+    sub-actions, "waves the left hand" and "waves both hands"; the second repeats the first's
+    words up to its verb ("a person waves") before the words said after "then"."""
+    out: list[SubAction] = []
+    moved: dict[int, int] = {}  # old index -> new, for "while" links past an inserted sub-action
+    for n, sub in enumerate(subs):
+        moved[n] = len(out)
+        verb = next((m for m in re.finditer(r"[a-z'-]+", sub.text.lower()) if sub.verb_lemma and verb_lemma(m.group(), typos=False) == sub.verb_lemma), None)
+        here = _ELIDED.search(sub.text, verb.end()) if verb else None
+        rest = sub.text[here.end():].strip(" .,;:!?") if here else ""
+        words = rest.lower().split()
+        # where the words after "then" stand in the prompt, inside this sub-action's own span
+        starts = [m.start() for m in re.finditer(re.escape(rest), clean)] if rest else []
+        start = next((a for a in reversed(starts) if sub.span[0] < index[a] and index[a + len(rest) - 1] < sub.span[1]), None)
+        if start is None or any(verb_lemma(w.strip(".,;:!?"), typos=False) for w in words) or words[0] in CONNECTIVES:
+            out.append(sub)
+            continue
+        lead = " ".join(w for w in sub.text[: verb.end()].split() if w.lower() not in SEQUENCE_WORDS)
+        own = (index[start], index[start + len(rest) - 1] + 1)
+        out.append(SubAction(_squash(sub.text[: here.start()].strip(" ,")), sub.verb_lemma, (sub.span[0], own[0]), sub.simultaneous_with))
+        out.append(SubAction(_squash(f"{lead} {rest}"), sub.verb_lemma, own, None))
+    return [s if s.simultaneous_with is None else SubAction(s.text, s.verb_lemma, s.span, moved[s.simultaneous_with]) for s in out]
 
 
 def _lower_same_length(text: str) -> str:
