@@ -7,7 +7,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from ..corpus.build import BuildConfig, build_corpus
+from ..corpus.build import CORPUS_VERSION, BuildConfig, build_corpus
 from ..errors import Pgt2mError
 
 
@@ -17,10 +17,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     dsub.required = True
     p = dsub.add_parser("build", help="import, caption, mirror, chain and split the real data (cached, idempotent)",
                         description="Turn ../shared/data (or $PGT2M_SHARED_DATA) into the cached training corpus "
-                        "($PGT2M_CACHE, else the user cache folder: ~/.cache/pgt2m/corpus-v1 on Linux) and print its stats.")
+                        f"($PGT2M_CACHE, else the user cache folder: ~/.cache/pgt2m/corpus-v{CORPUS_VERSION} on Linux) and print its stats.")
     p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
     p.add_argument("--humanml3d", type=Path, metavar="DIR", help="build from a HumanML3D folder you own instead "
-                   "(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v1")
+                   f"(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v{CORPUS_VERSION}")
     p.add_argument("--bvh", type=Path, metavar="DIR", help="build from your own BVH library instead (any rig, through "
                    "the joint mapper), captioned by --captions; cached as corpus-library-v1 unless --out")
     p.add_argument("--captions", type=Path, metavar="FILE", help="with --bvh: CSV (file,caption[,start,end]) or JSON "

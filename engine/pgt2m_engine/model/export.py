@@ -22,6 +22,7 @@ import torch
 
 from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_manifest, verify_file
 from ..atomic import atomic_path, write_text
+from ..corpus.build import CORPUS_VERSION
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
 from ..memory.action_stats import STATS_ASSET, load_action_stats
@@ -113,7 +114,7 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")
     command = "pgt2m " + shlex.join(sys.argv[1:])
-    corpus = state["config"]["train"].get("corpus") or "corpus-v1"
+    corpus = state["config"]["train"].get("corpus") or f"corpus-v{CORPUS_VERSION}"
     for name in [*files, "model.json"]:
         update_manifest("files", f"{MODEL_DIR}/{name}", {
             "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
