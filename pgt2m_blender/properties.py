@@ -76,7 +76,7 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
                                  description="How exactly each sub-action turns as far as its words or the training data "
                                  "say (0: the model decides)")
     seat_height: FloatProperty(name="Seat height", default=DEFAULT_SEAT_HEIGHT, min=0.0, max=MAX_SEAT_HEIGHT, subtype="DISTANCE",
-                               unit="LENGTH", description="What a sitting character sits on (0: the floor; a chair is 0.45 m)")
+                               unit="LENGTH", description="What a sitting character sits on (0.45 m: a chair; 0: the floor)")
     sub_actions: CollectionProperty(type=PGT2M_SubAction)
     active_sub_action: IntProperty(name="Active sub-action", default=0)
     split_prompt: StringProperty(name="Split prompt", description="The prompt the sub-action list was made from")

@@ -75,7 +75,7 @@ def test_pose_turn_strength_and_seat_height_reach_the_generation_and_come_back_f
     assert (generation["pose_strength"], generation["turn_strength"]) == (0.5, 0.0)
     assert generation["seat_height"] == pytest.approx(0.75)
     assert bpy.ops.pgt2m.bake() == {"FINISHED"}
-    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength, scene.pgt2m.seat_height = 1.0, 1.0, 0.45
+    scene.pgt2m.pose_strength, scene.pgt2m.turn_strength, scene.pgt2m.seat_height = 1.0, 1.0, 0.0
     assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}
     assert (scene.pgt2m.pose_strength, scene.pgt2m.turn_strength) == (0.5, 0.0)
     assert scene.pgt2m.seat_height == pytest.approx(0.75)

@@ -11,7 +11,7 @@ TURN_STRENGTH = 1.0  # a sub-action turns as far as its words (text/stated_turns
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
 MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED
 FPS_CHOICES = (20, 24, 25, 30, 50, 60)  # frame rates a clip is written at (generated at 20)
-# m: what a sitting body sits on (support.py). The corpus's only sitting (CMU 01_08) sits with the
-# legs stretched forward, which on a chair's 0.45 m hang in the air: the floor is the default.
-SEAT_HEIGHT = 0.0
+# m: what a sitting body sits on (support.py): a chair's seat. The corpus's only sitting (CMU 01_08,
+# on playground equipment, lowered until the dangling feet reach the floor) sits at that height.
+SEAT_HEIGHT = 0.45
 MAX_SEAT_HEIGHT = 1.5  # m: a bar stool is 0.75

@@ -67,7 +67,7 @@ class Settings:
     loop: bool = False  # a cycle: the last frame runs into the first (plus one closing frame)
     in_place: bool = False  # ground-plane root motion removed, kept as the clip's root_motion channel
     fps: float = GENERATED_FPS  # frame rate of the written clip (generated at 20 fps, then resampled)
-    seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0: the floor, a chair 0.45)
+    seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0.45: a chair, 0: the floor)
 
     def frames(self) -> int:
         """Frames generated at 20 fps; a loop's count is rounded up so its closing frame falls on a

@@ -56,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"0..1: how hard each sub-action's net turn is steered to the one its words state or its training texts turn "
                    f"(default {defaults.TURN_STRENGTH:g}; 0 = the model alone)")
     p.add_argument("--seat-height", type=float, default=defaults.SEAT_HEIGHT, metavar="M",
-                   help=f"what a sitting body sits on, in metres (default {defaults.SEAT_HEIGHT:g}: the floor; a chair is 0.45)")
+                   help=f"what a sitting body sits on, in metres (default {defaults.SEAT_HEIGHT:g}: a chair; 0: the floor)")
     p.add_argument("--model", type=Path, metavar="DIR", help="a model folder from pgt2m export-model --out DIR "
                    "(your own fine-tuned model) instead of the shipped one")
     p.add_argument("--json", action="store_true", help="print one JSON object per clip written (paths, frames, sub-actions, warnings)")
