@@ -92,6 +92,20 @@ def test_a_picked_pose_is_the_pose_at_its_frame():
 
 
 @needs_model
+def test_a_picked_wave_pose_decides_which_hand_waves():
+    """The picked pose's own text joins its sub-action's: a left-hand wave pose makes "a person
+    waves" wave the left hand, a right-hand one the right (evaluation/realism.py picks them)."""
+    from pgt2m_engine.evaluation.realism import picked_pose, waving_share
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    for side in ("left", "right"):
+        pose = picked_pose(gen, f"wave-{side}")
+        p = gen.generate("a person waves", Settings(seconds=4.0, seed=1, picks={0: pose})).clip.positions()
+        assert waving_share(p, side) > 0.5, side
+
+
+@needs_model
 def test_a_guide_pose_stands_at_the_height_it_was_taken_at():
     """A crouch guide puts the pelvis down where the crouch had it, not over straight legs."""
     from pgt2m_engine.generate import Generator, Settings

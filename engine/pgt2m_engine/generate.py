@@ -381,6 +381,7 @@ class Generator:
             if e.pose is not None:
                 guides[i] = self.retriever.guide(e.pose)
         picked = {i for i, e in enumerate(timeline.entries) if e.pose is not None}
+        emb, prompt_emb = self._with_picked_texts(emb, prompt_emb, [guides[i] for i in sorted(picked)], sorted(picked))
         times["retrieve"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -468,6 +469,23 @@ class Generator:
             "turn_seed": int(turn_seed)}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
 
+    def _with_picked_texts(self, emb: np.ndarray, prompt_emb: np.ndarray | None, picks: list[Guide],
+                           at: list[int]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The sub-action (and prompt) embeddings the denoiser reads, each picked pose's own text
+        (the training text it was filed under, e.g. "waves with the left hand") added to its
+        sub-action's: the picked pose decides what the text leaves open, which hand or leg,
+        instead of the text's prior (the corpus waves the right hand more often than the left)."""
+        texts = [g.text for g in picks if g.text]
+        if not texts:
+            return emb, prompt_emb
+        pose_emb = self.embed(texts)
+        emb = emb.copy()
+        for i, e in zip((i for i, g in zip(at, picks) if g.text), pose_emb):
+            emb[i] = _unit(emb[i] + e)
+        if prompt_emb is not None:
+            prompt_emb = _unit(prompt_emb + pose_emb.mean(axis=0))
+        return emb, prompt_emb
+
     def _guide_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
         """The imputation target of a guide pose at ``frame``: its rotations, and its root height
         where the memory knows the height it was taken at (else the model decides the height, and a
@@ -510,3 +528,7 @@ class Generator:
         slot_mask = (np.arange(slots)[None] < np.array([len(m) for m in members])[:, None]).astype(np.float32)
         return {"f_text": f_text, "sub_text": sub_text,
                 "f_pose": self.model.pose_feature(poses, slot_mask), "frame_sub": frame_sub}
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return (v / max(float(np.linalg.norm(v)), 1e-12)).astype(np.float32)
