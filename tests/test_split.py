@@ -485,6 +485,9 @@ def test_cli_file_errors_name_the_line(tmp_path, capsys):
     ("a person kicks with the left leg, and then with the right leg",
      ["a person kicks with the left leg", "a person kicks with the right leg"]),
     ("a person walks forward, then turns around", ["a person walks forward", "a person turns around"]),
+    # the parser drops the "then" from these: it is found in the prompt itself
+    ("a person turns left, then right", ["a person turns left", "a person turns right"]),
+    ("a person walks forward, then back", ["a person walks forward", "a person walks back"]),
 ])
 def test_an_elided_verb_after_then_is_a_sub_action_of_its_own(prompt, texts):
     subs = split_prompt(prompt, backend="spacy")

@@ -74,6 +74,15 @@ def test_a_seated_pose_in_the_air_sits_on_the_seat(seat):
     assert clearance(out).min() >= -1e-6  # never into the floor
 
 
+def test_a_body_lying_on_its_back_is_not_sitting_and_stays_on_the_floor():
+    sit = _clip(np.full(20, 1.0), hip=-np.pi / 2, knee=np.pi / 2, forward=-0.3)
+    lying = MotionClip(sit.rotations.copy(), sit.root_translation, FPS)
+    lying.rotations[:, 0] = quat_from_axis_angle(np.array([np.pi / 2, 0.0, 0.0]))  # torso tipped back, level
+    lying = _on_floor(lying)
+    assert seatedness(lying.positions()).max() == 0.0
+    np.testing.assert_allclose(supported(lying).root_translation, lying.root_translation)
+
+
 def test_a_squat_keeps_its_pelvis_over_its_feet_and_is_not_a_sit():
     p = _clip(np.full(10, 0.6), hip=-np.pi / 2, knee=np.pi / 2).positions()
     assert seatedness(p).min() == 1.0  # thighs level, feet ahead of the pelvis: seated
@@ -87,6 +96,8 @@ def test_a_squat_keeps_its_pelvis_over_its_feet_and_is_not_a_sit():
     ("a person sits down", True), ("sits on a chair", True), ("lies down on the floor", True), ("kneels", True),
     ("a person squats down", True), ("sits up", False), ("stands up", False), ("walks forward", False),
     ("squats", False),  # a squat is a movement, up and down again
+    ("gets up from sitting", False), ("sits back up", False), ("does sit-ups", False), ("lays the box on the table", False),
+    ("stands up after lying on the floor", False), ("lie down", True),
 ])
 def test_postures_that_a_sub_action_ends_in(text, holds):
     from pgt2m_engine.text.postures import holds_posture

@@ -267,7 +267,7 @@ def _without_new_pops(clean: MotionClip, raw: np.ndarray, held: np.ndarray) -> M
 
 
 def _moving_average(x: np.ndarray, half: int) -> np.ndarray:
-    """``x (F, ...)`` averaged over ``half`` frames either side (fewer at the ends)."""
+    """``x (F, ...)`` averaged over ``half`` frames either side (the end frames repeated past the ends)."""
     pad = np.concatenate([np.repeat(x[:1], half, axis=0), x, np.repeat(x[-1:], half, axis=0)])
     c = np.cumsum(np.concatenate([np.zeros_like(x[:1]), pad]), axis=0)
     return (c[2 * half + 1 :] - c[: -2 * half - 1]) / (2 * half + 1)

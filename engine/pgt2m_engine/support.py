@@ -11,8 +11,8 @@ by something a scene has:
   landing the clip shows.
 
 Every other frame off the floor is lowered onto it. The drop follows the body's own clearance,
-which is continuous, so it adds no pop; the seat's share is eased in and out with how seated the
-body is.
+which is continuous, so it jumps by no more than the 3 cm a body may hover at the ends of a
+lowered run; the seat's share is eased in and out with how seated the body is.
 """
 
 from __future__ import annotations
@@ -29,9 +29,11 @@ MAX_AIRBORNE_SECONDS = 0.6  # a 0.44 m rise of the body's centre: a high jump fr
 TOUCH = 0.03  # m: a lowest point this close to the floor is on it
 PELVIS_ABOVE_SEAT = 0.10  # m: the pelvis joint above the surface a person sits on (SMPL's hip centre)
 # a body sits where its pelvis is this far behind the feet (m, on the ground) with its thighs
-# within these angles of horizontal (degrees); fully seated at the second value of each
+# within these angles of horizontal and its torso within these of vertical (degrees); fully
+# seated at the second value of each (a body lying down or in a plank has a level torso)
 _BEHIND = (0.12, 0.25)
 _THIGH = (55.0, 35.0)
+_TORSO = (60.0, 40.0)
 
 _J = JOINT_INDEX
 _OTHER_JOINTS = np.setdiff1d(np.arange(NUM_JOINTS), FOOT_JOINTS)
@@ -64,8 +66,9 @@ def _smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def seatedness(positions: np.ndarray) -> np.ndarray:
-    """``(F,)`` in [0, 1]: how much the body sits (1: pelvis behind the feet, thighs level) from
-    ``positions (F, 22, 3)``; a squat keeps its pelvis over its feet and scores 0."""
+    """``(F,)`` in [0, 1]: how much the body sits (1: pelvis behind the feet, thighs level, torso
+    upright) from ``positions (F, 22, 3)``; a squat keeps its pelvis over its feet and a body lying
+    down keeps its torso level: both score 0."""
     ankles = positions[:, [_J["left_ankle"], _J["right_ankle"]]].mean(axis=1)
     pelvis = positions[:, _J["pelvis"]]
     hips = positions[:, [_J["left_hip"], _J["right_hip"]]]
@@ -76,7 +79,9 @@ def seatedness(positions: np.ndarray) -> np.ndarray:
     behind = np.einsum("fi,fi->f", (ankles - pelvis)[:, :2], forward)
     thigh = knees - hips
     pitch = np.degrees(np.arcsin(np.clip(-thigh[..., 2] / np.maximum(np.linalg.norm(thigh, axis=-1), 1e-6), -1, 1))).max(axis=1)
-    return _smoothstep(behind, *_BEHIND) * _smoothstep(-pitch, -_THIGH[0], -_THIGH[1])
+    torso = positions[:, _J["spine3"]] - pelvis
+    lean = np.degrees(np.arccos(np.clip(torso[:, 2] / np.maximum(np.linalg.norm(torso, axis=-1), 1e-6), -1, 1)))
+    return _smoothstep(behind, *_BEHIND) * _smoothstep(-pitch, -_THIGH[0], -_THIGH[1]) * _smoothstep(-lean, -_TORSO[0], -_TORSO[1])
 
 
 def support_drop(positions: np.ndarray, fps: float, seat_height: float | None = defaults.SEAT_HEIGHT) -> np.ndarray:

@@ -50,7 +50,9 @@ from .library import list_library_sources
 from .paths import cache_dir, require_shared_data, unpacked_raw
 from .source import Source
 
-CORPUS_VERSION = 2  # 2: every clip held by the floor (support.py); captions say what the motion shows (observed.py)
+# 2: every clip held by the floor (support.py); captions say what the motion shows (observed.py);
+# 3: a chained sample longer than a training crop says no counts
+CORPUS_VERSION = 3
 SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.1), ("test", 0.1))
 WINDOW_EVERY = 40  # frames: a long clip gives one counted window per this many (2 s)
 TRAIN_CROP_FRAMES = 160  # configs' [train] max_frames: a longer sample is seen in 8 s crops
@@ -230,7 +232,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         for _ in range(max(config.windows_per_counted_clip, n // WINDOW_EVERY) if split == "train" and phrases else 0):
             want = int(rng.uniform(*config.window_seconds) * GENERATED_FPS)
             if want >= n:
-                break
+                continue
             a = int(rng.integers(0, n - want + 1))
             seen = phrases_of(cid, a, a + want)
             if seen != phrases_of(cid, a, a + want, counts=False):
@@ -238,7 +240,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         for w, (a, b, caps, parts) in enumerate(windows):
             for mirrored in (False, True) if not src.captions else (False,):
                 samples.append({
-                    "id": f"{cid}{f'@{a}' if w else ''}{'#m' if mirrored else ''}", "kind": "window" if w else "single",
+                    "id": f"{cid}{f'@{a}/{w}' if w else ''}{'#m' if mirrored else ''}", "kind": "window" if w else "single",
                     "split": split,
                     "mirror": mirrored, "segments": [{"clip": cid, "start": a, "stop": b}],
                     "captions": [mirror_text(c) for c in caps] if mirrored else caps,
@@ -263,7 +265,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
                 segs.append({"clip": cid, "start": start, "stop": min(n, start + want)})
             spans = _chain_spans(segs, lookup, config.blend_frames)
             subject = "a person"
-            seg_phrases = [phrases_of(s["clip"], s["start"], s["stop"]) for s in segs]
+            # counts hold only where training sees the whole chain (a crop could cut a kick off)
+            seg_phrases = [phrases_of(s["clip"], s["start"], s["stop"], counts=spans[-1][1] <= TRAIN_CROP_FRAMES) for s in segs]
             phrase_choice = [str(rng.choice(p)) for p in seg_phrases]
             caps = list(dict.fromkeys(chain_caption(subject, phrase_choice, rng) for _ in range(config.captions_per_clip)))
             mirrored = bool(rng.integers(2))

@@ -1,5 +1,5 @@
 """Could it pass for motion capture? Four physical measures of a motion, the same for real and
-generated clips (docs/results.md).
+generated clips (docs/realism.md).
 
 Positions are joint positions ``(F, 22, 3)`` in metres, Z up, the floor at z = 0; ``fps`` their
 frame rate. The measures:

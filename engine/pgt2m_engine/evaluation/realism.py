@@ -1,5 +1,5 @@
 """``pgt2m eval realism``: could the motion pass for motion capture, and does it take the side,
-the count and the picked pose the user asked for? (docs/results.md, "Realism".)
+the count and the picked pose the user asked for? (docs/realism.md)
 
 Every prompt is generated for 5 s with seeds 0..n-1. The physical measures
 (:mod:`.physics`) run over all of them and over real test clips; the checks:
@@ -172,7 +172,7 @@ def run_realism(gen: Generator, seeds: int = 3, seat_height: float = defaults.SE
 
     def make(prompt: str, seed: int, pick: str = "") -> Positions:
         picks = {0: picked_pose(gen, pick)} if pick else {}
-        clip = gen.generate(prompt, Settings(seconds=SECONDS, seed=seed, picks=picks)).clip
+        clip = gen.generate(prompt, Settings(seconds=SECONDS, seed=seed, picks=picks, seat_height=seat_height)).clip
         pos = clip.positions()
         clips.append((pos, clip.fps))
         return pos

@@ -7,10 +7,14 @@ from __future__ import annotations
 
 import re
 
-# a verb of a resting posture, not followed by "up" (getting up leaves it)
-_POSTURE = re.compile(r"\b(sits?|sitting|sat|lies|lying|lays|kneels?|kneeling|knelt|squats? down|crouch(es)? down)\b(?!\s+up\b)")
+# a verb of a resting posture ("lays" only with "down": "lays the box on the table" is no posture)
+_POSTURE = re.compile(r"\b(sits?|sitting|sat|lies|lie|lying|lays? down|kneels?|kneeling|knelt|squats? down|crouch(es)? down)\b")
+# getting up, or sit-ups, leave the posture
+_LEAVES = re.compile(r"\b(up|ups|stands?|standing|gets?|rises?|rising)\b|sit-ups?")
 
 
 def holds_posture(text: str) -> bool:
-    """Does sub-action ``text`` end in a resting posture (sit, lie, kneel, squat or crouch down)?"""
-    return _POSTURE.search(text.lower()) is not None
+    """Does sub-action ``text`` end in a resting posture (sit, lie, kneel, squat or crouch down),
+    not one it gets up from?"""
+    low = text.lower()
+    return _POSTURE.search(low) is not None and _LEAVES.search(low) is None

@@ -168,26 +168,47 @@ _ELIDED = re.compile(r"(?:,\s*|\s+)(?:and\s+)?then\s+")
 def _with_elided_verbs(clean: str, index: list[int], subs: list[SubAction]) -> list[SubAction]:
     """Sub-actions with an elided verb made whole: "waves the left hand, then both hands" is two
     sub-actions, "waves the left hand" and "waves both hands"; the second repeats the first's
-    words up to its verb ("a person waves") before the words said after "then"."""
+    words up to its verb ("a person waves") before the words said after "then". The connective
+    is looked for in the prompt itself: the parse may have dropped it from the sub-action's text."""
     out: list[SubAction] = []
     moved: dict[int, int] = {}  # old index -> new, for "while" links past an inserted sub-action
     for n, sub in enumerate(subs):
         moved[n] = len(out)
-        verb = next((m for m in re.finditer(r"[a-z'-]+", sub.text.lower()) if sub.verb_lemma and verb_lemma(m.group(), typos=False) == sub.verb_lemma), None)
-        here = _ELIDED.search(sub.text, verb.end()) if verb else None
-        rest = sub.text[here.end():].strip(" .,;:!?") if here else ""
-        words = rest.lower().split()
-        # where the words after "then" stand in the prompt, inside this sub-action's own span
-        starts = [m.start() for m in re.finditer(re.escape(rest), clean)] if rest else []
-        start = next((a for a in reversed(starts) if sub.span[0] < index[a] and index[a + len(rest) - 1] < sub.span[1]), None)
-        if start is None or any(verb_lemma(w.strip(".,;:!?"), typos=False) for w in words) or words[0] in CONNECTIVES:
-            out.append(sub)
-            continue
-        lead = " ".join(w for w in sub.text[: verb.end()].split() if w.lower() not in SEQUENCE_WORDS)
-        own = (index[start], index[start + len(rest) - 1] + 1)
-        out.append(SubAction(_squash(sub.text[: here.start()].strip(" ,")), sub.verb_lemma, (sub.span[0], own[0]), sub.simultaneous_with))
-        out.append(SubAction(_squash(f"{lead} {rest}"), sub.verb_lemma, own, None))
+        split = _elided_split(clean, index, sub)
+        out += split or [sub]
     return [s if s.simultaneous_with is None else SubAction(s.text, s.verb_lemma, s.span, moved[s.simultaneous_with]) for s in out]
+
+
+def _verb_in(text: str, lemma: str) -> re.Match | None:
+    return next((m for m in re.finditer(r"[A-Za-z'-]+", text) if lemma and verb_lemma(m.group(), typos=False) == lemma), None)
+
+
+def _elided_split(clean: str, index: list[int], sub: SubAction) -> list[SubAction] | None:
+    """``sub`` as two sub-actions where its verb is followed by "then" and words without a verb
+    of their own, else None."""
+    own = [c for c in range(len(clean)) if sub.span[0] <= index[c] < sub.span[1]]
+    if not own:
+        return None
+    c0, c1 = own[0], own[-1] + 1
+    region = clean[c0:c1]
+    verb = _verb_in(region, sub.verb_lemma)
+    here = _ELIDED.search(region, verb.end()) if verb else None
+    if here is None:
+        return None
+    rest = region[here.end():].rstrip(" .,;:!?")
+    words = rest.lower().split()
+    if not words or words[0] in CONNECTIVES or any(verb_lemma(w.strip(".,;:!?"), typos=False) for w in words):
+        return None
+    cut = sub.text.rfind(rest)  # the sub-action's text (with a copied actor) up to the elided part
+    lead_verb = _verb_in(sub.text, sub.verb_lemma)
+    if cut <= 0 or lead_verb is None or lead_verb.end() > cut:
+        return None
+    first = re.sub(r"(?:[\s,]+(?:and|then))+[\s,]*$|[\s,]+$", "", sub.text[:cut])
+    lead = " ".join(w for w in sub.text[: lead_verb.end()].split() if w.lower() not in SEQUENCE_WORDS)
+    at = c0 + here.end()
+    span = (index[at], index[at + len(rest) - 1] + 1)
+    return [SubAction(_squash(first), sub.verb_lemma, (sub.span[0], index[c0 + here.start() - 1] + 1), sub.simultaneous_with),
+            SubAction(_squash(f"{lead} {rest}"), sub.verb_lemma, span, None)]
 
 
 def _lower_same_length(text: str) -> str:
