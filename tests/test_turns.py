@@ -338,7 +338,8 @@ def test_what_backs_an_action_is_counted_by_source_clip_and_reported_when_thin(t
     again = load_action_stats(save_action_stats(model, tmp_path / "b.npz"), "test-encoder")
     q = np.zeros((2, 8), np.float32)
     q[0, 0], q[1, 1] = 1.0, 1.0
-    sits, walks = again.backing(q)
+    centres = np.eye(2, 8, dtype=np.float32)  # one pose-memory cluster per action
+    sits, walks = again.backing(q, centres)
     assert sits.clips == ["cmu/001_08"] and sits.raised == 1.0 and sits.lifted == pytest.approx(1.4, abs=0.01)
     assert len(walks.clips) == 8 and not walks.thin
     known = Coverage("a person sits down", "sits down", 0.9)
@@ -350,4 +351,4 @@ def test_what_backs_an_action_is_counted_by_source_clip_and_reported_when_thin(t
     assert unknown.warning(sits).startswith("'a person lies down' is not in the training data; nearest: 'sits down' "
                                             "(similarity 0.50), from 1 training clip (cmu/001_08)")
     # files made before corpus v2 carry no clips: nothing to say about them
-    assert _model({"a": [0.0] * 4}).backing(q[:1]) == [None]
+    assert _model({"a": [0.0] * 4}).backing(q[:1], centres) == [None]

@@ -287,7 +287,7 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         known = nearest_known(self.retriever.memory, texts, emb)
         if self.stats is not None:
-            learned, seconds, backing = self.stats.turn_of(emb), self.stats.seconds_of(emb), self.stats.backing(emb)
+            learned, seconds, backing = self.stats.turn_of(emb), self.stats.seconds_of(emb), self.stats.backing(emb, self.retriever.memory.centres)
         else:
             clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
             learned, seconds = [None] * len(emb), [float(self.retriever.memory.cluster_seconds[c]) for c in clusters]

@@ -76,14 +76,19 @@ class ActionStats:
     occ_clip: np.ndarray | None = None
     occ_lifted: np.ndarray | None = None
 
-    def backing(self, embeddings: np.ndarray) -> list[Backing | None]:
-        """What motion backs each unit embedding ``(k, d)``'s nearest training texts: their
-        source clips, seconds and how high those were captured above the floor (None: a file
-        made before these were recorded)."""
+    def backing(self, embeddings: np.ndarray, centres: np.ndarray) -> list[Backing | None]:
+        """What motion backs each unit embedding ``(k, d)``'s action: the spans of every training
+        text in its pose-memory cluster (``centres (K, d)``: the phrasings of one action, where the
+        few texts nearest to it would be one phrasing's few clips), their source clips and how
+        high those were captured above the floor (None: a file made before these were recorded)."""
+        queries = np.atleast_2d(embeddings).astype(np.float32)
         if self.occ_clip is None:
-            return [None] * len(np.atleast_2d(embeddings))
+            return [None] * len(queries)
+        text_cluster = np.argmax(np.asarray(self.emb, np.float32) @ centres.T, axis=1)
         out = []
-        for occ, _ in self._pooled(embeddings):
+        for query, (near, _) in zip(np.argmax(queries @ centres.T, axis=1), self._pooled(queries)):
+            occ = np.isin(self.occ_text, np.flatnonzero(text_cluster == query))
+            occ = occ if occ.any() else near
             clips = sorted({str(self.clips[c]) for c in self.occ_clip[occ]})
             lifted = self.occ_lifted[occ].astype(np.float32)
             out.append(Backing(clips, float(np.median(lifted)), float((lifted > LIFTED).mean())))
