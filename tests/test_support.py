@@ -10,7 +10,7 @@ from pgt2m_engine.clip import MotionClip
 from pgt2m_engine.kinematics import velocity_changes
 from pgt2m_engine.rotations import quat_from_axis_angle
 from pgt2m_engine.skeleton import JOINT_INDEX, REST_OFFSETS
-from pgt2m_engine.support import PELVIS_ABOVE_SEAT, TOUCH, clearance, seatedness, supported, unsupported
+from pgt2m_engine.support import EDGE_TOUCH, PELVIS_ABOVE_SEAT, TOUCH, clearance, seatedness, supported, unsupported
 
 FPS = 20.0
 STAND = -REST_OFFSETS[JOINT_INDEX["left_hip"], 2] - REST_OFFSETS[JOINT_INDEX["left_knee"], 2] - REST_OFFSETS[JOINT_INDEX["left_ankle"], 2] + 0.08
@@ -58,7 +58,7 @@ def test_a_jump_with_take_off_and_landing_stays_in_the_air():
 
 def test_floating_at_the_first_frame_has_no_take_off_and_comes_down():
     clip = _on_floor(_clip(np.r_[np.full(5, 0.2), np.zeros(30)]))
-    assert clearance(supported(clip, None).positions())[0] <= TOUCH + 1e-6
+    assert clearance(supported(clip, None).positions())[0] <= EDGE_TOUCH + 1e-6
 
 
 @pytest.mark.parametrize("seat", [0.45, 0.75])

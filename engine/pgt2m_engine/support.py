@@ -27,6 +27,7 @@ from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, SOLE_HEIGHT
 
 MAX_AIRBORNE_SECONDS = 0.6  # a 0.44 m rise of the body's centre: a high jump from standing
 TOUCH = 0.03  # m: a lowest point this close to the floor is on it
+EDGE_TOUCH = 0.01  # m: at a clip's first and last frames, where no take-off or landing explains more
 PELVIS_ABOVE_SEAT = 0.10  # m: the pelvis joint above the surface a person sits on (SMPL's hip centre)
 # a body sits where its pelvis is this far behind the feet (m, on the ground) with its thighs
 # within these angles of horizontal and its torso within these of vertical (degrees); fully
@@ -48,15 +49,16 @@ def clearance(positions: np.ndarray) -> np.ndarray:
 
 def unsupported(lowest: np.ndarray, fps: float) -> np.ndarray:
     """``(F,)`` True on frames off the floor that no jump explains: runs of ``lowest (F,)`` above
-    :data:`TOUCH` longer than :data:`MAX_AIRBORNE_SECONDS`, or without the take-off or the
-    landing in the clip (a run at its first or last frame)."""
-    off = lowest > TOUCH
-    out = np.zeros_like(off)
+    :data:`TOUCH` longer than :data:`MAX_AIRBORNE_SECONDS`, or above :data:`EDGE_TOUCH` without
+    the take-off or the landing in the clip (a run at its first or last frame)."""
+    out = np.zeros(len(lowest), bool)
     longest = MAX_AIRBORNE_SECONDS * fps
-    edges = np.flatnonzero(np.diff(np.r_[0, off.astype(np.int8), 0]))
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a > longest or a == 0 or b == len(off):
-            out[a:b] = True
+    for touch in (TOUCH, EDGE_TOUCH):
+        off = lowest > touch
+        edges = np.flatnonzero(np.diff(np.r_[0, off.astype(np.int8), 0]))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if (touch == TOUCH and b - a > longest) or a == 0 or b == len(off):
+                out[a:b] = True
     return out
 
 
