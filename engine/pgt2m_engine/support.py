@@ -27,7 +27,8 @@ from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, SOLE_HEIGHT
 
 MAX_AIRBORNE_SECONDS = 0.6  # a 0.44 m rise of the body's centre: a high jump from standing
 TOUCH = 0.03  # m: a lowest point this close to the floor is on it
-EDGE_TOUCH = 0.01  # m: at a clip's first and last frames, where no take-off or landing explains more
+EDGE_TOUCH = 0.01  # m: a clip's first frame this far up has no take-off in the clip to explain it
+EDGE_EASE_SECONDS = 0.5  # the drop at the first frame eases out over this long
 PELVIS_ABOVE_SEAT = 0.10  # m: the pelvis joint above the surface a person sits on (SMPL's hip centre)
 # a body sits where its pelvis is this far behind the feet (m, on the ground) with its thighs
 # within these angles of horizontal and its torso within these of vertical (degrees); fully
@@ -47,19 +48,30 @@ def clearance(positions: np.ndarray) -> np.ndarray:
     return np.minimum(soles.min(axis=1), positions[:, _OTHER_JOINTS, 2].min(axis=1))
 
 
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.flatnonzero(np.diff(np.r_[0, flags.astype(np.int8), 0]))
+    return list(zip(edges[::2], edges[1::2]))
+
+
 def unsupported(lowest: np.ndarray, fps: float) -> np.ndarray:
     """``(F,)`` True on frames off the floor that no jump explains: runs of ``lowest (F,)`` above
-    :data:`TOUCH` longer than :data:`MAX_AIRBORNE_SECONDS`, or above :data:`EDGE_TOUCH` without
-    the take-off or the landing in the clip (a run at its first or last frame)."""
+    :data:`TOUCH` longer than :data:`MAX_AIRBORNE_SECONDS`, or without the take-off or the
+    landing in the clip (a run at its first or last frame)."""
     out = np.zeros(len(lowest), bool)
-    longest = MAX_AIRBORNE_SECONDS * fps
-    for touch in (TOUCH, EDGE_TOUCH):
-        off = lowest > touch
-        edges = np.flatnonzero(np.diff(np.r_[0, off.astype(np.int8), 0]))
-        for a, b in zip(edges[::2], edges[1::2]):
-            if (touch == TOUCH and b - a > longest) or a == 0 or b == len(off):
-                out[a:b] = True
+    for a, b in _runs(lowest > TOUCH):
+        if b - a > MAX_AIRBORNE_SECONDS * fps or a == 0 or b == len(lowest):
+            out[a:b] = True
     return out
+
+
+def _start_drop(lowest: np.ndarray, fps: float) -> np.ndarray:
+    """``(F,)`` the drop that puts a clip's first frame within :data:`EDGE_TOUCH` of the floor (a
+    take-off before frame 0 is not in the clip): its clearance there, eased out over
+    :data:`EDGE_EASE_SECONDS`, never more than a frame's own clearance."""
+    if lowest[0] <= EDGE_TOUCH:
+        return np.zeros(len(lowest))
+    ease = 1.0 - _smoothstep(np.arange(len(lowest)) / max(EDGE_EASE_SECONDS * fps, 1.0), 0.0, 1.0)
+    return np.minimum(lowest[0] * ease, np.maximum(lowest, 0.0))
 
 
 def _smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -92,7 +104,7 @@ def support_drop(positions: np.ndarray, fps: float, seat_height: float | None = 
     :data:`PELVIS_ABOVE_SEAT` over a seat at ``seat_height`` (None: no seat, the floor holds
     everything) where the legs let it go that low."""
     lowest = clearance(positions)
-    drop = np.where(unsupported(lowest, fps), lowest, 0.0)
+    drop = np.maximum(np.where(unsupported(lowest, fps), lowest, 0.0), _start_drop(lowest, fps))
     if seat_height is not None:
         sits = seatedness(positions)
         to_seat = np.minimum(positions[:, _J["pelvis"], 2] - PELVIS_ABOVE_SEAT - seat_height, np.maximum(lowest, 0.0))
