@@ -13,16 +13,17 @@ from pgt2m_engine import defaults
 REPO = Path(__file__).resolve().parents[1]
 # the one sentence each of these files states the defaults in
 DEFAULTS_LINE = re.compile(r"defaults \(`engine/pgt2m_engine/defaults\.py`\): (\w+), (\d+) steps, guidance ([\d.]+), "
-                           r"pose strength ([\d.]+), turn strength ([\d.]+), ([\d.]+) s", re.I)
+                           r"pose strength ([\d.]+), turn strength ([\d.]+), seat height ([\d.]+) m, ([\d.]+) s", re.I)
 
 
 @pytest.mark.parametrize("doc", ["README.md", "docs/model.md"])
 def test_documented_defaults_are_the_code_defaults(doc):
     found = DEFAULTS_LINE.findall((REPO / doc).read_text(encoding="utf-8"))
     assert found, f"{doc} does not state the generation defaults"
-    for sampler, steps, guidance, strength, turn, seconds in found:
-        assert (sampler.lower(), int(steps), float(guidance), float(strength), float(turn), float(seconds)) == (
-            defaults.SAMPLER, defaults.STEPS, defaults.GUIDANCE, defaults.POSE_STRENGTH, defaults.TURN_STRENGTH, defaults.SECONDS)
+    for sampler, steps, guidance, strength, turn, seat, seconds in found:
+        assert (sampler.lower(), int(steps), float(guidance), float(strength), float(turn), float(seat), float(seconds)) == (
+            defaults.SAMPLER, defaults.STEPS, defaults.GUIDANCE, defaults.POSE_STRENGTH, defaults.TURN_STRENGTH,
+            defaults.SEAT_HEIGHT, defaults.SECONDS)
 
 
 def test_readme_command_line_shows_the_default_steps_and_guidance():
