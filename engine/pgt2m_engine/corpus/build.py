@@ -43,6 +43,7 @@ from ..humanml3d import import_new_joints, read_split
 from ..importers import choose_map
 from tqdm import tqdm
 from ..retarget import retarget_bvh
+from .. import support
 from ..support import supported
 from .observed import observed_phrases
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
@@ -70,16 +71,18 @@ class BuildConfig:
     window_seconds: tuple[float, float] = (1.5, 5.0)
 
 
-def _captions_digest() -> str:
-    """Changes when the caption templates change, so the corpus is rebuilt."""
-    from . import captions
-
-    from . import observed
-
-    h = hashlib.sha1(Path(captions.__file__).read_bytes())
-    h.update((Path(captions.__file__).parent / "cmu_captions.json").read_bytes())
-    h.update(Path(observed.__file__).read_bytes())
+def _digest(*paths: Path) -> str:
+    h = hashlib.sha1()
+    for path in paths:
+        h.update(path.read_bytes())
     return h.hexdigest()[:12]
+
+
+def _captions_digest() -> str:
+    """Changes when the caption templates or what they measure change, so the corpus is rebuilt."""
+    from . import captions, observed
+
+    return _digest(Path(captions.__file__), Path(captions.__file__).parent / "cmu_captions.json", Path(observed.__file__))
 
 
 def split_of(clip_id: str, seed: int) -> str:
@@ -185,6 +188,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         "config": asdict(config),
         "archives": inputs,
         "captions": _captions_digest(),
+        "support": _digest(Path(support.__file__)),
         "library_captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest() if library is not None else None,
     }))
     stamp = out / "build.json"
@@ -305,7 +309,8 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
     """Retarget every source clip, or reuse ``motions.npz`` if it was made from the same
     archives by the same corpus version (the slow step: minutes)."""
     meta_path = out / "motions.json"
-    key = {"version": CORPUS_VERSION, "archives": archives, "lifted": True}
+    # the import lowers held-up frames onto the floor: a change there is a new import
+    key = {"version": CORPUS_VERSION, "archives": archives, "support": _digest(Path(support.__file__))}
     if meta_path.is_file() and (out / "motions.npz").is_file():
         meta = json.loads(meta_path.read_text())
         if meta["key"] == key:
