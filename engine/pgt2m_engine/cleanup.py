@@ -30,6 +30,7 @@ from .features import CONTACT_HEIGHT, CONTACT_SPEED
 from .kinematics import forward_kinematics, velocity_changes
 from .rotations import qconj, qmul, qrot, quat_between
 from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
+from .spans import runs
 
 # The model's contact channel is trusted up to this sole height: generated feet often hover a
 # little while they slide, and such a foot is still planted (pinned where it hovers).
@@ -109,7 +110,7 @@ def detect_contacts(
     if predicted is not None:
         contact |= (np.asarray(predicted) > 0.5) & (height < PREDICTED_CONTACT_HEIGHT)
     for k in range(contact.shape[1]):
-        starts, stops = _runs(contact[:, k])
+        starts, stops = runs(contact[:, k])
         for stop, start in zip(stops[:-1], starts[1:]):
             if start - stop <= MAX_GAP:
                 contact[stop:start, k] = True
@@ -119,7 +120,7 @@ def detect_contacts(
 def _drop_short(contacts: np.ndarray) -> np.ndarray:
     """``contacts (F, 4)`` without the contacts shorter than :data:`MIN_CONTACT` frames (in place)."""
     for k in range(contacts.shape[1]):
-        for start, stop in zip(*_runs(contacts[:, k])):
+        for start, stop in zip(*runs(contacts[:, k])):
             if stop - start < MIN_CONTACT:
                 contacts[start:stop, k] = False
     return contacts
@@ -224,12 +225,6 @@ def penetration(positions: np.ndarray) -> float:
     return float(max(0.0, -soles.min(), -positions[:, BODY_JOINTS, 2].min()))
 
 
-def _runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and stops (exclusive) of the runs of True in ``flags (F,)``."""
-    d = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-
-
 def _smoothstep(x: np.ndarray | float) -> np.ndarray | float:
     return x * x * (3.0 - 2.0 * x)
 
@@ -303,7 +298,7 @@ def _split_drifting(feet: np.ndarray, contacts: np.ndarray) -> np.ndarray:
     for leg in range(len(LEGS)):
         joints = [leg, leg + 2]
         planted = contacts[:, joints].any(axis=1)
-        for start, stop in zip(*_runs(planted)):
+        for start, stop in zip(*runs(planted)):
             xy, first = feet[start:stop][:, joints, :2], 0
             while first < stop - start:  # one piece a pass: where it first travels too far, a step
                 over = np.flatnonzero(np.linalg.norm(xy[first:] - xy[first], axis=-1).max(axis=-1) > PIN_SPAN)
@@ -360,11 +355,11 @@ def _pins(feet: np.ndarray, contacts: np.ndarray, foot_lengths: np.ndarray) -> n
     neither has to jump when the other lands or lifts."""
     pins = feet.copy()
     for k in range(feet.shape[1]):
-        for start, stop in zip(*_runs(contacts[:, k])):
+        for start, stop in zip(*runs(contacts[:, k])):
             pins[start:stop, k] = np.median(feet[start:stop, k], axis=0)
     for leg, length in enumerate(foot_lengths):
         a, t = leg, leg + 2
-        for start, stop in zip(*_runs(contacts[:, t])):
+        for start, stop in zip(*runs(contacts[:, t])):
             both = np.flatnonzero(contacts[start:stop, a])
             if both.size:
                 anchor = pins[start + both[0], a]

@@ -24,6 +24,7 @@ import numpy as np
 from . import defaults
 from .clip import MotionClip
 from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, SOLE_HEIGHT
+from .spans import runs
 
 MAX_AIRBORNE_SECONDS = 0.6  # a 0.44 m rise of the body's centre: a high jump from standing
 TOUCH = 0.03  # m: a lowest point this close to the floor is on it
@@ -48,17 +49,12 @@ def clearance(positions: np.ndarray) -> np.ndarray:
     return np.minimum(soles.min(axis=1), positions[:, _OTHER_JOINTS, 2].min(axis=1))
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    edges = np.flatnonzero(np.diff(np.r_[0, flags.astype(np.int8), 0]))
-    return list(zip(edges[::2], edges[1::2]))
-
-
 def unsupported(lowest: np.ndarray, fps: float) -> np.ndarray:
     """``(F,)`` True on frames off the floor that no jump explains: runs of ``lowest (F,)`` above
     :data:`TOUCH` longer than :data:`MAX_AIRBORNE_SECONDS`, or without the take-off or the
     landing in the clip (a run at its first or last frame)."""
     out = np.zeros(len(lowest), bool)
-    for a, b in _runs(lowest > TOUCH):
+    for a, b in zip(*runs(lowest > TOUCH)):
         if b - a > MAX_AIRBORNE_SECONDS * fps or a == 0 or b == len(lowest):
             out[a:b] = True
     return out

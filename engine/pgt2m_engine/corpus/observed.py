@@ -70,16 +70,26 @@ def _facing(p: np.ndarray) -> np.ndarray:
 
 def kicks(p: np.ndarray) -> Observed:
     """Kicks: an ankle raised :data:`KICK_RISE` above its lowest in the clip."""
-    ankles = [p[:, _J[f"{s}_ankle"], 2] for s in SIDES]
-    return _per_side(tuple(a - a.min() for a in ankles), KICK_RISE)
+    return _per_side(ankle_rise(p), KICK_RISE)
+
+
+def wrist_reach(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(F,)`` each wrist's distance ahead of the chest (left, right), along the way the hips face."""
+    fwd = _facing(p)
+    chest = p[:, _J["spine3"], :2]
+    left, right = (np.einsum("fi,fi->f", p[:, _J[f"{s}_wrist"], :2] - chest, fwd) for s in SIDES)
+    return left, right
+
+
+def ankle_rise(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(F,)`` each ankle's height above its lowest in the clip (left, right)."""
+    left, right = (a - a.min() for a in (p[:, _J[f"{s}_ankle"], 2] for s in SIDES))
+    return left, right
 
 
 def punches(p: np.ndarray) -> Observed:
     """Punches: a wrist thrust :data:`PUNCH_REACH` ahead of the chest."""
-    fwd = _facing(p)
-    chest = p[:, _J["spine3"], :2]
-    reach = [np.einsum("fi,fi->f", p[:, _J[f"{s}_wrist"], :2] - chest, fwd) for s in SIDES]
-    return _per_side(tuple(reach), PUNCH_REACH)
+    return _per_side(wrist_reach(p), PUNCH_REACH)
 
 
 def raised_hand(p: np.ndarray) -> str | None:

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..kinematics import velocity_changes
 from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
+from ..spans import runs
 from ..support import clearance
 
 TOES = np.array([JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]])
@@ -45,9 +46,8 @@ def frame0_feet(positions: np.ndarray) -> float:
 
 def longest_float(positions: np.ndarray, fps: float) -> float:
     """The longest run (s) of frames whose lowest point is :data:`FLOAT_HEIGHT` or more up."""
-    up = clearance(positions) >= FLOAT_HEIGHT
-    edges = np.flatnonzero(np.diff(np.r_[0, up.astype(np.int8), 0]))
-    return float((edges[1::2] - edges[::2]).max() / fps) if len(edges) else 0.0
+    starts, stops = runs(clearance(positions) >= FLOAT_HEIGHT)
+    return float((stops - starts).max() / fps) if len(starts) else 0.0
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import defaults
 from ..corpus.build import Corpus
-from ..corpus.observed import SIDES, kicks, steps
+from ..corpus.observed import SIDES, ankle_rise, kicks, steps, wrist_reach
 from ..generate import Generator, Settings
 from ..memory.pose import pose_positions
 from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
@@ -61,17 +61,12 @@ def jump_clearance(p: Positions) -> float:
 
 def kicking_side(p: Positions) -> str:
     """The leg whose ankle rises highest above its lowest."""
-    rise = [np.ptp(p[:, _J[f"{s}_ankle"], 2]) for s in SIDES]
-    return SIDES[int(np.argmax(rise))]
+    return SIDES[int(np.argmax([r.max() for r in ankle_rise(p)]))]
 
 
 def punching_side(p: Positions) -> str:
     """The arm whose wrist gets furthest ahead of the chest (along the way the hips face)."""
-    across = p[:, _J["right_hip"], :2] - p[:, _J["left_hip"], :2]
-    fwd = np.stack([-across[:, 1], across[:, 0]], axis=-1)
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-6)
-    reach = [np.einsum("fi,fi->f", p[:, _J[f"{s}_wrist"], :2] - p[:, _J["spine3"], :2], fwd).max() for s in SIDES]
-    return SIDES[int(np.argmax(reach))]
+    return SIDES[int(np.argmax([r.max() for r in wrist_reach(p)]))]
 
 
 def waving_share(p: Positions, side: str) -> float:
