@@ -28,7 +28,7 @@ from .errors import Pgt2mError
 from .features import CONTACT_FEATURES, FEATURE_DIM, HEIGHT_AND_ROTATIONS, ROTATION_FEATURES, decode
 from .keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
-from .memory.coverage import nearest_known
+from .memory.coverage import Backing, nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .sampling import SAMPLERS
@@ -260,6 +260,7 @@ class Generator:
                 raise GenerationError(f"model {self.model.id} was trained with another pose memory than the shipped "
                                       f"one ({memory_sha[:12]}); re-export the model or restore the memory")
         self.retriever = retriever or open_retriever()
+        self._stats_clusters: tuple[np.ndarray, np.ndarray] | None = None  # (centres, each statistics text's cluster)
         split_prompt("a person stands")  # load spaCy now, not inside the first generation
 
     def embed(self, texts: list[str]) -> np.ndarray:
@@ -287,7 +288,7 @@ class Generator:
     def _plans(self, texts: list[str], emb: np.ndarray, simultaneous_with: list[int | None]) -> list[SubActionPlan]:
         known = nearest_known(self.retriever.memory, texts, emb)
         if self.stats is not None:
-            learned, seconds, backing = self.stats.turn_of(emb), self.stats.seconds_of(emb), self.stats.backing(emb, self.retriever.memory.centres)
+            learned, seconds, backing = self.stats.turn_of(emb), self.stats.seconds_of(emb), self._backing(emb)
         else:
             clusters = self.retriever.nearest_clusters(emb)[0][:, 0]
             learned, seconds = [None] * len(emb), [float(self.retriever.memory.cluster_seconds[c]) for c in clusters]
@@ -381,7 +382,7 @@ class Generator:
             if e.pose is not None:
                 guides[i] = self.retriever.guide(e.pose)
         picked = {i for i, e in enumerate(timeline.entries) if e.pose is not None}
-        emb, prompt_emb = self._with_picked_texts(emb, prompt_emb, [guides[i] for i in sorted(picked)], sorted(picked))
+        emb, prompt_emb = self._with_picked_texts(emb, prompt_emb, {i: guides[i] for i in picked})
         times["retrieve"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -469,18 +470,26 @@ class Generator:
             "turn_seed": int(turn_seed)}
         return Result(clip, guides, times, spans, guide_frames, warnings, timeline)
 
-    def _with_picked_texts(self, emb: np.ndarray, prompt_emb: np.ndarray | None, picks: list[Guide],
-                           at: list[int]) -> tuple[np.ndarray, np.ndarray | None]:
+    def _backing(self, emb: np.ndarray) -> list[Backing | None]:
+        """``ActionStats.backing`` of ``emb``, the statistics texts' clusters worked out once per
+        memory (the add-on reopens the retriever when the user adds poses)."""
+        centres = self.retriever.memory.centres
+        if self._stats_clusters is None or self._stats_clusters[0] is not centres:
+            self._stats_clusters = (centres, self.stats.clusters(centres))
+        return self.stats.backing(emb, centres, self._stats_clusters[1])
+
+    def _with_picked_texts(self, emb: np.ndarray, prompt_emb: np.ndarray | None,
+                           picks: dict[int, Guide]) -> tuple[np.ndarray, np.ndarray | None]:
         """The sub-action (and prompt) embeddings the denoiser reads, each picked pose's own text
         (the training text it was filed under, e.g. "waves with the left hand") added to its
         sub-action's: the picked pose decides what the text leaves open, which hand or leg,
         instead of the text's prior (the corpus waves the right hand more often than the left)."""
-        texts = [g.text for g in picks if g.text]
-        if not texts:
+        named = {i: g.text for i, g in picks.items() if g.text}  # a user's own pose may have no text
+        if not named:
             return emb, prompt_emb
-        pose_emb = self.embed(texts)
+        pose_emb = self.embed(list(named.values()))
         emb = emb.copy()
-        for i, e in zip((i for i, g in zip(at, picks) if g.text), pose_emb):
+        for i, e in zip(named, pose_emb):
             emb[i] = _unit(emb[i] + e)
         if prompt_emb is not None:
             prompt_emb = _unit(prompt_emb + pose_emb.mean(axis=0))

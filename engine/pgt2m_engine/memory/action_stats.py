@@ -76,15 +76,20 @@ class ActionStats:
     occ_clip: np.ndarray | None = None
     occ_lifted: np.ndarray | None = None
 
-    def backing(self, embeddings: np.ndarray, centres: np.ndarray) -> list[Backing | None]:
+    def clusters(self, centres: np.ndarray) -> np.ndarray:
+        """``(N,)`` each text's nearest of the pose memory's cluster ``centres (K, d)``."""
+        return np.argmax(np.asarray(self.emb, np.float32) @ centres.T, axis=1)
+
+    def backing(self, embeddings: np.ndarray, centres: np.ndarray, text_cluster: np.ndarray | None = None) -> list[Backing | None]:
         """What motion backs each unit embedding ``(k, d)``'s action: the spans of every training
         text in its pose-memory cluster (``centres (K, d)``: the phrasings of one action, where the
         few texts nearest to it would be one phrasing's few clips), their source clips and how
-        high those were captured above the floor (None: a file made before these were recorded)."""
+        high those were captured above the floor (None: a file made before these were recorded).
+        ``text_cluster``: :meth:`clusters` of ``centres``, when the caller keeps it."""
         queries = np.atleast_2d(embeddings).astype(np.float32)
         if self.occ_clip is None:
             return [None] * len(queries)
-        text_cluster = np.argmax(np.asarray(self.emb, np.float32) @ centres.T, axis=1)
+        text_cluster = self.clusters(centres) if text_cluster is None else text_cluster
         out = []
         for query, (near, _) in zip(np.argmax(queries @ centres.T, axis=1), self._pooled(queries)):
             occ = np.isin(self.occ_text, np.flatnonzero(text_cluster == query))
