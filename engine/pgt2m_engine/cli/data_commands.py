@@ -10,6 +10,8 @@ from pathlib import Path
 from ..corpus.build import CORPUS_VERSION, BuildConfig, build_corpus
 from ..errors import Pgt2mError
 
+SHOWN_SKIPS = 10  # a HumanML3D folder can leave out thousands: the first ones, then a count
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     data = sub.add_parser("data", help="build the training corpus", description="Training data commands.")
@@ -20,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"($PGT2M_CACHE, else the user cache folder: ~/.cache/pgt2m/corpus-v{CORPUS_VERSION} on Linux) and print its stats.")
     p.add_argument("--data", type=Path, help="shared data folder (default ../shared/data)")
     p.add_argument("--humanml3d", type=Path, metavar="DIR", help="build from a HumanML3D folder you own instead "
-                   f"(new_joints/, texts/, train/val/test.txt); cached as corpus-humanml3d-v{CORPUS_VERSION}")
+                   f"(new_joints/, texts/, train/val/test.txt; captions of sub-ranges become samples of their own); cached as "
+                   f"corpus-humanml3d-HASH-v{CORPUS_VERSION}, one per folder (docs/training.md)")
     p.add_argument("--bvh", type=Path, metavar="DIR", help="build from your own BVH library instead (any rig, through "
                    "the joint mapper), captioned by --captions; cached as corpus-library-v1 unless --out")
     p.add_argument("--captions", type=Path, metavar="FILE", help="with --bvh: CSV (file,caption[,start,end]) or JSON "
@@ -51,8 +54,9 @@ def _build(args: argparse.Namespace) -> int:
         print(f"  {name:5s}: {d['source_clips']} source clips, {d['hours']} h, {d['samples']} samples ({d['multi_action']} multi-action)")
     for name, d in sorted(stats["retarget"].items()):
         print(f"  retarget {name}: {d['clips']} clips, joint error mean {d['error_mean_cm']} cm, max {d['error_max_cm']} cm")
-    if stats["failed"]:
-        print(f"  skipped {len(stats['failed'])} files:")
-    for f in stats["failed"]:
-        print(f"    {f}")
+    for f in stats["failed"][:SHOWN_SKIPS]:
+        print(f"    skipped {f}")
+    if len(stats["failed"]) > SHOWN_SKIPS:
+        print(f"    ... and {len(stats['failed']) - SHOWN_SKIPS} more (all in {Path(stats['folder']) / 'stats.json'})")
+    print(f"  {len(stats['failed'])} clips or files skipped; corpus folder {stats['folder']}")
     return 0

@@ -21,11 +21,15 @@ Layout of the corpus folder::
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
+import math
 import os
+import shutil
 import signal
+import tempfile
 import time
 from dataclasses import asdict, dataclass
 from multiprocessing import Pool
@@ -57,6 +61,17 @@ CORPUS_VERSION = 3
 SPLIT_FRACTIONS = (("train", 0.8), ("val", 0.1), ("test", 0.1))
 WINDOW_EVERY = 40  # frames: a long clip gives one counted window per this many (2 s)
 TRAIN_CROP_FRAMES = 160  # configs' [train] max_frames: a longer sample is seen in 8 s crops
+MIN_RANGE_FRAMES = 40  # a HumanML3D sub-range caption's frames: shorter ones are dropped, as MDM's loader does
+SHARED_DATA = {
+    "licence": "CC BY-NC 4.0 (trained on the Bandai-Namco Research Motion dataset, CC BY-NC 4.0, Kobayashi et al. 2023, "
+               "arXiv:2306.08861; and CMU Graphics Lab Motion Capture Database clips)",
+    "attribution": "Bandai-Namco Research Motion dataset (Kobayashi et al. 2023, arXiv:2306.08861); "
+                   "CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu)",
+}
+HUMANML3D_DATA = {
+    "licence": "as HumanML3D's: annotations MIT; motions derived from AMASS, whose licence allows research use only",
+    "attribution": "HumanML3D (Guo et al., CVPR 2022); AMASS (Mahmood et al., ICCV 2019) and its source datasets",
+}
 
 
 @dataclass(frozen=True)
@@ -75,6 +90,16 @@ def _digest(*paths: Path) -> str:
     h = hashlib.sha1()
     for path in paths:
         h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _listing_digest(root: Path, patterns: list[str]) -> str:
+    """Changes when a file matching ``patterns`` under ``root`` is added, removed or rewritten
+    (names, sizes and modification times: reading 45 k caption files would take longer)."""
+    h = hashlib.sha1()
+    for path in sorted(p for pattern in patterns for p in root.glob(pattern)):
+        st = path.stat()
+        h.update(f"{path.relative_to(root)} {st.st_size} {st.st_mtime_ns}\n".encode())
     return h.hexdigest()[:12]
 
 
@@ -117,27 +142,56 @@ def list_sources(raw: Path, data_dir: Path) -> list[Source]:
     return out
 
 
-def list_humanml3d_sources(root: Path) -> list[Source]:
+def list_humanml3d_sources(root: Path) -> tuple[list[Source], list[list[str]]]:
     """The clips of a HumanML3D folder (``new_joints/``, ``texts/``, split files) that have
-    captions; the official train/val/test split is kept."""
+    captions, with the official train/val/test split, and ``[clip, reason]`` for each one left
+    out. A caption of a sub-range (``caption#tokens#start#end``, seconds) describes only those
+    frames: it becomes a sample of its own, as MDM and MoMask train on them."""
     root = Path(root)
     for need in ("new_joints", "texts"):
         if not (root / need).is_dir():
             raise Pgt2mError(f"{root}: not a HumanML3D folder (no {need}/)")
     split = {cid: name for name in ("train", "val", "test") for cid in read_split(root, name)}
-    out = []
+    out, skipped = [], []
     for npy in sorted((root / "new_joints").glob("*.npy")):
         text = root / "texts" / f"{npy.stem}.txt"
-        if npy.stem not in split or not text.is_file():
+        if npy.stem not in split:
+            skipped.append([npy.stem, "in none of train.txt, val.txt, test.txt"])
             continue
-        # each line: caption#tokens#start#end; captions of a sub-range (start/end != 0) are left out
-        caps = [p[0].strip() for p in (l.split("#") for l in text.read_text(encoding="utf-8").splitlines())
-                if p[0].strip() and (len(p) < 4 or (float(p[2] or 0) == 0 and float(p[3] or 0) == 0))]
-        if caps:
-            out.append(Source(f"humanml3d/{npy.stem}", str(npy), "humanml3d", captions=caps, split=split[npy.stem]))
+        if not text.is_file():
+            skipped.append([npy.stem, f"no texts/{text.name}"])
+            continue
+        whole, ranges = read_humanml3d_texts(text)
+        if not whole and not ranges:
+            skipped.append([npy.stem, f"no caption in texts/{text.name}"])
+            continue
+        out.append(Source(f"humanml3d/{npy.stem}", str(npy), "humanml3d", captions=whole, split=split[npy.stem], ranges=ranges))
     if not out:
-        raise Pgt2mError(f"{root}: no HumanML3D clips with captions listed in train/val/test.txt")
-    return out
+        raise Pgt2mError(f"{root}: no HumanML3D clips with captions listed in train/val/test.txt"
+                         + (f" ({len(skipped)} left out, e.g. {skipped[0][0]}: {skipped[0][1]})" if skipped else ""))
+    return out, skipped
+
+
+def read_humanml3d_texts(path: Path) -> tuple[list[str], list[dict]]:
+    """A HumanML3D text file: the whole clip's captions, and ``[{"start", "stop", "captions"}]``
+    (frames at 20 fps) for the captions of sub-ranges, those of one range together."""
+    whole: list[str] = []
+    ranges: dict[tuple[int, int], list[str]] = {}
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        parts = line.split("#")
+        caption = parts[0].strip()
+        if not caption:
+            continue
+        try:
+            # MDM reads a missing or NaN bound as 0 (the clip's start / end)
+            start, end = (0.0 if math.isnan(v) else v for v in (float(x or 0) for x in (parts[2:4] if len(parts) >= 4 else [0, 0])))
+        except ValueError:
+            raise Pgt2mError(f"{path}:{n}: start and end ({'#'.join(parts[2:4])}) must be seconds") from None
+        if start == 0 and end == 0:
+            whole.append(caption)
+        else:
+            ranges.setdefault((round(start * GENERATED_FPS), round(end * GENERATED_FPS)), []).append(caption)
+    return whole, [{"start": a, "stop": b, "captions": caps} for (a, b), caps in ranges.items()]
 
 
 def _import(src: Source) -> tuple[str, np.ndarray, np.ndarray, np.ndarray, float, float] | tuple[str, str]:
@@ -180,8 +234,11 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         inputs = {p.name: p.stat().st_size for p in sorted(data_dir.glob("*.tar.xz"))}
         default_name = f"corpus-v{CORPUS_VERSION}"
     else:
-        inputs = {"humanml3d": str(Path(humanml3d).resolve()), "clips": len(list(Path(humanml3d).glob("new_joints/*.npy")))}
-        default_name = f"corpus-humanml3d-v{CORPUS_VERSION}"
+        where = str(Path(humanml3d).resolve())
+        inputs = {"humanml3d": where, "clips": len(list(Path(humanml3d).glob("new_joints/*.npy"))),
+                  "texts": _listing_digest(Path(humanml3d), ["texts/*.txt", "*.txt"])}
+        # one cache per source folder: two HumanML3D copies (full, a subset) do not overwrite each other
+        default_name = f"corpus-humanml3d-{hashlib.sha1(where.encode()).hexdigest()[:8]}-v{CORPUS_VERSION}"
     out = Path(out) if out else cache_dir() / default_name
     signature = json.loads(json.dumps({  # through JSON so tuples compare equal to the stored lists
         "version": CORPUS_VERSION,
@@ -194,17 +251,47 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
     stamp = out / "build.json"
     if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():
         stats = json.loads((out / "stats.json").read_text())
-        stats["up_to_date"] = True
-        return stats
+        return {**stats, "up_to_date": True, "folder": str(out)}
     t0 = time.monotonic()
     if library is not None:
         sources = lib_sources
+    elif humanml3d is None:
+        sources = list_sources(unpacked_raw(data_dir), data_dir)
     else:
-        sources = list_sources(unpacked_raw(data_dir), data_dir) if humanml3d is None else list_humanml3d_sources(humanml3d)
+        sources, skipped = list_humanml3d_sources(humanml3d)
+    with staged_folder(out) as work:
+        stats = _build_into(work, sources, skipped, signature, config, t0)
+    return {**stats, "up_to_date": False, "folder": str(out)}
+
+
+@contextlib.contextmanager
+def staged_folder(out: Path):
+    """A fresh folder beside ``out`` holding links to ``out``'s files (its imported motions and
+    training caches are reused; writes replace the links, never the files), renamed onto ``out``
+    when the block succeeds and removed when it fails: a failed build leaves ``out`` as it was."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.building-", dir=out.parent))
+    try:
+        for f in (p for p in out.iterdir() if p.is_file()) if out.is_dir() else ():
+            try:
+                os.link(f, work / f.name)
+            except OSError:  # a file system without hard links
+                shutil.copy2(f, work / f.name)
+        yield work
+        old = out.with_name(f".{out.name}.old-{work.name.rsplit('-', 1)[-1]}")
+        if out.exists():
+            out.rename(old)
+        work.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _build_into(out: Path, sources: list[Source], skipped: list[list[str]], signature: dict, config: BuildConfig,
+                started: float) -> dict:
+    """Import, caption, chain and split ``sources`` into the folder ``out``; returns the stats."""
     by_id = {s.id: s for s in sources}
     rng = np.random.default_rng(config.seed)
-
-    out.mkdir(parents=True, exist_ok=True)
     ids, rots, roots, failed, errors = _imported_motions(out, sources, signature["archives"], config.workers)
     if not ids:
         raise Pgt2mError(f"no clip could be imported ({len(failed)} failed, e.g. {failed[0][0]}: {failed[0][1]})" if failed
@@ -228,9 +315,12 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         n = clip_frames[cid]
         # a count holds for the whole clip only where training sees it whole (crops are 8 s)
         phrases = phrases_of(cid, counts=n <= TRAIN_CROP_FRAMES)
-        caps = src.captions or captions_for(src.subjects, phrases, src.manners, rng, config.captions_per_clip)
+        human = bool(src.captions or src.ranges)
+        caps = src.captions if human else captions_for(src.subjects, phrases, src.manners, rng, config.captions_per_clip)
         parts = phrases or src.captions
-        windows = [(0, n, caps, parts)]
+        windows = [(0, n, caps, parts)] if caps else [None]  # None: a clip captioned only in pieces
+        windows += [(r["start"], min(r["stop"], n), r["captions"], r["captions"]) for r in src.ranges
+                    if min(r["stop"], n) - r["start"] >= MIN_RANGE_FRAMES]
         split = src.split or split_of(cid, config.seed)
         # in the train split, pieces of a counted action (kicks, steps), each captioned with its own count
         for _ in range(max(config.windows_per_counted_clip, n // WINDOW_EVERY) if split == "train" and phrases else 0):
@@ -241,8 +331,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
             seen = phrases_of(cid, a, a + want)
             if seen != phrases_of(cid, a, a + want, counts=False):
                 windows.append((a, a + want, captions_for(src.subjects, seen, src.manners, rng, config.captions_per_clip), seen))
-        for w, (a, b, caps, parts) in enumerate(windows):
-            for mirrored in (False, True) if not src.captions else (False,):
+        for w, (a, b, caps, parts) in ((w, x) for w, x in enumerate(windows) if x is not None):
+            for mirrored in (False, True) if not human else (False,):
                 samples.append({
                     "id": f"{cid}{f'@{a}/{w}' if w else ''}{'#m' if mirrored else ''}", "kind": "window" if w else "single",
                     "split": split,
@@ -285,17 +375,21 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
             })
             n_multi += 1
 
+    train = [s for s in samples if s["split"] == "train"]
+    if not train:
+        counts = {name: len({seg["clip"] for s in samples if s["split"] == name for seg in s["segments"]}) for name in ("val", "test")}
+        raise Pgt2mError(f"no clip landed in the train split ({len(ids)} clips: val {counts['val']}, test {counts['test']}); "
+                         "splits are 80/10/10 by a hash of each clip's id, so a library needs about ten clips or more")
     write_text(out / "corpus.json", json.dumps({"version": CORPUS_VERSION, "blend_frames": config.blend_frames}) + "\n")
     write_text(out / "samples.jsonl", "".join(json.dumps(s) + "\n" for s in samples))
     corpus = Corpus(out)
-    mean, std = normalisation(corpus, [s for s in samples if s["split"] == "train"])
+    mean, std = normalisation(corpus, train)
     with atomic_path(out / "norm.npz", suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, mean=mean, std=std)
-    stats = _stats(samples, clip_frames, errors, failed, len(sources), time.monotonic() - t0, config.seed)
+    stats = _stats(samples, clip_frames, errors, failed, len(sources), time.monotonic() - started, config.seed)
     write_text(out / "stats.json", json.dumps(stats, indent=2) + "\n")
-    write_text(stamp, json.dumps(signature, indent=2) + "\n")
-    stats["up_to_date"] = False
+    write_text(out / "build.json", json.dumps(signature, indent=2) + "\n")
     return stats
 
 
@@ -403,6 +497,24 @@ def _stats(samples: list[dict], clip_frames: dict, errors: list, failed: list, n
         "seed": seed,
         "build_seconds": round(seconds, 1),
     }
+
+
+def corpus_licence(folder: Path) -> dict:
+    """``{"licence", "attribution", "corpus"}`` of the data a corpus folder was built from (what a
+    model trained on it inherits), read from its ``build.json``."""
+    folder = Path(folder)
+    try:
+        sources = json.loads((folder / "build.json").read_text())["archives"]
+    except (OSError, ValueError, KeyError):
+        return {"licence": "unknown: as the data it was trained on", "attribution": "unknown", "corpus": folder.name}
+    if "library" in sources:
+        data = {"licence": f"as the motion library it was trained on ({sources['library']}): its owner's terms",
+                "attribution": f"motion library {sources['library']}"}
+    elif "humanml3d" in sources:
+        data = dict(HUMANML3D_DATA)
+    else:
+        data = dict(SHARED_DATA)
+    return {**data, "corpus": folder.name}
 
 
 class Corpus:
