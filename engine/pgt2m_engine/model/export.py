@@ -22,7 +22,7 @@ import torch
 
 from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_manifest, verify_file
 from ..atomic import atomic_path, write_text
-from ..corpus.build import CORPUS_VERSION
+from ..corpus.build import CORPUS_VERSION, SHARED_DATA
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
 from ..memory.action_stats import STATS_ASSET, load_action_stats
@@ -32,8 +32,7 @@ from ..memory.store import load_memory
 from .network import ModelConfig, PoseGuidedT2M
 
 OPSET = 17
-LICENCE = ("CC BY-NC 4.0 (trained on the Bandai-Namco Research Motion dataset, CC BY-NC 4.0, Kobayashi et al. 2023, "
-           "arXiv:2306.08861; and CMU Graphics Lab Motion Capture Database clips)")
+LICENCE = SHARED_DATA["licence"]  # of what the shared corpus trains (the shipped model, the evaluator)
 
 
 def read_checkpoint(path: str | Path) -> dict:
@@ -111,17 +110,30 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
         "norm_mean": np.asarray(state["norm_mean"]).tolist(),
         "norm_std": np.asarray(state["norm_std"]).tolist(),
         "fps": 20.0,
+        "data": trained_on(state),
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")
     command = "pgt2m " + shlex.join(sys.argv[1:])
     corpus = state["config"]["train"].get("corpus") or f"corpus-v{CORPUS_VERSION}"
+    data = trained_on(state)
     for name in [*files, "model.json"]:
         update_manifest("files", f"{MODEL_DIR}/{name}", {
             "sha256": sha256_file(out / name), "bytes": (out / name).stat().st_size, "made_by": command,
             "source": f"{corpus} training split; config {json.dumps(state['config'])}",
-            "steps": steps, "val_loss": meta["val_loss"], "licence": LICENCE,
+            "steps": steps, "val_loss": meta["val_loss"], "licence": data["licence"], "attribution": data["attribution"],
         }, root)
     return out
+
+
+def trained_on(state: dict) -> dict:
+    """The licence and attribution of the data a checkpoint was trained on: recorded by training
+    from its corpus; a checkpoint from before that record trained on the shared corpus unless its
+    config names another, whose terms are then unknown here."""
+    if state.get("data"):
+        return state["data"]
+    if not state["config"]["train"].get("corpus"):
+        return SHARED_DATA
+    return {"licence": "unknown: as the data it was trained on", "attribution": state["config"]["train"]["corpus"]}
 
 
 def _complete_folder(root: Path, shipped: Path, memory: Path | None, stats: Path | None, state: dict) -> None:
