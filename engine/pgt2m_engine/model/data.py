@@ -2,8 +2,10 @@
 
 Preparation (features of every sample, embeddings of every caption and sub-sentence) is cached
 next to the corpus, keyed by the corpus build, the encoder and the pose memory, since it takes
-minutes. Guides are drawn afresh for every batch (the paper's random selection), excluding
-poses from the sample's own source clips.
+minutes. The features are a plain ``.npy`` file that training memory-maps and normalises crop by
+crop, so each process (and DataLoader worker) holds only the pages it reads, not a copy of the
+corpus. Guides are drawn afresh for every batch (the paper's random selection), excluding poses
+from the sample's own source clips.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -26,7 +29,7 @@ from ..spans import frame_weights, layout_spans
 
 
 CLIP_SIGMA = 12.0
-PREPARE_VERSION = b"2"  # bump when the cached arrays change
+PREPARE_VERSION = b"3"  # bump when the cached arrays change (3: features in their own .npy)
 
 
 def normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
@@ -36,6 +39,34 @@ def normalise(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.nda
     return np.clip((features - mean) / std, -CLIP_SIGMA, CLIP_SIGMA)
 
 
+class Features:
+    """The normalised features ``(F_i, 140)`` of each sample ``i``, read on demand from one
+    (memory-mapped) ``flat (sum F_i, 140)`` raw array split at ``offsets``."""
+
+    def __init__(self, flat: np.ndarray, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray):
+        self.flat, self.offsets, self.mean, self.std = flat, offsets, mean, std
+        self.lengths = np.diff(offsets)
+
+    def __len__(self) -> int:
+        return len(self.lengths)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        return self.crop(i, 0, int(self.lengths[i]))
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    @property
+    def dim(self) -> int:
+        return self.flat.shape[1]
+
+    def crop(self, i: int, start: int, stop: int) -> np.ndarray:
+        """Frames ``start:stop`` of sample ``i``, normalised."""
+        a = int(self.offsets[i])
+        stop = min(stop, int(self.lengths[i]))
+        return normalise(self.flat[a + start : a + stop], self.mean, self.std).astype(np.float32)
+
+
 @dataclass
 class TrainSet:
     """One split, ready for batching. ``features[i] (F_i, 140)`` normalised; ``captions[i]``:
@@ -43,7 +74,7 @@ class TrainSet:
     ``caption_during[c]`` for each the sub-sentence it happens during (or None);
     ``spans[i]``: the frame spans of sample ``i``'s recorded sub-actions."""
 
-    features: list[np.ndarray]
+    features: Features
     captions: list[list[int]]
     caption_emb: np.ndarray
     caption_subs: list[list[int]]
@@ -60,43 +91,52 @@ def prepare(corpus: Corpus, split: str, encoder: TextEncoder, memory_sha: str, m
     build = (corpus.folder / "build.json").read_bytes()
     key = hashlib.sha1(build + encoder.encoder_id.encode() + memory_sha.encode() + split.encode() + PREPARE_VERSION).hexdigest()[:12]
     cache = corpus.folder / f"train-{split}-{key}.npz"
+    flat_path = cache.with_suffix(".features.npy")
     samples = [s for s in corpus.samples if s["split"] == split]
     if not samples:
         raise Pgt2mError(f"{corpus.folder}: the {split} split has no samples (too few clips: "
                          "splits are 80/10/10 by clip, so a library needs about ten or more)")
-    if cache.is_file():
-        with np.load(cache, allow_pickle=False) as z:
-            flat, offsets = z["features"], z["offsets"]
-            meta = json.loads(str(z["meta"]))
-            cap_emb, sub_emb = z["caption_emb"], z["sub_emb"]
-    else:
-        feats = [encode(corpus.materialize(s)) for s in tqdm(samples, total=len(samples), desc=f"features ({split})", disable=None)]
-        flat = np.concatenate(feats)
-        offsets = np.concatenate([[0], np.cumsum([len(f) for f in feats])])
-        texts = sorted({c for s in samples for c in s["captions"]})
-        tid = {t: i for i, t in enumerate(texts)}
-        subs = split_prompts(texts)
-        sub_texts = sorted({x.text for parts in subs for x in parts})
-        sid = {t: i for i, t in enumerate(sub_texts)}
-        cap_emb = _embed(encoder, texts, "caption embeddings")
-        sub_emb = _embed(encoder, sub_texts, "sub-sentence embeddings")
-        meta = {
-            "captions": [[tid[c] for c in s["captions"]] for s in samples],
-            "caption_subs": [[sid[x.text] for x in parts] for parts in subs],
-            "caption_during": [[x.simultaneous_with for x in parts] for parts in subs],
-        }
-        with atomic_path(cache, suffix=".npz") as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez(fh, features=flat, offsets=offsets, meta=np.array(json.dumps(meta)), caption_emb=cap_emb, sub_emb=sub_emb)
-    flat = normalise(flat, mean, std)
+    if not (cache.is_file() and flat_path.is_file()):
+        _write_cache(corpus, samples, encoder, cache, flat_path)
+    with np.load(cache, allow_pickle=False) as z:
+        offsets, meta = z["offsets"], json.loads(str(z["meta"]))
+        cap_emb, sub_emb = z["caption_emb"], z["sub_emb"]
     return TrainSet(
-        features=[flat[offsets[i] : offsets[i + 1]].astype(np.float32) for i in range(len(samples))],
+        features=Features(np.load(flat_path, mmap_mode="r"), offsets, mean, std),
         captions=meta["captions"], caption_emb=cap_emb.astype(np.float32), caption_subs=meta["caption_subs"],
         caption_during=meta["caption_during"], sub_emb=sub_emb.astype(np.float32),
         clips=[{seg["clip"] for seg in s["segments"]} for s in samples],
         spans=[[tuple(sa["span"]) for sa in s["sub_actions"]] for s in samples],
         rotation_mean=mean[ROTATION_FEATURES].astype(np.float32), rotation_std=std[ROTATION_FEATURES].astype(np.float32),
     )
+
+
+def has_split(corpus: Corpus, split: str) -> bool:
+    """Whether ``split`` has any sample (a small library's val split can be empty)."""
+    return any(s["split"] == split for s in corpus.samples)
+
+
+def _write_cache(corpus: Corpus, samples: list[dict], encoder: TextEncoder, cache: Path, flat_path: Path) -> None:
+    """Features, caption and sub-sentence embeddings of ``samples`` (the slow part: minutes)."""
+    feats = [encode(corpus.materialize(s)) for s in tqdm(samples, total=len(samples), desc="features", disable=None)]
+    offsets = np.concatenate([[0], np.cumsum([len(f) for f in feats])])
+    texts = sorted({c for s in samples for c in s["captions"]})
+    tid = {t: i for i, t in enumerate(texts)}
+    subs = split_prompts(texts)
+    sub_texts = sorted({x.text for parts in subs for x in parts})
+    sid = {t: i for i, t in enumerate(sub_texts)}
+    cap_emb = _embed(encoder, texts, "caption embeddings")
+    sub_emb = _embed(encoder, sub_texts, "sub-sentence embeddings")
+    meta = {
+        "captions": [[tid[c] for c in s["captions"]] for s in samples],
+        "caption_subs": [[sid[x.text] for x in parts] for parts in subs],
+        "caption_during": [[x.simultaneous_with for x in parts] for parts in subs],
+    }
+    with atomic_path(flat_path, suffix=".npy") as tmp:
+        np.save(tmp, np.concatenate(feats).astype(np.float32))
+    with atomic_path(cache, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, offsets=offsets, meta=np.array(json.dumps(meta)), caption_emb=cap_emb, sub_emb=sub_emb)
 
 
 def _embed(encoder: TextEncoder, texts: list[str], label: str) -> np.ndarray:
@@ -149,12 +189,13 @@ def make_batch(
     ``own_pose``: the share of sub-actions whose guide is a frame of their own span in the crop
     (as a picked pose is at generation), so the model learns to follow a pose, not only the text."""
     b_n = len(idx)
+    lengths = data.features.lengths
     starts = []
     for i in idx:
-        n = len(data.features[i])
+        n = int(lengths[i])
         starts.append(int(rng.integers(0, n - max_frames + 1)) if n > max_frames else 0)
-    n = max(min(len(data.features[i]), max_frames) for i in idx)
-    x0 = np.zeros((b_n, n, data.features[idx[0]].shape[1]), np.float32)
+    n = max(min(int(lengths[i]), max_frames) for i in idx)
+    x0 = np.zeros((b_n, n, data.features.dim), np.float32)
     pad = np.ones((b_n, n), bool)
     sub_text = np.zeros((b_n, slots, data.caption_emb.shape[1]), np.float32)
     poses = np.zeros((b_n, slots, 132), np.float32)
@@ -162,16 +203,16 @@ def make_batch(
     caps = [data.captions[i][int(rng.integers(len(data.captions[i])))] for i in idx]
     text = data.caption_emb[caps]
     for b, (i, c, start) in enumerate(zip(idx, caps, starts)):
-        f = data.features[i]
-        crop = f[start : start + max_frames]
+        length = int(lengths[i])
+        crop = data.features.crop(i, start, start + max_frames)
         x0[b, : len(crop)] = crop
         pad[b, : len(crop)] = False
         subs, during = data.caption_subs[c], data.caption_during[c]
         if split_text and subs:
             queries = data.sub_emb[subs]
-            spans = caption_spans(data.spans[i], during, len(f))
+            spans = caption_spans(data.spans[i], during, length)
         else:
-            queries, spans = text[b : b + 1], [(0, len(f))]
+            queries, spans = text[b : b + 1], [(0, length)]
         k = min(len(queries), slots)
         sub_text[b, :k] = queries[:k]
         frame_sub[b, : len(crop)] = frame_weights([(a - start, z - start) for a, z in spans], len(crop), slots)
