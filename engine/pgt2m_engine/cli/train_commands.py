@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train the pose-guided motion diffusion model",
-                       description="Train on the corpus (pgt2m data build) with the pose memory. Runs under "
-                       "torchrun for several processes (DDP, gloo). Ablations: the paper's Table 5 and the MDM baseline.")
+                       description="Train on the corpus (pgt2m data build) with the pose memory, on a CPU or a GPU. "
+                       "Under torchrun, data-parallel over its processes (DDP: nccl on GPUs, gloo on CPUs; docs/training.md). "
+                       "Ablations: the paper's Table 5 and the MDM baseline.")
     p.add_argument("--config", help="TOML config with [model] and [train] tables (see configs/default.toml)")
     p.add_argument("--resume", action="store_true", help="continue from the run folder's checkpoint")
     p.add_argument("--init", metavar="MODEL_DIR", help="start from an exported model folder (e.g. assets/model): "
@@ -18,7 +20,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--memory", help="pose memory file to train with (pgt2m memory build --out FILE); default the shipped one")
     p.add_argument("--steps", type=int, help="override [train] steps")
     p.add_argument("--max-minutes", type=float, help="override [train] max_minutes")
-    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), help="override [train] precision")
+    p.add_argument("--device", help="auto (a GPU where there is one), cpu, cuda (under torchrun: each process its "
+                   "LOCAL_RANK's GPU) or cuda:N; overrides [train] device")
+    p.add_argument("--batch", type=int, help="samples per micro-batch and process; overrides [train] batch")
+    p.add_argument("--lr", type=float, help="peak learning rate; overrides [train] lr")
+    p.add_argument("--accumulate", type=int, help="micro-batches per optimiser step (a larger effective batch "
+                   "in the same memory); overrides [train] accumulate")
+    p.add_argument("--workers", type=int, help="DataLoader processes assembling batches (0: in the training loop); "
+                   "overrides [train] loader_workers")
+    p.add_argument("--precision", help="auto, bf16, fp16 (GPUs) or fp32; overrides [train] precision (auto: bf16 on GPUs "
+                   "that have it and on AMX CPUs, fp16 on older GPUs, else fp32)")
     p.add_argument("--threads", type=int, help="override [train] threads")
     p.add_argument("--no-pose", action="store_true", help="no guide poses: the plain MDM-style baseline")
     p.add_argument("--no-split", action="store_true", help="retrieve with the whole text instead of sub-actions")
@@ -39,10 +50,13 @@ def run(args: argparse.Namespace) -> int:
     # paths given on the command line are the shell's (a config's relative out is under the cache)
     overrides = {k: str(Path(getattr(args, k)).resolve()) for k in ("out", "corpus", "memory") if getattr(args, k) is not None}
     overrides.update({k: v for k, v in (("steps", args.steps), ("max_minutes", args.max_minutes),
-                                        ("precision", args.precision), ("threads", args.threads)) if v is not None})
+                                        ("precision", args.precision), ("threads", args.threads), ("device", args.device),
+                                        ("batch", args.batch), ("lr", args.lr), ("accumulate", args.accumulate),
+                                        ("loader_workers", args.workers)) if v is not None})
     config = RunConfig(model=config.model, train=replace(config.train, **overrides))
     path = train(config, resume=args.resume, init=Path(args.init) if args.init else None)
-    print(f"checkpoint: {path}")
+    if os.environ.get("RANK", "0") == "0":  # one line for a torchrun run, not one per process
+        print(f"checkpoint: {path}")
     return 0
 
 

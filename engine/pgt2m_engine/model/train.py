@@ -11,6 +11,9 @@ trains data-parallel (DDP, gloo backend on CPU); rank 0 writes checkpoints and l
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import hashlib
 import math
 import os
 import sys
@@ -21,11 +24,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import torch.distributed as dist
 
 from ..assets import sha256_file, verify_file
 from ..atomic import atomic_path
-from ..corpus.build import Corpus
+from ..corpus.build import SHARED_DATA, Corpus, corpus_licence
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from ..memory.default import MEMORY_ASSET
@@ -33,7 +35,9 @@ from ..memory.retrieve import Retriever
 from ..memory.store import load_memory
 from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
 from ..text.encoder import TextEncoder
-from .data import Batch, TrainSet, make_batch, prepare
+from .data import Batch, TrainSet, has_split, make_batch, prepare
+from .device import Amp, Group, choose_amp, has_amx, start_group  # noqa: F401 (has_amx: bench train)
+from .loader import StepBatches, step_noise
 from .network import ModelConfig, PoseGuidedT2M
 from .onnx_weights import load_exported
 
@@ -50,7 +54,10 @@ class TrainConfig:
     cond_drop: float = 0.1  # classifier-free guidance dropout
     velocity_weight: float = 1.0
     ema: float = 0.999  # EMA decay of the exported weights; 0 = export the raw weights
-    precision: str = "auto"  # "bf16" (autocast), "fp32", or "auto": bf16 where the CPU has AMX
+    precision: str = "auto"  # "bf16", "fp16" (CUDA), "fp32", or "auto": bf16 on GPUs that have it and AMX CPUs, else fp16 on GPUs
+    device: str = "auto"  # "auto" (a GPU where there is one), "cpu", "cuda" (each torchrun process its LOCAL_RANK's) or "cuda:N"
+    accumulate: int = 1  # micro-batches of `batch` per optimiser step (per rank)
+    loader_workers: int = 1  # DataLoader processes assembling batches ahead of the loop (0: in the loop)
     seed: int = 0
     threads: int = 2
     val_every: int = 500
@@ -96,31 +103,10 @@ def load_config(path: str | os.PathLike | None) -> RunConfig:
     return RunConfig(**parts)
 
 
-def _ddp() -> tuple[int, int]:
-    if int(os.environ.get("WORLD_SIZE", "1")) > 1:
-        dist.init_process_group("gloo")
-        return dist.get_rank(), dist.get_world_size()
-    return 0, 1
-
-
 def run_folder(out: str) -> Path:
     """A run folder: ``out`` itself when absolute (or ``~``), else under the cache folder."""
     path = Path(os.path.expanduser(out))
     return path if path.is_absolute() else cache_dir() / path
-
-
-def has_amx() -> bool:
-    """Whether this CPU has AMX bfloat16 tiles (Linux ``/proc/cpuinfo``); elsewhere False."""
-    try:
-        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-
-
-def use_bf16(precision: str) -> bool:
-    if precision not in ("auto", "bf16", "fp32"):
-        raise Pgt2mError(f"[train] precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
-    return precision == "bf16" or (precision == "auto" and has_amx())
 
 
 def learning_rate(step: int, tc: TrainConfig) -> float:
@@ -129,29 +115,36 @@ def learning_rate(step: int, tc: TrainConfig) -> float:
     return tc.lr * warm * (0.5 * (1 + math.cos(math.pi * min(step / tc.steps, 1.0))) * 0.9 + 0.1)
 
 
-def length_sorted_batches(lengths: np.ndarray, batch: int, pool: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """``pool`` batches ``(batch,)`` of uniformly drawn sample ids, grouped by their ``lengths (N,)``
-    (frames after cropping), in random order.
-
-    Each sample is drawn as often as with plain random batches, but a batch's members have
-    similar lengths, so it pads less: a third fewer frames per step on the corpus (random batches
-    of 32 almost always hold one full-length crop)."""
-    idx = rng.integers(0, len(lengths), batch * pool)
-    groups = idx[np.argsort(lengths[idx], kind="stable")].reshape(pool, batch)
-    return [groups[k] for k in rng.permutation(pool)]
+def check_train_config(tc: TrainConfig) -> list[str]:
+    """Raise on settings that cannot train; return warnings for ones that train badly."""
+    for name in ("length_pool", "accumulate", "batch", "steps", "warmup"):
+        if getattr(tc, name) < 1:
+            raise Pgt2mError(f"[train] {name} must be 1 or more, got {getattr(tc, name)}")
+    if tc.loader_workers < 0:
+        raise Pgt2mError(f"[train] loader_workers must be 0 or more, got {tc.loader_workers}")
+    if tc.lr <= 0:
+        raise Pgt2mError(f"[train] lr must be positive, got {tc.lr}")
+    warnings = []
+    if tc.steps < tc.warmup:
+        peak = max(learning_rate(s, tc) for s in range(tc.steps))
+        warnings.append(f"steps = {tc.steps} ends inside the warm-up (warmup = {tc.warmup}): the learning rate peaks at "
+                        f"{peak:.2e}, not lr = {tc.lr:.2e} (lower warmup or raise steps)")
+    return warnings
 
 
 def diffusion_loss(net: torch.nn.Module, batch: Batch, t: torch.Tensor, noise: torch.Tensor, keep: torch.Tensor,
-                   abar: torch.Tensor, velocity_weight: float, bf16: bool = False) -> torch.Tensor:
+                   abar: torch.Tensor, velocity_weight: float, amp: Amp | bool = False) -> torch.Tensor:
     """x0 MSE over the valid frames (eq. 3) plus ``velocity_weight`` x the MSE of frame-to-frame
-    differences (MDM's velocity term). ``t (B,)``, ``noise`` shaped like ``batch.x0``."""
-    x0 = torch.from_numpy(batch.x0)
-    pad = torch.from_numpy(batch.pad)
+    differences (MDM's velocity term). ``t (B,)``, ``noise`` shaped like ``batch.x0``; the batch's
+    fields are arrays or tensors on ``noise``'s device. ``amp``: the autocast (True: CPU bfloat16)."""
+    if not isinstance(amp, Amp):
+        amp = Amp("cpu", torch.bfloat16 if amp else None)
+    x0, pad, text, sub_text, poses, frame_sub = (torch.as_tensor(getattr(batch, k), device=noise.device)
+                                                  for k in ("x0", "pad", "text", "sub_text", "poses", "frame_sub"))
     a = abar[t][:, None, None]
     x_t = a.sqrt() * x0 + (1 - a).sqrt() * noise
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-        pred = net(x_t, t, torch.from_numpy(batch.text), torch.from_numpy(batch.sub_text), torch.from_numpy(batch.poses),
-                   torch.from_numpy(batch.frame_sub), keep, pad)
+    with amp.autocast():
+        pred = net(x_t, t, text, sub_text, poses, frame_sub, keep, pad)
     pred = pred.float()
     valid = (~pad).float()[..., None]
     mse = ((pred - x0) ** 2 * valid).sum() / (valid.sum() * x0.shape[-1])
@@ -180,28 +173,63 @@ class EMA:
                 self.state[k].copy_(v)
 
 
+def parameters_sha256(model: torch.nn.Module) -> str:
+    """A hash of every parameter and buffer, in order (equal on every rank of a healthy DDP run)."""
+    h = hashlib.sha256()
+    for key, value in model.state_dict().items():
+        h.update(key.encode())
+        h.update(value.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def read_resume(ckpt_path: Path, resume: bool) -> dict | None:
+    """The checkpoint ``--resume`` continues from; a missing one is an error (a typo in ``--out``
+    would otherwise start a fresh run)."""
+    if not resume:
+        return None
+    if not ckpt_path.is_file():
+        raise Pgt2mError(f"--resume: no checkpoint at {ckpt_path} (check --out / [train] out, or start without --resume)")
+    return torch.load(ckpt_path, map_location="cpu", weights_only=False)
+
+
+def prepared_sets(group: Group, corpus: Corpus, encoder: TextEncoder, memory_sha: str, mean: np.ndarray,
+                  std: np.ndarray) -> tuple[TrainSet, TrainSet | None]:
+    """The train and val sets; rank 0 builds the caches while the others wait, then they read them.
+    None for val where the corpus has no val split (a small library)."""
+    splits = ["train"] + (["val"] if has_split(corpus, "val") else [])
+    if group.main:
+        sets = [prepare(corpus, s, encoder, memory_sha, mean, std) for s in splits]
+    group.barrier()
+    if not group.main:
+        sets = [prepare(corpus, s, encoder, memory_sha, mean, std) for s in splits]
+    return sets[0], sets[1] if len(sets) > 1 else None
+
+
 def train(config: RunConfig, resume: bool = False, init: Path | None = None, log=print) -> Path:
     """Train; returns the checkpoint path. ``init``: an exported model folder to start from (its
-    weights, config and normalisation; a fresh optimiser and schedule), ignored when resuming."""
-    rank, world = _ddp()
+    weights, config and normalisation; a fresh optimiser and schedule), ignored when resuming.
+    Only rank 0 logs."""
     tc, mc = config.train, config.model
-    if tc.length_pool < 1:
-        raise Pgt2mError(f"[train] length_pool must be 1 or more, got {tc.length_pool}")
+    warnings = check_train_config(tc)
     ckpt_path = run_folder(tc.out) / "checkpoint.pt"
     # a resumed run keeps the shape and normalisation it started with (from --init or the config)
-    state = torch.load(ckpt_path, map_location="cpu", weights_only=False) if resume and ckpt_path.is_file() else None
+    state = read_resume(ckpt_path, resume)
+    group = start_group(tc.device)
+    device = group.device
+    say = log if group.main else (lambda *a, **k: None)
+    for w in warnings if group.main else []:
+        print(f"warning: {w}", file=sys.stderr)
     init_model, init_meta = None, None
     if state is not None:
         mc = ModelConfig(**state["config"]["model"])
     elif init is not None:
         init_model, init_meta = load_exported(init)
         if init_model.cfg != mc:
-            log(f"--init {init}: the model's own shape is used, not the config's [model]")
+            say(f"--init {init}: the model's own shape is used, not the config's [model]")
         mc = init_model.cfg
-    bf16 = use_bf16(tc.precision)
+    amp = choose_amp(tc.precision, device)
     torch.set_num_threads(tc.threads)
-    torch.manual_seed(tc.seed + rank)
-    rng = np.random.default_rng(tc.seed + 1000 * rank)
+    torch.manual_seed(tc.seed)  # the same initial weights on every rank (DDP also broadcasts rank 0's)
     ckpt_path.parent.mkdir(parents=True, exist_ok=True)
 
     corpus = Corpus(os.path.expanduser(tc.corpus) if tc.corpus else None)
@@ -216,52 +244,55 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
         # the model's features are normalised as it learned them, whatever this corpus's statistics
         mean = np.asarray(init_meta["norm_mean"], np.float32)
         std = np.asarray(init_meta["norm_std"], np.float32)
-        init_record = {"id": init_meta["id"], "steps": init_meta["steps"], "minutes": init_meta.get("train_minutes") or 0.0}
+        init_record = {"id": init_meta["id"], "steps": init_meta["steps"], "minutes": init_meta.get("train_minutes") or 0.0,
+                       # a model exported before this record is of the shipped family, trained on the shared corpus
+                       "data": init_meta.get("data") or SHARED_DATA}
     if state is not None:
         mean, std = np.asarray(state["norm_mean"], np.float32), np.asarray(state["norm_std"], np.float32)
     memory_path = Path(os.path.expanduser(tc.memory)) if tc.memory else verify_file(MEMORY_ASSET)
     memory_sha = sha256_file(memory_path)
-    train_set = prepare(corpus, "train", encoder, memory_sha, mean, std)
-    val_set = prepare(corpus, "val", encoder, memory_sha, mean, std)
+    train_set, val_set = prepared_sets(group, corpus, encoder, memory_sha, mean, std)
+    if val_set is None and group.main:
+        print(f"warning: {corpus.folder} has no val split: no validation loss (a library of ten or more clips has one)",
+              file=sys.stderr)
     retriever = Retriever(load_memory(memory_path, encoder_id=encoder.encoder_id)) if mc.use_pose else None
 
-    model = init_model if init_model is not None else PoseGuidedT2M(mc)
+    model = (init_model if init_model is not None else PoseGuidedT2M(mc)).to(device)
     model.train()
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, fused=True)
+    scaler = torch.amp.GradScaler(device.type, enabled=amp.scaler)
     ema = EMA(model, tc.ema) if tc.ema > 0 else None
     step, history = 0, []
     if state is not None:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
+        if state.get("scaler"):
+            scaler.load_state_dict(state["scaler"])
         step, history = state["step"], state["history"]
         init_record = state.get("init")
         if ema is not None and state.get("ema"):
-            ema.state, ema.updates = state["ema"], state["ema_updates"]
-        # the checkpoint holds rank 0's generators; other ranks continue from their own seeds
-        if rank == 0:
-            rng.bit_generator.state = state["rng"]
-            torch.set_rng_state(state["torch_rng"])
-        else:
-            rng = np.random.default_rng(tc.seed + 1000 * rank + step)
-            torch.manual_seed(tc.seed + 1000 * rank + step)
-        log(f"resumed from {ckpt_path} at step {step}")
-    net = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
-    abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32)
+            ema.state, ema.updates = {k: v.to(device) for k, v in state["ema"].items()}, state["ema_updates"]
+        say(f"resumed from {ckpt_path} at step {step}")
+    data_record = corpus_data(corpus, init_record)
+    net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None) \
+        if group.world > 1 else model
+    abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32, device=device)
     n_params = sum(p.numel() for p in model.parameters())
-    if rank == 0:
-        log(f"model: {n_params / 1e6:.2f} M parameters ({'bfloat16 autocast' if bf16 else 'float32'}); "
-            f"train {len(train_set.features)} samples, val {len(val_set.features)}")
+    per_step = tc.batch * tc.accumulate * group.world
+    say(f"model: {n_params / 1e6:.2f} M parameters ({amp.describe()}) on {device}"
+        + (f" x {group.world} ranks" if group.world > 1 else "")
+        + f"; {per_step} samples per step; train {len(train_set.features)} samples, val {len(val_set.features) if val_set else 0}")
 
-    def batch_of(data: TrainSet, idx: np.ndarray, r: np.random.Generator) -> Batch:
-        return make_batch(data, idx, r, retriever, max_frames=tc.max_frames, slots=mc.guide_slots,
-                          split_text=tc.split_text, random_selection=tc.random_selection, exclude_own=tc.exclude_own_clip,
-                          own_pose=tc.own_pose)
+    # a partial, not a closure: DataLoader workers started by spawn or forkserver pickle it
+    batch_of = functools.partial(make_batch, retriever=retriever, max_frames=tc.max_frames, slots=mc.guide_slots,
+                                 split_text=tc.split_text, random_selection=tc.random_selection,
+                                 exclude_own=tc.exclude_own_clip, own_pose=tc.own_pose)
 
     def validate() -> float:
         """Validation loss of the weights that get exported (the EMA's, when there is one)."""
         probe = model
         if ema is not None:
-            probe = PoseGuidedT2M(mc)
+            probe = PoseGuidedT2M(mc).to(device)
             probe.load_state_dict(ema.state)
         probe.eval()
         r = np.random.default_rng(12345)
@@ -270,73 +301,107 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
         with torch.no_grad():
             for _ in range(tc.val_batches):
                 b = batch_of(val_set, r.integers(0, len(val_set.features), tc.batch), r)
-                t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,), generator=g)
-                total += float(diffusion_loss(probe, b, t, torch.randn(b.x0.shape, generator=g), torch.ones(tc.batch),
-                                              abar, tc.velocity_weight, bf16))
+                t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,), generator=g).to(device)
+                noise = torch.randn(b.x0.shape, generator=g).to(device)
+                total += float(diffusion_loss(probe, b, t, noise, torch.ones(tc.batch, device=device), abar, tc.velocity_weight, amp))
         model.train()
         return total / tc.val_batches
 
     def save() -> None:
-        if rank != 0:
-            return
         with atomic_path(ckpt_path, suffix=".pt") as tmp:
-            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "history": history,
+            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "scaler": scaler.state_dict(),
+                        "step": step, "history": history,
                         "ema": ema.state if ema is not None else None, "ema_updates": ema.updates if ema is not None else 0,
-                        "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                         "config": {"model": asdict(mc), "train": asdict(tc)}, "encoder_id": encoder.encoder_id,
-                        "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std, "init": init_record}, tmp)
+                        "memory_sha256": memory_sha, "norm_mean": mean, "norm_std": std, "init": init_record,
+                        "data": data_record, "world": group.world}, tmp)
 
+    loader = torch.utils.data.DataLoader(
+        StepBatches(train_set, batch_of, batch=tc.batch, pool=tc.length_pool, max_frames=tc.max_frames, seed=tc.seed,
+                    rank=group.rank, first=step * tc.accumulate, last=tc.steps * tc.accumulate),
+        batch_size=None, num_workers=tc.loader_workers, pin_memory=device.type == "cuda",
+        persistent_workers=False)
+    batches = iter(loader)
     start, seen, last = time.monotonic(), 0, time.monotonic()
     # training time of earlier runs (and of the model this one started from)
     minutes_before = history[-1]["minutes"] if history else (init_record["minutes"] if init_record else 0.0)
-    running = None
-    lengths = np.array([min(len(f), tc.max_frames) for f in train_set.features])
-    queue: list[np.ndarray] = []
+    running = own = None
+    saved_at = step
     model.train()
     while step < tc.steps:
         lr = learning_rate(step, tc)
         for gp in opt.param_groups:
             gp["lr"] = lr
-        if not queue:
-            queue = length_sorted_batches(lengths, tc.batch, tc.length_pool, rng)
-        b = batch_of(train_set, queue.pop(), rng)
-        t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,))
-        keep = (torch.rand(tc.batch) >= tc.cond_drop).float()
-        loss = diffusion_loss(net, b, t, torch.randn(b.x0.shape), keep, abar, tc.velocity_weight, bf16)
         opt.zero_grad(set_to_none=True)
-        loss.backward()
+        total = torch.zeros((), device=device)
+        for k in range(tc.accumulate):
+            micro, tensors = next(batches)
+            b = Batch(**{name: v.to(device, non_blocking=True) for name, v in tensors.items()})
+            t, keep, noise = step_noise(tc.seed, group.rank, micro, tuple(b.x0.shape), tc.cond_drop, device)
+            # gradients are all-reduced once per optimiser step, on its last micro-batch
+            sync = net.no_sync() if group.world > 1 and k < tc.accumulate - 1 else contextlib.nullcontext()
+            with sync:
+                loss = diffusion_loss(net, b, t, noise, keep, abar, tc.velocity_weight, amp) / tc.accumulate
+                scaler.scale(loss).backward()
+            total += loss.detach()
+        scaler.unscale_(opt)
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-        opt.step()
+        scaler.step(opt)
+        scaler.update()
         if ema is not None:
             ema.update(model)
         step += 1
-        seen += tc.batch * world
-        value = float(loss.detach())
+        seen += per_step
+        value, mine = group.mean(total), float(total)
         running = value if running is None else 0.98 * running + 0.02 * value
+        own = mine if own is None else 0.98 * own + 0.02 * mine
         now = time.monotonic()
-        if rank == 0 and (now - last > 10 or step == tc.steps):
+        if group.main and (now - last > 10 or step == tc.steps):
             last = now
-            rate = seen / (now - start)
-            sys.stderr.write(f"\rstep {step}/{tc.steps} loss {running:.4f} lr {lr:.2e} {rate:.1f} samples/s ")
+            sys.stderr.write(f"\rstep {step}/{tc.steps} loss {running:.4f} lr {lr:.2e} {seen / (now - start):.1f} samples/s ")
             sys.stderr.flush()
         entry = {"step": step, "loss": running, "minutes": minutes_before + (now - start) / 60}
         if step % tc.val_every == 0 or step == tc.steps:
-            entry["val_loss"] = validate()
-            if rank == 0:
-                log(f"\nstep {step}: train {running:.4f}, val {entry['val_loss']:.4f}")
+            ranks = group.gather(own)  # every rank's own smoothed loss: the logged one is their mean
+            if val_set is not None and group.main:
+                entry["val_loss"] = validate()
+            group.barrier()
+            parts = f" (mean of {group.world} ranks: {', '.join(f'{x:.4f}' for x in ranks)})" if group.world > 1 else ""
+            say(f"\nstep {step}: train {running:.4f}{parts}" + (f", val {entry['val_loss']:.4f}" if "val_loss" in entry else ""))
         if step % 50 == 0 or "val_loss" in entry:
             history.append(entry)
-        out_of_time = tc.max_minutes and (now - start) / 60 >= tc.max_minutes
-        if step % tc.checkpoint_every == 0 or step == tc.steps or out_of_time:
+        out_of_time = group.decide(bool(tc.max_minutes) and (now - start) / 60 >= tc.max_minutes)
+        if group.main and (step % tc.checkpoint_every == 0 or step == tc.steps or out_of_time):
             save()
+            saved_at = step
         if out_of_time:
-            if rank == 0:
-                log(f"\nstopped at step {step}: max_minutes={tc.max_minutes} reached (resume with --resume)")
+            say(f"\nstopped at step {step}: max_minutes={tc.max_minutes} reached (resume with --resume)")
             break
-    save()
-    if world > 1:
-        dist.destroy_process_group()
+    if group.main and saved_at != step:
+        save()
+    check_same_parameters(group, model, say)
+    group.close()
     return ckpt_path
+
+
+def check_same_parameters(group: Group, model: torch.nn.Module, say) -> None:
+    """End of a run: every rank must hold rank 0's parameters (DDP keeps them equal; a rank that
+    drifted would export a model no other rank trained)."""
+    hashes = group.gather(parameters_sha256(model))
+    if len(set(hashes)) > 1:
+        raise Pgt2mError(f"ranks ended with different parameters: {', '.join(h[:16] for h in hashes)}")
+    say(f"parameters sha256 {hashes[0][:16]}" + (f", identical on all {group.world} ranks" if group.world > 1 else ""))
+
+
+def corpus_data(corpus: Corpus, init_record: dict | None) -> dict:
+    """What the model is trained on, for its manifest: the corpus's licence and attribution, and
+    those of the model it was fine-tuned from."""
+    data = corpus_licence(corpus.folder)
+    if init_record is not None and init_record.get("data"):
+        base = init_record["data"]
+        data = {"licence": f"{data['licence']}; fine-tuned from {init_record['id']}: {base['licence']}",
+                "attribution": f"{data['attribution']}; {base['attribution']}", "corpus": data["corpus"]}
+    return data
 
 
 def with_ablation(config: RunConfig, *, no_pose: bool, no_split: bool, no_temporal: bool, no_random: bool) -> RunConfig:
