@@ -21,14 +21,17 @@ from ..timeline import load_timeline, to_json
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="generate motion from a text prompt",
                        description="Generate a motion clip from a prompt with the shipped model. Single form: "
-                       "PROMPT --out FILE.npz; batch form: --prompts FILE.txt --out-dir DIR (DIR/0000.npz, ... for the file's "
-                       "non-empty lines, in order).")
+                       "PROMPT --out FILE.npz; batch form: --prompts FILE.txt|FILE.jsonl --out-dir DIR (DIR/0000.npz, ... for the "
+                       "file's non-empty lines, in order; docs/training.md, 'Batch generation').")
     p.add_argument("prompt", nargs="?", help="what the character does, e.g. 'a person walks forward, then waves'")
-    p.add_argument("--prompts", type=Path, help="text file, one prompt per line, or - for standard input (batch form)")
+    p.add_argument("--prompts", type=Path, help="batch form: a text file, one prompt per line, or JSON Lines (.jsonl), one "
+                   "{\"prompt\", \"seconds\", \"seed\", \"variations\", \"fps\"} object per line; - for standard input")
     p.add_argument("--out", type=Path, help="output clip .npz (single form)")
     p.add_argument("--out-dir", type=Path, help="output folder (batch form)")
-    p.add_argument("--bvh", type=Path, help="also write this BVH (single form)")
-    p.add_argument("--preview", type=Path, help="also write a contact sheet .png (single form)")
+    p.add_argument("--bvh", type=Path, nargs="?", const=True, help="also write this BVH (single form); batch form: "
+                   "a bare --bvh writes DIR/NNNN.bvh beside each clip")
+    p.add_argument("--preview", type=Path, nargs="?", const=True, help="also write a contact sheet .png (single form); "
+                   "batch form: a bare --preview writes DIR/NNNN.png")
     p.add_argument("--seconds", type=float, default=defaults.SECONDS,
                    help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g})")
     p.add_argument("--timeline", type=Path, metavar="FILE.json", help="generate this timeline of sub-actions (texts, start/end "
@@ -65,6 +68,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-cleanup", action="store_true", help="skip foot contact cleanup")
     p.add_argument("--skip-existing", action="store_true", help="batch form: keep clips already in --out-dir (a rerun "
                    "after an interruption generates only the missing ones)")
+    p.add_argument("--shard", metavar="I/N", help="batch form: only jobs I, I+N, I+2N, ... (task I of N in a job array, "
+                   "numbered from 0); names do not depend on it")
+    p.add_argument("--threads", type=int, default=2, help="ONNX Runtime threads for the model (default 2; one process per "
+                   "core pair is usually fastest for batches)")
     p.set_defaults(func=run)
 
 
@@ -156,14 +163,11 @@ def _constraints(args: argparse.Namespace) -> Constraints:
 
 
 def _generate(args: argparse.Namespace, settings: Settings) -> int:
-    from ..atomic import remove_stale_temporaries
     from ..bvh.writer import write_bvh
     from ..clip import save_clip
-    from ..generate import Generator
     from ..render.png import write_png
     from ..render.preview import make_contact_sheet
     from ..text.split import clean_prompt
-    from .split_commands import read_prompt_file
 
     constraints = _constraints(args)
     if args.timeline and (args.prompt or args.prompts):
@@ -171,23 +175,9 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
     if args.timeline and (args.durations or args.pick):
         raise Pgt2mError("--timeline gives each sub-action its times and pose: --durations and --pick do not apply")
     if args.prompts:
-        if args.prompt or args.out or args.bvh or args.preview:
-            raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR only (no PROMPT, --out, --bvh, --preview)")
-        if not args.out_dir:
-            raise Pgt2mError("--prompts needs --out-dir DIR")
-        prompts = read_prompt_file(str(args.prompts))  # every line checked before anything is written
-        _folder_exists(args.out_dir, "--out-dir")
-        args.out_dir.mkdir(exist_ok=True)
-        gen = Generator()
-        for n, p in enumerate(prompts):
-            target = args.out_dir / f"{n:04d}.npz"
-            remove_stale_temporaries(target)  # left by a run that was killed
-            if args.skip_existing and target.is_file():
-                continue
-            result = gen.generate(p, settings, constraints)
-            save_clip(result.clip, target)
-            _report(result, {"clip": target}, args.json)
-        return 0
+        return _batch(args, settings, constraints)
+    if args.bvh is True or args.preview is True or args.shard:
+        raise Pgt2mError("a bare --bvh or --preview, and --shard, are for the batch form (--prompts FILE --out-dir DIR)")
     if not (args.prompt or args.timeline) or not args.out:
         raise Pgt2mError("give PROMPT (or --timeline FILE.json) and --out FILE.npz (or --prompts FILE --out-dir DIR)")
     for path, what, suffix in ((args.out, "--out", ".npz"), (args.bvh, "--bvh", ".bvh"), (args.preview, "--preview", ".png")):
@@ -198,10 +188,10 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
             _folder_exists(path, what)
     if args.timeline:
         timeline = load_timeline(args.timeline)  # a bad timeline is reported before the model loads
-        result = Generator().generate_timeline(timeline, settings, constraints)
+        result = _generator(args).generate_timeline(timeline, settings, constraints)
     else:
         clean_prompt(args.prompt)  # a bad prompt is reported before the model loads
-        result = Generator().generate(args.prompt, settings, constraints)
+        result = _generator(args).generate(args.prompt, settings, constraints)
     save_clip(result.clip, args.out)
     if args.bvh:
         write_bvh(result.clip, args.bvh)
@@ -209,4 +199,45 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
         write_png(args.preview, make_contact_sheet(result.clip, frames=12))
     paths = {k: v for k, v in (("clip", args.out), ("bvh", args.bvh), ("preview", args.preview)) if v is not None}
     _report(result, paths, args.json)
+    return 0
+
+
+def _generator(args: argparse.Namespace):
+    """The generator, its model on ``--threads`` ONNX Runtime threads."""
+    from ..generate import Generator, MotionModel
+
+    if args.threads < 1:
+        raise Pgt2mError(f"--threads must be 1 or more, got {args.threads}")
+    return Generator(MotionModel(threads=args.threads))
+
+
+def _batch(args: argparse.Namespace, settings: Settings, constraints: Constraints) -> int:
+    """The batch form (:mod:`pgt2m_engine.batch`): every job checked, then generated in turn."""
+    from .. import batch
+    from ..bvh.writer import write_bvh
+    from ..clip import save_clip
+    from ..render.png import write_png
+    from ..render.preview import make_contact_sheet
+
+    if args.prompt or args.out or args.timeline or isinstance(args.bvh, Path) or isinstance(args.preview, Path):
+        raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR (no PROMPT, --out, --timeline; "
+                         "--bvh and --preview without a file: each clip gets its own beside it)")
+    if not args.out_dir:
+        raise Pgt2mError("--prompts needs --out-dir DIR")
+    index, count = batch.parse_shard(args.shard)
+    jobs = batch.shard(batch.read_jobs(str(args.prompts), settings), index, count)  # every line checked first
+    _folder_exists(args.out_dir, "--out-dir")
+    args.out_dir.mkdir(exist_ok=True)
+    gen = _generator(args)
+
+    def write(result, paths: dict[str, Path]) -> None:
+        save_clip(result.clip, paths["clip"])
+        if "bvh" in paths:
+            write_bvh(result.clip, paths["bvh"])
+        if "preview" in paths:
+            write_png(paths["preview"], make_contact_sheet(result.clip, frames=12))
+        _report(result, paths, args.json)
+
+    batch.run_jobs(jobs, args.out_dir, lambda job: gen.generate(job.prompt, job.settings, constraints), write,
+                   bvh=args.bvh is True, preview=args.preview is True, skip_existing=args.skip_existing)
     return 0
