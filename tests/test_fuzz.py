@@ -227,7 +227,7 @@ def test_known_hostile_inputs_are_one_line_errors(tmp_path):
                 with zf.open(f"{k}.npy", "w") as fh:
                     np.lib.format.write_array(fh, v)
         zf.writestr("rotations.npy", b"\x93NUMPY" + buf.getvalue()[6:] + b"\x00" * 100)
-    with pytest.raises(Pgt2mError, match="limit"):
+    with pytest.raises(Pgt2mError, match="declares shape"):
         load_clip(big)
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)

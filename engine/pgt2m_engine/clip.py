@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
-import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -18,7 +16,7 @@ import numpy as np
 from .atomic import atomic_path
 from .errors import Pgt2mError
 from .kinematics import forward_kinematics
-from .limits import MAX_FRAMES, LimitError, check_file_size, check_frames, npz_member_shapes
+from .limits import MAX_FRAMES, LimitError, check_frames, npz_arrays, npz_members, real_dtype, shown
 from .rotations import qnormalize
 from .skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, REST_OFFSETS
 
@@ -141,26 +139,19 @@ def save_clip(clip: MotionClip, path: str | os.PathLike) -> Path:
 def load_clip(path: str | os.PathLike) -> MotionClip:
     """Read and validate a clip file; raise :class:`ClipError` naming the file and the problem."""
     path = Path(path)
-    where = str(path)
-    if not path.is_file():
-        raise ClipError(f"{where}: no such file")
+    where = shown(path)
     try:
-        check_file_size(path, what="clip file")
-        headers = npz_member_shapes(path, _STANDARD)  # sizes from the headers, before loading anything
-    except LimitError as exc:
-        raise ClipError(str(exc)) from None
+        headers = npz_members(path, _STANDARD, "clip file")  # sizes from the headers, before loading anything
     except Pgt2mError as exc:
-        raise ClipError(f"{where}: not a readable .npz clip ({str(exc).split('(', 1)[-1].rstrip(')')})") from None
+        raise ClipError(str(exc)) from None
     missing = [k for k in _REQUIRED if k not in headers]
     if missing:
         raise ClipError(f"{where}: missing keys {missing}")
     _check_headers(headers, where)
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            data = {k: npz[k] for k in headers}  # only the keys the format defines
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
-        why = "it holds pickled objects, which are refused" if "pickle" in str(exc) else f"{exc.__class__.__name__}: {exc}"
-        raise ClipError(f"{where}: not a readable .npz clip ({why})") from None
+        data = npz_arrays(path, headers)  # only the keys the format defines
+    except Pgt2mError as exc:
+        raise ClipError(str(exc)) from None
     try:
         return _clip_from_arrays(data, where)
     except (TypeError, ValueError, OverflowError) as exc:
@@ -176,7 +167,7 @@ def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype]], where: 
     """Real numbers where the format has numbers, and a frame count within the limits, known from
     the array headers alone."""
     for key in _NUMERIC:
-        if key in headers and headers[key][1].kind not in "fiu":
+        if key in headers and not real_dtype(headers[key][1]):
             raise ClipError(f"{where}: '{key}' must hold real numbers, not {headers[key][1]}")
     frames = headers["rotations"][0][0] if len(headers["rotations"][0]) == 3 else 0
     if frames > MAX_FRAMES:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import Pgt2mError
+from .limits import LONGER_TAKE, LimitError, check_frames, npy_header, real_dtype, shown
 from .retarget import RetargetResult, measured_rest_offsets, retarget_positions, to_z_up
 from .skeleton import NUM_JOINTS
 
@@ -24,27 +25,41 @@ class HumanML3DError(Pgt2mError, ValueError):
     """A HumanML3D file that is missing or malformed."""
 
 
-def load_new_joints(path: str | os.PathLike) -> np.ndarray:
-    """A ``new_joints`` file as Z-up positions ``(T, 22, 3)`` in metres."""
-    where = str(path)
+def load_new_joints(path: str | os.PathLike, max_seconds: float | None = None) -> np.ndarray:
+    """A ``new_joints`` file as Z-up positions ``(T, 22, 3)`` in metres (its first ``max_seconds``
+    where given); shape, dtype and length are checked from the header before anything is read."""
+    where = shown(path)
     try:
-        arr = np.load(path, allow_pickle=False)
+        shape, dtype = npy_header(path, "HumanML3D new_joints .npy")
+        if len(shape) != 3 or shape[1:] != (NUM_JOINTS, 3) or shape[0] < 1:
+            raise HumanML3DError(f"{where}: expected new_joints of shape (T, 22, 3), got {shape}")
+        if not real_dtype(dtype):
+            raise HumanML3DError(f"{where}: new_joints must hold real numbers, not {dtype}")
+        frames = shape[0] if max_seconds is None else max(1, min(shape[0], round(max_seconds * HUMANML3D_FPS)))
+        try:
+            check_frames(frames, HUMANML3D_FPS, where)
+        except LimitError as exc:
+            raise HumanML3DError(f"{exc}: {LONGER_TAKE}") from None
+        arr = np.load(path, mmap_mode="r", allow_pickle=False)[:frames].astype(np.float64)
+    except HumanML3DError:
+        raise
+    except Pgt2mError as exc:
+        raise HumanML3DError(str(exc)) from None
     except (OSError, ValueError) as exc:
         raise HumanML3DError(f"{where}: not a readable .npy array ({exc})") from None
-    if arr.ndim != 3 or arr.shape[1:] != (NUM_JOINTS, 3) or arr.shape[0] < 1:
-        raise HumanML3DError(f"{where}: expected new_joints of shape (T, 22, 3), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise HumanML3DError(f"{where}: contains NaN or infinite values")
-    return to_z_up(arr.astype(np.float64), "Y")
+    return to_z_up(arr, "Y")
 
 
-def import_new_joints(path: str | os.PathLike, *, keep_proportions: bool = False, text: str = "") -> RetargetResult:
+def import_new_joints(path: str | os.PathLike, *, keep_proportions: bool = False, text: str = "",
+                      max_seconds: float | None = None) -> RetargetResult:
     """Turn a ``new_joints`` file into a clip.
 
     By default onto the canonical skeleton (for a corpus); with ``keep_proportions`` onto a
     skeleton with the clip's own bone lengths, whose forward kinematics reproduce the file.
     """
-    pos = load_new_joints(path)
+    pos = load_new_joints(path, max_seconds)
     if keep_proportions:
         return retarget_positions(pos, HUMANML3D_FPS, rest_offsets=measured_rest_offsets(pos), text=text, scale=1.0, map_name="humanml3d")
     return retarget_positions(pos, HUMANML3D_FPS, text=text, map_name="humanml3d")

@@ -21,7 +21,8 @@ from .clip_ops import facing_angle
 from .constraints import ConstraintError, RootKey
 from .features import encode
 from .kinematics import forward_kinematics
-from .limits import check_file_size, npz_member_shapes
+from .errors import Pgt2mError
+from .limits import MAX_EXTENT_M, MAX_SECONDS, npz_arrays, npz_members, real_dtype, shown
 from .rotations import qnormalize, qslerp
 from .skeleton import NUM_JOINTS, PARENTS, REST_OFFSETS
 
@@ -106,43 +107,63 @@ def start_pose(spec: str) -> tuple[Key, Key | None]:
         raise ConstraintError(f"--start-pose {spec}: {exc}") from None
 
 
+KEY_ARRAYS = ("rotations", "root_translation", "times", "frames", "fps")
+
+
 def load_keys(path: str | os.PathLike) -> list[Key]:
-    """Keys from an ``.npz`` (module docstring); one-line errors name the file and the array."""
-    where = str(path)
+    """Keys from an ``.npz`` (module docstring); one-line errors name the file, the array and the value."""
+    where = shown(path)
     try:
-        check_file_size(path, what="keys file")
-        shapes = npz_member_shapes(path, ("rotations", "root_translation", "times", "frames", "fps"))
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: np.asarray(data[k]) for k in shapes}
-    except (OSError, ValueError) as exc:
-        raise ConstraintError(f"{where}: cannot read the keys file ({exc})") from None
+        headers = npz_members(path, KEY_ARRAYS, "keys file")
+        for name, (_, dtype) in headers.items():
+            if not real_dtype(dtype):
+                raise ConstraintError(f"{where}: '{name}' must hold real numbers, not {dtype}")
+        arrays = {k: v.astype(np.float64) for k, v in npz_arrays(path, headers).items()}
+    except ConstraintError:
+        raise
+    except Pgt2mError as exc:
+        raise ConstraintError(str(exc)) from None
     rot, root = arrays.get("rotations"), arrays.get("root_translation")
     if rot is None and root is None:
         raise ConstraintError(f"{where}: a keys file needs 'rotations' (K, 22, 4) and/or 'root_translation' (K, 3)")
+    times = _key_times(arrays, where)
+    k = len(times)
+    for name, arr, shape in (("rotations", rot, (k, NUM_JOINTS, 4)), ("root_translation", root, (k, 3))):
+        if arr is not None and (arr.shape != shape or not np.all(np.isfinite(arr))):
+            raise ConstraintError(f"{where}: '{name}' must be finite numbers of shape {shape}, got {arr.shape}")
+    if root is not None and np.max(np.abs(root)) > MAX_EXTENT_M:
+        raise ConstraintError(f"{where}: 'root_translation' reaches {np.max(np.abs(root)):g} m; keys lie within "
+                              f"{MAX_EXTENT_M:g} m of the origin")
+    if rot is not None:
+        if np.any(np.linalg.norm(rot, axis=-1) < 1e-6):
+            raise ConstraintError(f"{where}: 'rotations' holds a zero quaternion")
+        rot = qnormalize(rot)
+    frames = np.round(times * GENERATED_FPS).astype(int)
+    if len(set(frames.tolist())) < k:
+        raise ConstraintError(f"{where}: two keys fall on the same frame (keys are placed on a 0.05 s grid)")
+    return [Key(int(f), None if rot is None else rot[i], None if root is None else root[i])
+            for i, f in enumerate(frames)]
+
+
+def _key_times(arrays: dict[str, np.ndarray], where: str) -> np.ndarray:
+    """Seconds ``(K,)`` of the keys: ``times``, or ``frames`` over ``fps`` (one number)."""
     if "times" in arrays:
-        times = arrays["times"].astype(np.float64)
+        times, name = arrays["times"], "times"
     elif "frames" in arrays:
-        fps = float(arrays.get("fps", np.array(GENERATED_FPS)))
-        if not np.isfinite(fps) or fps <= 0:
-            raise ConstraintError(f"{where}: 'fps' must be a positive number, got {fps}")
-        times = arrays["frames"].astype(np.float64) / fps
+        fps = arrays.get("fps", np.array(GENERATED_FPS))
+        if fps.size != 1 or not (np.isfinite(fps.item()) and fps.item() > 0):
+            raise ConstraintError(f"{where}: 'fps' must be one positive number, got {np.array2string(fps.ravel()[:3])} "
+                                  f"of shape {fps.shape}")
+        times, name = arrays["frames"] / fps.item(), "frames"
     else:
         raise ConstraintError(f"{where}: a keys file needs 'times' (K,) in seconds or 'frames' (K,) with 'fps'")
     k = times.shape[0] if times.ndim == 1 else -1
     if k < 1 or k > MAX_KEYS or not np.all(np.isfinite(times)):
         raise ConstraintError(f"{where}: 'times'/'frames' must be 1..{MAX_KEYS} finite numbers, got shape {times.shape}")
-    for name, arr, shape in (("rotations", rot, (k, NUM_JOINTS, 4)), ("root_translation", root, (k, 3))):
-        if arr is not None and (arr.shape != shape or not np.all(np.isfinite(arr))):
-            raise ConstraintError(f"{where}: '{name}' must be finite numbers of shape {shape}, got {arr.shape}")
-    if rot is not None:
-        if np.any(np.linalg.norm(rot, axis=-1) < 1e-6):
-            raise ConstraintError(f"{where}: 'rotations' holds a zero quaternion")
-        rot = qnormalize(rot.astype(np.float64))
-    frames = np.round(times * GENERATED_FPS).astype(int)
-    if len(set(frames.tolist())) < k:
-        raise ConstraintError(f"{where}: two keys fall on the same frame (keys are placed on a 0.05 s grid)")
-    return [Key(int(f), None if rot is None else rot[i], None if root is None else root[i].astype(np.float64))
-            for i, f in enumerate(frames)]
+    far = np.abs(times) > MAX_SECONDS
+    if np.any(far):
+        raise ConstraintError(f"{where}: '{name}' puts a key at {times[far][0]:g} s; keys lie within 0..{MAX_SECONDS:g} s")
+    return times
 
 
 def check_keys(keys: list[Key], n_frames: int) -> None:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from . import defaults
 from .errors import Pgt2mError
-from .limits import read_json
+from .limits import read_json, shown
 from .text.split import clean_prompt
 
 MAX_SUB_ACTIONS = 64
@@ -99,7 +99,7 @@ def check(timeline: Timeline) -> None:
 def load_timeline(path: str | os.PathLike) -> Timeline:
     """A timeline JSON file (format in the module docstring), checked."""
     data = read_json(path, "timeline")
-    where = str(path)
+    where = shown(path)
     if not isinstance(data, dict) or not isinstance(data.get("sub_actions"), list):
         raise TimelineError(f"{where}: expected an object with a \"sub_actions\" list")
     entries = []
@@ -109,25 +109,33 @@ def load_timeline(path: str | os.PathLike) -> Timeline:
         unknown = set(item) - _KEYS
         if unknown:
             raise TimelineError(f"{where}: sub-action {i} has unknown keys {sorted(unknown)}")
-        try:
-            start, end = float(item["start"]), float(item["end"])
-        except (KeyError, TypeError, ValueError):
-            raise TimelineError(f"{where}: sub-action {i} needs \"start\" and \"end\" in seconds") from None
+        start, end = (_number(item.get(key), f"{where}: sub-action {i}: \"{key}\"") for key in ("start", "end"))
         pose = item.get("pose")
         if pose is not None and (isinstance(pose, bool) or not isinstance(pose, int)):
-            raise TimelineError(f"{where}: sub-action {i}: \"pose\" must be a pose id (a whole number)")
+            raise TimelineError(f"{where}: sub-action {i}: \"pose\" must be a pose id (a whole number), got {pose!r}")
+        simultaneous = item.get("simultaneous", False)
+        if not isinstance(simultaneous, bool):
+            raise TimelineError(f"{where}: sub-action {i}: \"simultaneous\" must be true or false, got {simultaneous!r}")
         try:
             text = clean_prompt(item["text"])[0].strip()
         except Pgt2mError as exc:
             raise TimelineError(f"{where}: sub-action {i}: {exc}") from None
-        entries.append(TimelineEntry(text, start, end, pose, bool(item.get("simultaneous", False))))
-    seconds = data.get("seconds", max((e.end for e in entries), default=0.0))
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)):
-        raise TimelineError(f"{where}: \"seconds\" must be a number")
+        entries.append(TimelineEntry(text, start, end, pose, simultaneous))
+    seconds = _number(data.get("seconds", max((e.end for e in entries), default=0.0)), f"{where}: \"seconds\"")
     try:
-        return Timeline(tuple(entries), float(seconds))
+        return Timeline(tuple(entries), seconds)
     except TimelineError as exc:
         raise TimelineError(f"{where}: {exc}") from None
+
+
+def _number(value: object, what: str) -> float:
+    """A JSON number of seconds (not a boolean or a string), else one line naming the field."""
+    try:
+        if not isinstance(value, bool) and isinstance(value, (int, float)):
+            return float(value)
+    except OverflowError:  # a JSON integer of hundreds of digits
+        pass
+    raise TimelineError(f"{what} must be a number of seconds, got {str(value)[:40]!r}")
 
 
 def to_json(timeline: Timeline) -> dict:

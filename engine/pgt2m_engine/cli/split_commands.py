@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 from ..errors import Pgt2mError
+from ..limits import MAX_TEXT_BYTES, read_text, shown
 from ..text.split import BACKENDS, PromptError, SubAction, clean_prompt, split_prompts
 
 
@@ -42,25 +41,21 @@ def run(args: argparse.Namespace) -> int:
 
 def read_prompt_file(path: str) -> list[str]:
     """The non-empty lines of ``path``, each checked as a prompt (errors name the line)."""
-    try:
-        content = sys.stdin.read() if path == "-" else Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise Pgt2mError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise Pgt2mError(f"{path}: cannot read it as UTF-8 text ({exc.__class__.__name__})") from None
+    content = read_text(path, MAX_TEXT_BYTES, "prompts file").replace("\r\n", "\n").replace("\r", "\n")
+    where = shown(path)
     prompts = []
-    # Only "\n" ends a line (text mode has already turned "\r\n" and "\r" into it): str.splitlines
-    # would also split at form feeds, U+2028 and other separators, turning one prompt into several.
+    # Only "\n", "\r\n" and "\r" end a line: str.splitlines would also split at form feeds, U+2028
+    # and other separators, turning one prompt into several.
     for number, line in enumerate(content.split("\n"), start=1):
         if not line.strip():
             continue  # blank lines separate nothing; they are not prompts
         try:
             clean_prompt(line)
         except PromptError as exc:
-            raise PromptError(f"{path}:{number}: {exc}") from None
+            raise PromptError(f"{where}:{number}: {exc}") from None
         prompts.append(line)
     if not prompts:
-        raise PromptError(f"{path}: no prompts in it (one per line)")
+        raise PromptError(f"{where}: no prompts in it (one per line)")
     return prompts
 
 

@@ -17,32 +17,45 @@ built. Every skeleton goes through the joint mapper (a shipped map, else an infe
 from __future__ import annotations
 
 import csv
-import json
+import io
+import math
 from pathlib import Path
 
 from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
-from ..limits import check_file_size
+from ..limits import MAX_SECONDS, MAX_TEXT_BYTES, read_json, read_text, shown
 from .source import Source
 
 
+def _seconds(value: object) -> float | None:
+    """A sub-action time: a real number of seconds within a take's limit, else None."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        return None
+    try:
+        t = float(value)
+    except ValueError:
+        return None
+    return t if math.isfinite(t) and 0 <= t <= MAX_SECONDS else None
+
+
 def _rows_csv(path: Path) -> list[dict]:
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        reader = csv.DictReader(fh)
+    try:
+        reader = csv.DictReader(io.StringIO(read_text(path, MAX_TEXT_BYTES, "captions file"), newline=""))
         if reader.fieldnames is None or not {"file", "caption"} <= {f.strip().lower() for f in reader.fieldnames}:
-            raise Pgt2mError(f"{path}: a captions CSV needs a header with 'file' and 'caption' columns")
+            raise Pgt2mError(f"{shown(path)}: a captions CSV needs a header with 'file' and 'caption' columns")
         rows = [{k.strip().lower(): (v or "").strip() for k, v in r.items() if k} for r in reader]
+    except csv.Error as exc:
+        raise Pgt2mError(f"{shown(path)}: not a readable CSV ({exc})") from None
     entries: dict[str, dict] = {}
     for n, r in enumerate(rows, start=2):
         if not r.get("file") or not r.get("caption"):
             raise Pgt2mError(f"{path}, line {n}: 'file' and 'caption' must not be empty")
         e = entries.setdefault(r["file"], {"file": r["file"], "captions": [], "sub_actions": []})
         if r.get("start") or r.get("end"):
-            try:
-                start, end = float(r.get("start") or ""), float(r.get("end") or "")
-            except ValueError:
-                raise Pgt2mError(f"{path}, line {n}: start and end must both be seconds "
-                                 f"(got {r.get('start')!r}, {r.get('end')!r})") from None
+            start, end = _seconds(r.get("start")), _seconds(r.get("end"))
+            if start is None or end is None:
+                raise Pgt2mError(f"{shown(path)}, line {n}: start and end must both be seconds, 0..{MAX_SECONDS:g} "
+                                 f"(got {r.get('start')!r}, {r.get('end')!r})")
             e["sub_actions"].append({"text": r["caption"], "start": start, "end": end})
         else:
             e["captions"].append(r["caption"])
@@ -50,10 +63,7 @@ def _rows_csv(path: Path) -> list[dict]:
 
 
 def _rows_json(path: Path) -> list[dict]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise Pgt2mError(f"{path}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    data = read_json(path, "captions file")
     if not isinstance(data, list):
         raise Pgt2mError(f"{path}: a captions JSON file is a list of {{'file', 'captions', 'sub_actions'}} objects")
     out = []
@@ -65,8 +75,10 @@ def _rows_json(path: Path) -> list[dict]:
         if not (isinstance(caps, list) and all(isinstance(c, str) for c in caps)):
             raise Pgt2mError(f"{path}: entry {i} ({e['file']}): 'captions' must be a list of strings")
         if not (isinstance(subs, list) and all(isinstance(s, dict) and isinstance(s.get("text"), str)
-                                               and all(isinstance(s.get(k), (int, float)) for k in ("start", "end")) for s in subs)):
-            raise Pgt2mError(f"{path}: entry {i} ({e['file']}): each sub-action needs 'text', 'start' and 'end' (seconds)")
+                                               and all(not isinstance(s.get(k), str) and _seconds(s.get(k)) is not None
+                                                       for k in ("start", "end")) for s in subs)):
+            raise Pgt2mError(f"{shown(path)}: entry {i} ({e['file']}): each sub-action needs 'text', 'start' and 'end' "
+                             f"(seconds, 0..{MAX_SECONDS:g})")
         out.append({"file": e["file"], "captions": [c.strip() for c in caps if c.strip()], "sub_actions": subs})
     return out
 
@@ -74,7 +86,6 @@ def _rows_json(path: Path) -> list[dict]:
 def read_captions(path: Path) -> list[dict]:
     """Entries ``{"file", "captions", "sub_actions"}`` of a CSV or JSON captions file."""
     path = Path(path)
-    check_file_size(path, what="captions file")
     if path.suffix.lower() == ".csv":
         return _rows_csv(path)
     if path.suffix.lower() == ".json":
