@@ -39,8 +39,9 @@ def choose_map(motion: BvhMotion, where: str, map_path: str | os.PathLike | None
     return auto.joint_map, auto
 
 
-def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = None, text: str = "") -> ImportedMotion:
-    """Import ``path`` onto the canonical skeleton at 20 fps.
+def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = None, text: str = "",
+                  max_seconds: float | None = None) -> ImportedMotion:
+    """Import ``path`` (its first ``max_seconds`` where given) onto the canonical skeleton at 20 fps.
 
     ``.bvh`` files go through a joint map (:func:`choose_map`); ``.npy`` files are HumanML3D
     ``new_joints``.
@@ -48,9 +49,9 @@ def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = 
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".bvh":
-        motion = read_bvh(path)
+        motion = read_bvh(path, max_seconds)
         joint_map, auto = choose_map(motion, str(path), map_path)
         return ImportedMotion(retarget_bvh(motion, joint_map, text=text), joint_map, auto)
     if suffix == ".npy":
-        return ImportedMotion(import_new_joints(path, text=text), None)
+        return ImportedMotion(import_new_joints(path, text=text, max_seconds=max_seconds), None)
     raise Pgt2mError(f"{path}: unsupported file type {suffix or '(none)'!r}; expected .bvh or HumanML3D new_joints .npy")

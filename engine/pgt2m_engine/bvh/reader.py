@@ -10,17 +10,21 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
 from ..errors import Pgt2mError
 from ..kinematics import global_rotations
-from ..limits import MAX_CHANNELS, MAX_JOINTS, LimitError, check_file_size, check_frames
+from ..limits import LONGER_TAKE, MAX_CHANNELS, MAX_JOINT_FRAMES, MAX_JOINTS, LimitError, check_frames, regular_file, shown
 from ..rotations import qrot, quat_from_euler
 
 _POSITION = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
+_BLOCK = 1 << 20  # bytes of motion text parsed at a time
+_LINE = 1 << 16  # longest line read for the Frames / Frame Time header, longest value
+_HEADER_LINES = 64  # blank lines allowed between MOTION and Frames
+MAX_HEADER_BYTES = 16 << 20  # the hierarchy: 1,024 joints take ~150 KB
 
 
 class BvhError(Pgt2mError, ValueError):
@@ -83,19 +87,41 @@ def _fail(path: str, msg: str) -> BvhError:
     return BvhError(f"{path}: {msg}")
 
 
-def read_bvh(path: str | os.PathLike) -> BvhMotion:
-    """Parse a BVH file; raise :class:`BvhError` (one line, naming the file) if it is malformed."""
-    where = str(path)
+def read_bvh(path: str | os.PathLike, max_seconds: float | None = None) -> BvhMotion:
+    """Parse a BVH file; raise :class:`BvhError` (one line, naming the file) if it is malformed.
+
+    The motion is read in blocks into arrays sized from the header, after the header's joints x
+    frames are checked against ``MAX_JOINT_FRAMES``; ``max_seconds`` reads only the take's first
+    seconds (a take longer than the limit can be imported in parts).
+    """
+    where = shown(path)
     try:
-        check_file_size(path, what="BVH file")
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
-    except LimitError as exc:
+        regular_file(path, what="BVH file")
+        with open(path, "rb") as fh:
+            head = _read_header(fh, where)
+            return _parse(head, fh, where, max_seconds)
+    except BvhError:
+        raise
+    except Pgt2mError as exc:
         raise BvhError(str(exc)) from None
     except OSError as exc:
         raise _fail(where, f"cannot read ({exc.strerror or exc})") from None
-    head, sep, motion = text.partition("MOTION")
-    if not sep:
-        raise _fail(where, "no MOTION section (truncated or not a BVH file)")
+
+
+def _read_header(fh: BinaryIO, where: str) -> str:
+    """The text before ``MOTION`` (the stream is left just after it); a UTF-8 byte-order mark and
+    bytes that are not UTF-8 (joint names from other code pages) are let through."""
+    data = b""
+    while (at := data.find(b"MOTION")) < 0:
+        block = fh.read(_BLOCK)
+        if not block or len(data) > MAX_HEADER_BYTES:
+            raise _fail(where, "no MOTION section (truncated or not a BVH file)")
+        data += block
+    fh.seek(at + len(b"MOTION"))
+    return data[:at].decode("utf-8", errors="replace").lstrip("\ufeff")
+
+
+def _parse(head: str, fh: BinaryIO, where: str, max_seconds: float | None) -> BvhMotion:
     tokens = head.split()
     if not tokens or tokens[0] != "HIERARCHY":
         raise _fail(where, "does not start with HIERARCHY")
@@ -173,17 +199,12 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
     if any(p == -2 for p in parents):
         raise _fail(where, "a joint is declared inside an End Site")
 
-    frames, frame_time, values = _parse_motion(motion, where)
-    n_chan = sum(len(c) for c in channels)
-    if values.size < frames * n_chan:
-        got = values.size // n_chan if n_chan else 0
-        raise _fail(where, f"truncated: header says {frames} frames of {n_chan} channels, found {got} whole frames")
-    # values beyond the declared frame count (a trailing partial frame) are ignored
-    data = values[: frames * n_chan].reshape(frames, n_chan) if n_chan else np.zeros((frames, 0))
-    if not np.all(np.isfinite(data)):
-        raise _fail(where, "motion data contains NaN or infinite values")
-
     J = len(names)
+    frames, frame_time = _motion_header(fh, where)
+    frames = _frames_to_read(frames, frame_time, J, where, max_seconds)
+    n_chan = sum(len(c) for c in channels)
+    data = _motion_values(fh, frames, n_chan, where)
+
     offs = np.array(offsets, dtype=np.float64)
     rotations = np.zeros((frames, J, 4))
     rotations[..., 0] = 1.0
@@ -214,15 +235,22 @@ def read_bvh(path: str | os.PathLike) -> BvhMotion:
     )
 
 
-def _parse_motion(motion: str, where: str) -> tuple[int, float, np.ndarray]:
-    lines = motion.lstrip().split("\n", 2)
+def _motion_header(fh: BinaryIO, where: str) -> tuple[int, float]:
+    """``Frames: N`` and ``Frame Time: T``, the first two lines with text after MOTION."""
+    lines: list[str] = []
+    for _ in range(_HEADER_LINES):
+        line = fh.readline(_LINE).decode("utf-8", "replace")
+        if line.strip():
+            lines.append(line)
+        if not line or len(lines) == 2:
+            break
     if len(lines) < 2:
         raise _fail(where, "MOTION section lacks 'Frames:' and 'Frame Time:' lines (truncated)")
     frames_line, time_line = lines[0].split(), lines[1].split()
     if len(frames_line) < 2 or frames_line[0] != "Frames:":
-        raise _fail(where, f"expected 'Frames: N' after MOTION, found {lines[0].strip()!r}")
+        raise _fail(where, f"expected 'Frames: N' after MOTION, found {lines[0].strip()[:40]!r}")
     if len(time_line) < 3 or time_line[:2] != ["Frame", "Time:"]:
-        raise _fail(where, f"expected 'Frame Time: T' after Frames, found {lines[1].strip()!r}")
+        raise _fail(where, f"expected 'Frame Time: T' after Frames, found {lines[1].strip()[:40]!r}")
     try:
         frames = int(frames_line[1])
         frame_time = float(time_line[2])
@@ -232,13 +260,54 @@ def _parse_motion(motion: str, where: str) -> tuple[int, float, np.ndarray]:
         raise _fail(where, f"no frames (Frames: {frames})")
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise _fail(where, f"Frame Time must be a positive number of seconds, got {time_line[2][:20]}")
+    return frames, frame_time
+
+
+def _frames_to_read(frames: int, frame_time: float, joints: int, where: str, max_seconds: float | None) -> int:
+    """The frames to read: all, or those of the first ``max_seconds``; checked against the limits
+    before anything is allocated for them, the joint-frame cap naming what to do about a longer take."""
+    if max_seconds is not None:
+        frames = max(1, min(frames, round(max_seconds / frame_time)))
     try:
-        check_frames(frames, 1.0 / frame_time, where)  # before anything is allocated for them
+        check_frames(frames, 1.0 / frame_time, where)
     except LimitError as exc:
-        raise BvhError(str(exc)) from None
-    body = lines[2] if len(lines) > 2 else ""
-    try:
-        values = np.array(body.split(), dtype=np.float64)
-    except ValueError:
-        raise _fail(where, "motion data contains something that is not a number") from None
-    return frames, frame_time, values
+        raise LimitError(f"{exc}: {LONGER_TAKE}") from None
+    if frames * joints > MAX_JOINT_FRAMES:
+        fit = MAX_JOINT_FRAMES // joints
+        raise LimitError(f"{where}: {frames} frames of {joints} joints is {frames * joints:,} joint-frames; the limit is "
+                         f"{MAX_JOINT_FRAMES:,} ({fit} frames, {fit * frame_time:.0f} s of this take): {LONGER_TAKE}")
+    return frames
+
+
+def _motion_values(fh: BinaryIO, frames: int, n_chan: int, where: str) -> np.ndarray:
+    """``(frames, n_chan)`` finite numbers, parsed a block at a time (the whole text split into
+    Python strings at once costs ~20 bytes a byte of file); values past them are ignored."""
+    need = frames * n_chan
+    flat = np.empty(need)
+    got, carry = 0, b""
+    while got < need:
+        block = fh.read(_BLOCK)
+        text, carry = _whole_tokens(carry + block, where) if block else (carry, b"")
+        try:
+            values = np.array(text.split(), dtype=np.float64)
+        except ValueError:
+            raise _fail(where, "motion data contains something that is not a number") from None
+        take = min(values.size, need - got)
+        flat[got:got + take] = values[:take]
+        got += take
+        if not block:
+            break
+    if got < need:
+        raise _fail(where, f"truncated: header says {frames} frames of {n_chan} channels, "
+                           f"found {got // n_chan if n_chan else 0} whole frames")
+    if not np.all(np.isfinite(flat)):
+        raise _fail(where, "motion data contains NaN or infinite values")
+    return flat.reshape(frames, n_chan)
+
+
+def _whole_tokens(data: bytes, where: str) -> tuple[bytes, bytes]:
+    """``data`` cut after its last whitespace: the whole tokens, and the start of the next one."""
+    cut = max(data.rfind(c) for c in (b" ", b"\n", b"\t", b"\r"))
+    if cut < 0 and len(data) > _LINE:
+        raise _fail(where, f"motion data holds a value over {_LINE} characters long")
+    return data[:cut + 1], data[cut + 1:]
