@@ -20,7 +20,7 @@ from .clip_ops import carry_momentum
 from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
 from .features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
 from .keys import MAX_ROOT_SPEED, Key, check_keys, key_features, key_warnings, root_keys
-from .limits import read_json
+from .limits import MAX_EXTENT_M, MAX_SECONDS, read_json, shown
 from .rotations import axis_angle_from_quat, qconj, qmul
 from .sampling.guidance import PoseTarget
 from .skeleton import NUM_JOINTS
@@ -37,22 +37,37 @@ MAX_CARRY_TURN = 0.5  # radians one joint turns in 1/20 s
 def load_path(path: str) -> GroundPath:
     """A ground path from its JSON file (module docstring); one line naming the file on error."""
     data = read_json(path, "path")
+    where = shown(path)
     if not isinstance(data, dict) or not isinstance(data.get("points"), list):
-        raise ConstraintError(f"{path}: expected an object with \"points\": [[x, y], ...]")
+        raise ConstraintError(f"{where}: expected an object with \"points\": [[x, y], ...]")
     points, times = data["points"], data.get("times")
     if len(points) > MAX_PATH_POINTS:
-        raise ConstraintError(f"{path}: {len(points)} points; the limit is {MAX_PATH_POINTS}")
+        raise ConstraintError(f"{where}: {len(points)} points; the limit is {MAX_PATH_POINTS}")
     if len(points) < 2:
-        raise ConstraintError(f"{path}: a path needs at least two points, got {len(points)}")
-    try:
-        xy = np.array(points, dtype=np.float64)
-        t = None if times is None else np.array(times, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConstraintError(f"{path}: points must be [x, y] pairs of numbers and times numbers") from None
+        raise ConstraintError(f"{where}: a path needs at least two points, got {len(points)}")
+    xy = _numbers(points, "points", MAX_EXTENT_M, "m from the origin", where)
+    t = None if times is None else _numbers(times, "times", MAX_SECONDS, "s", where)
     try:
         return GroundPath(xy, t)
     except ConstraintError as exc:
-        raise ConstraintError(f"{path}: {exc}") from None
+        raise ConstraintError(f"{where}: {exc}") from None
+
+
+def _numbers(value: list, field: str, limit: float, unit: str, where: str) -> np.ndarray:
+    """A path file's ``points`` (``[x, y]`` pairs) or ``times`` as float64: JSON numbers (not
+    booleans or text) within ``limit``, else one line naming the field."""
+    pairs = field == "points"
+    rows = value if pairs else [[v] for v in value]
+    if not all(isinstance(r, list) and len(r) == (2 if pairs else 1)
+               and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r) for r in rows):
+        raise ConstraintError(f"{where}: \"{field}\" must be {'[x, y] pairs of ' if pairs else ''}numbers")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except OverflowError:  # a JSON integer of hundreds of digits
+        arr = np.array([np.inf])
+    if arr.size and not np.max(np.abs(arr)) <= limit:
+        raise ConstraintError(f"{where}: \"{field}\" reaches {np.max(np.abs(arr)):g}; the limit is {limit:g} {unit}")
+    return arr
 
 
 @dataclass
