@@ -88,6 +88,12 @@ class TextEncoder:
             raise TypeError("encode() takes a list of texts, not one string")
         if not all(isinstance(t, str) for t in texts):
             raise TypeError("encode() takes strings only")
+        for text in texts:  # bytes that were not UTF-8 (an argument typed in another encoding) arrive as surrogates
+            try:
+                text.encode("utf-8")
+            except UnicodeEncodeError as exc:
+                raise Pgt2mError(f"the text {text.encode('utf-8', 'surrogateescape')[:60]!r} holds byte "
+                                 f"0x{ord(text[exc.start]) & 0xFF:02x}, which is not UTF-8: retype it or save it as UTF-8") from None
         out = np.empty((len(texts), self.dims), dtype=np.float32)
         missing: dict[str, list[int]] = {}  # text -> rows of out waiting for it
         with self._lock:
