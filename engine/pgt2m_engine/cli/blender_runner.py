@@ -40,4 +40,18 @@ def run_addon(python_arg: Path | None, module: str, what: str, *args: str) -> di
         if "No module named 'bpy'" in proc.stderr:
             raise Pgt2mError(f"{python} has no bpy module: pass --python PATH to a Python with bpy installed")
         raise Pgt2mError(f"{what} failed in {python}: {last.split('error: ', 1)[-1]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    return _result(proc.stdout, python, what)
+
+
+def _result(stdout: str, python: Path, what: str) -> dict:
+    """The JSON object on the last line of the add-on module's output; one line where there is
+    none (``--python`` named a program that is not a Python with bpy)."""
+    lines = stdout.strip().splitlines()
+    try:
+        result = json.loads(lines[-1]) if lines else None
+    except json.JSONDecodeError:
+        result = None
+    if not isinstance(result, dict):
+        said = f"it printed {lines[-1][:60]!r}" if lines else "it printed nothing"
+        raise Pgt2mError(f"{what}: {python} gave no result ({said}); pass --python PATH to a Python with the bpy module")
+    return result
