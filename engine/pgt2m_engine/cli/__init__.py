@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import re
 import signal
 import sys
+import tempfile
 import threading
 import traceback
+import warnings
+from collections.abc import Callable, Iterator
 
 from .. import __version__
 from ..errors import Pgt2mError
@@ -46,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, _terminated)
-        return _run(argv)
+            signal.signal(signal.SIGINT, _interrupted)
+        with _library_output() as chatter:
+            return _run(argv, chatter)
     except KeyboardInterrupt:
         print("pgt2m: interrupted", file=sys.stderr)
         return 130
@@ -60,7 +68,65 @@ def _terminated(signum, frame) -> None:
     raise _Terminated()
 
 
-def _run(argv: list[str] | None) -> int:
+def _interrupted(signum, frame) -> None:
+    # a second Ctrl-C while the first unwinds (or while Python waits for threads at exit) would
+    # print a KeyboardInterrupt traceback after "interrupted": from the first one on, ignore them
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt()
+
+
+@contextlib.contextmanager
+def _library_output() -> Iterator[Callable[[], str]]:
+    """While a command runs, what libraries print (numpy warnings; onnxruntime, OpenCV and other
+    C code writing to file descriptor 2) is held back, and the command's own stderr lines still
+    go out. Yields a function giving the first held-back line, to fold into an error line."""
+    caught: list[warnings.WarningMessage] = []
+    with warnings.catch_warnings(record=True) as caught, _fd2_held() as held:
+        warnings.simplefilter("always")
+        yield lambda: _first_line([str(w.message) for w in caught] + held())
+
+
+@contextlib.contextmanager
+def _fd2_held() -> Iterator[Callable[[], list[str]]]:
+    """File descriptor 2 into a temporary file, ``sys.stderr`` onto a copy of the real one;
+    nothing to do where ``sys.stderr`` is not descriptor 2 (a test capturing it)."""
+    try:
+        real = sys.stderr.fileno() == 2
+    except (AttributeError, OSError, ValueError):
+        real = False
+    if not real:
+        yield list
+        return
+    sys.stderr.flush()
+    saved_fd, stream = os.dup(2), sys.stderr
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        sys.stderr = open(saved_fd, "w", buffering=1, encoding=stream.encoding, errors=stream.errors, closefd=False)
+        try:
+            yield lambda: held.seek(0) or held.read(_HELD_BYTES).decode("utf-8", "replace").splitlines()
+        finally:
+            sys.stderr.flush()
+            sys.stderr = stream
+            os.dup2(saved_fd, 2)
+            os.close(saved_fd)
+
+
+_HELD_BYTES = 1 << 16
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def _first_line(lines: list[str]) -> str:
+    """`` (also: LINE)`` for the first non-empty line, colour codes removed; else nothing."""
+    line = next((_ANSI.sub("", ln).strip() for ln in lines if _ANSI.sub("", ln).strip()), "")
+    return f" (also: {_one_line(line)[:200]})" if line else ""
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: a newline inside it (say, in a file name) is written ``\\n``."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+def _run(argv: list[str] | None, chatter: Callable[[], str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:  # bare `pgt2m`: what it can do
@@ -69,18 +135,18 @@ def _run(argv: list[str] | None) -> int:
     try:
         return int(args.func(args) or 0)
     except Pgt2mError as exc:
-        print(f"pgt2m: error: {exc}", file=sys.stderr)
+        print(f"pgt2m: error: {_one_line(str(exc))}{chatter()}", file=sys.stderr)
         return 2
     except OSError as exc:  # an output that cannot be written, a folder given as a file, ...
-        print(f"pgt2m: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"pgt2m: error: {_one_line(str(exc.filename or ''))}: {exc.strerror or exc}{chatter()}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 -- anything else is a bug: one line, the traceback on request
         if args.debug:
             traceback.print_exc()
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        print(f"pgt2m: internal error: {exc.__class__.__name__}: {str(exc).splitlines()[0] if str(exc) else ''} "
-              f"(at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; a bug: rerun with --debug and report the output)",
-              file=sys.stderr)
+        print(f"pgt2m: internal error: {exc.__class__.__name__}: {_one_line(str(exc).splitlines()[0]) if str(exc) else ''} "
+              f"(at {where.filename.rsplit('/', 1)[-1]}:{where.lineno}; a bug: rerun with --debug and report the output)"
+              f"{chatter()}", file=sys.stderr)
         return 1
 
 
