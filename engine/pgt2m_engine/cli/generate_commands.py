@@ -9,11 +9,13 @@ import sys
 from pathlib import Path
 
 from .. import defaults
+from ..atomic import atomic_outputs
 from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control import Constraints, load_path
 from ..generate import Settings, describe_turn
 from ..keys import load_keys, start_pose
+from ..limits import MAX_SECONDS, shown
 from ..sampling import SAMPLERS
 from ..timeline import load_timeline, to_json
 
@@ -32,8 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "a bare --bvh writes DIR/NNNN.bvh beside each clip")
     p.add_argument("--preview", type=Path, nargs="?", const=True, help="also write a contact sheet .png (single form); "
                    "batch form: a bare --preview writes DIR/NNNN.png")
-    p.add_argument("--seconds", type=float, default=defaults.SECONDS,
-                   help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g})")
+    p.add_argument("--seconds", type=float, default=None,
+                   help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g}; "
+                   "a --timeline has its own)")
     p.add_argument("--timeline", type=Path, metavar="FILE.json", help="generate this timeline of sub-actions (texts, start/end "
                    "seconds, optional guide pose ids; docs/timeline.md) instead of a prompt")
     p.add_argument("--start-pose", metavar="CLIP.npz[:FRAME]", help="start from this pose (default the clip's last frame): "
@@ -92,9 +95,13 @@ def _durations(text: str | None) -> list[float] | None:
     if text is None:
         return None
     try:
-        return [float(x) for x in text.split(",")]
+        out = [float(x) for x in text.split(",")]
     except ValueError:
         raise Pgt2mError(f"--durations {text!r}: expected seconds separated by commas, e.g. 2.5,3.5") from None
+    bad = next((d for d in out if not 0 < d <= MAX_SECONDS), None)  # nan fails too
+    if bad is not None:
+        raise Pgt2mError(f"--durations {text!r}: {bad:g} is not a duration; each is 0..{MAX_SECONDS:g} s")
+    return out
 
 
 def _report(result, paths: dict[str, Path], as_json: bool) -> None:
@@ -111,9 +118,31 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
         turns = [f", turns {words}" if (words := describe_turn(t)) else "" for t in clip.generation["turns"]]
         subs = "; ".join(f"{e.text} [{g.text}, {e.start:.1f}-{e.end:.1f} s{turn}]"
                          for e, g, turn in zip(result.timeline.entries, result.guides, turns))
-        print(f"wrote {paths['clip']}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} steps; sub-actions: {subs}")
+        print(f"wrote {', '.join(map(str, paths.values()))}: {clip.seconds:.1f} s, seed {clip.seed}, {clip.generation['steps']} "
+              f"steps; sub-actions: {subs}")
     for w in result.warnings:
         print(f"warning: {w}", file=sys.stderr)
+
+
+def _write_outputs(result, paths: dict[str, Path]) -> None:
+    """The clip and, where named, its BVH and contact sheet."""
+    from ..bvh.writer import write_bvh
+    from ..clip import save_clip
+    from ..render.png import write_png
+    from ..render.preview import make_contact_sheet
+
+    save_clip(result.clip, paths["clip"])
+    if "bvh" in paths:
+        write_bvh(result.clip, paths["bvh"])
+    if "preview" in paths:
+        write_png(paths["preview"], make_contact_sheet(result.clip, frames=12))
+
+
+def _write_all(result, paths: dict[str, Path], as_json: bool) -> None:
+    """All of ``paths`` written, or none (an existing file is kept when a later one fails)."""
+    with atomic_outputs(paths, {"clip": ".npz"}) as tmp:
+        _write_outputs(result, tmp)
+    _report(result, paths, as_json)
 
 
 def _folder_exists(path: Path, what: str) -> None:
@@ -142,7 +171,8 @@ def model_folder(folder: Path | None) -> contextlib.AbstractContextManager:
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = Settings(seconds=args.seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
+    seconds = defaults.SECONDS if args.seconds is None else args.seconds
+    settings = Settings(seconds=seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength,
                         turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps,
@@ -163,10 +193,6 @@ def _constraints(args: argparse.Namespace) -> Constraints:
 
 
 def _generate(args: argparse.Namespace, settings: Settings) -> int:
-    from ..bvh.writer import write_bvh
-    from ..clip import save_clip
-    from ..render.png import write_png
-    from ..render.preview import make_contact_sheet
     from ..text.split import clean_prompt
 
     constraints = _constraints(args)
@@ -188,16 +214,18 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
             _folder_exists(path, what)
     if args.timeline:
         timeline = load_timeline(args.timeline)  # a bad timeline is reported before the model loads
-        result = _generator(args).generate_timeline(timeline, settings, constraints)
+        if args.seconds is not None and args.seconds != timeline.seconds:
+            raise Pgt2mError(f"--seconds {args.seconds:g}: the timeline {shown(args.timeline)} lasts {timeline.seconds:g} s; "
+                             "change its \"seconds\" and end times, or leave --seconds out")
+        run = lambda: _generator(args).generate_timeline(timeline, settings, constraints)  # noqa: E731
     else:
         clean_prompt(args.prompt)  # a bad prompt is reported before the model loads
-        result = _generator(args).generate(args.prompt, settings, constraints)
-    save_clip(result.clip, args.out)
-    if args.bvh:
-        write_bvh(result.clip, args.bvh)
-    if args.preview:
-        write_png(args.preview, make_contact_sheet(result.clip, frames=12))
+        run = lambda: _generator(args).generate(args.prompt, settings, constraints)  # noqa: E731
     paths = {k: v for k, v in (("clip", args.out), ("bvh", args.bvh), ("preview", args.preview)) if v is not None}
+    # the temporaries are made first: an output that cannot be created fails before the model runs
+    with atomic_outputs(paths, {"clip": ".npz"}) as tmp:
+        result = run()
+        _write_outputs(result, tmp)
     _report(result, paths, args.json)
     return 0
 
@@ -214,10 +242,6 @@ def _generator(args: argparse.Namespace):
 def _batch(args: argparse.Namespace, settings: Settings, constraints: Constraints) -> int:
     """The batch form (:mod:`pgt2m_engine.batch`): every job checked, then generated in turn."""
     from .. import batch
-    from ..bvh.writer import write_bvh
-    from ..clip import save_clip
-    from ..render.png import write_png
-    from ..render.preview import make_contact_sheet
 
     if args.prompt or args.out or args.timeline or isinstance(args.bvh, Path) or isinstance(args.preview, Path):
         raise Pgt2mError("batch form takes --prompts FILE --out-dir DIR (no PROMPT, --out, --timeline; "
@@ -230,14 +254,10 @@ def _batch(args: argparse.Namespace, settings: Settings, constraints: Constraint
     args.out_dir.mkdir(exist_ok=True)
     gen = _generator(args)
 
-    def write(result, paths: dict[str, Path]) -> None:
-        save_clip(result.clip, paths["clip"])
-        if "bvh" in paths:
-            write_bvh(result.clip, paths["bvh"])
-        if "preview" in paths:
-            write_png(paths["preview"], make_contact_sheet(result.clip, frames=12))
-        _report(result, paths, args.json)
-
-    batch.run_jobs(jobs, args.out_dir, lambda job: gen.generate(job.prompt, job.settings, constraints), write,
-                   bvh=args.bvh is True, preview=args.preview is True, skip_existing=args.skip_existing)
+    done = batch.run_jobs(jobs, args.out_dir, lambda job: gen.generate(job.prompt, job.settings, constraints),
+                          lambda result, paths: _write_all(result, paths, args.json),
+                          bvh=args.bvh is True, preview=args.preview is True, skip_existing=args.skip_existing)
+    if done < len(jobs):
+        print(json.dumps({"skipped": len(jobs) - done, "of": len(jobs), "out_dir": str(args.out_dir)}) if args.json else
+              f"skipped {len(jobs) - done} of {len(jobs)} clips already in {args.out_dir} (--skip-existing)")
     return 0
