@@ -16,6 +16,8 @@ from ..skeleton import JOINT_NAMES, PARENTS
 
 ROTATION_ORDER = "ZXY"
 UNIT_SCALE = {"m": 1.0, "cm": 100.0}
+# Blender's BVH importer takes file units as Blender units (metres): in metres a body imports at its size
+DEFAULT_UNIT = "m"
 # End Site offsets of the leaf joints (metres, Z up), so importers draw a visible last bone.
 _END_SITES = {
     "head": (0.0, 0.0, 0.18),
@@ -31,7 +33,7 @@ def _to_y_up(v: np.ndarray) -> np.ndarray:
     return np.stack([v[..., 0], v[..., 2], -v[..., 1]], axis=-1)
 
 
-def bvh_text(clip: MotionClip, unit: str = "cm") -> str:
+def bvh_text(clip: MotionClip, unit: str = DEFAULT_UNIT) -> str:
     """The BVH file for ``clip`` as a string; ``unit`` is ``"cm"`` or ``"m"``."""
     s = UNIT_SCALE[unit]
     kids = children_of(PARENTS)
@@ -76,7 +78,7 @@ def bvh_text(clip: MotionClip, unit: str = "cm") -> str:
     return out.getvalue()
 
 
-def write_bvh(clip: MotionClip, path: str | os.PathLike, unit: str = "cm") -> Path:
+def write_bvh(clip: MotionClip, path: str | os.PathLike, unit: str = DEFAULT_UNIT) -> Path:
     """Write ``clip`` as BVH to ``path`` atomically."""
     write_text(path, bvh_text(clip, unit))
     return Path(path)
