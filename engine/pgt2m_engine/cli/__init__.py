@@ -52,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, _terminated)
-            signal.signal(signal.SIGINT, _interrupted)
+            if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where a shell ignores it
+                signal.signal(signal.SIGINT, _interrupted)
         with _library_output() as chatter:
             return _run(argv, chatter)
     except KeyboardInterrupt:
