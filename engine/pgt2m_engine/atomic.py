@@ -8,6 +8,7 @@ left, never the in-flight file of another process writing the same folder.
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import os
 import re
@@ -26,7 +27,10 @@ def _user_error(exc: OSError, temporaries: Mapping[Path, Path]) -> OSError:
 
 
 def _temporary(path: Path, suffix: str | None) -> Path:
-    """A new empty temporary file beside ``path`` (its folder made if missing)."""
+    """A new empty temporary file beside ``path`` (its folder made if missing); a folder at
+    ``path`` is refused now, since the rename onto it would fail after other outputs landed."""
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "Is a directory", str(path))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix or path.suffix or ".tmp",
