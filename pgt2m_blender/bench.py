@@ -83,11 +83,11 @@ def run(repeat: int = 3, seconds: float = SECONDS) -> dict:
 def ui_blocking() -> dict:
     """Milliseconds the main thread spends in each operator call and timer tick of Split (the
     first one loads the engine) and Generate, run the way the UI runs them (worker threads)."""
-    from . import operators, register, state, unregister
+    from . import jobs, operators, register, state, unregister
 
     bpy.ops.wm.read_homefile(use_empty=True)
     register()
-    operators.SYNC_IN_BACKGROUND = False  # background mode has no event loop: tick the timer here
+    jobs.SYNC_IN_BACKGROUND = False  # background mode has no event loop: tick the jobs here
     state.SESSION.configure()  # a fresh session: the first Split loads the engine
     scene = bpy.context.scene
     scene.pgt2m.prompt = "a person walks forward, then waves with the right hand"
@@ -99,14 +99,14 @@ def ui_blocking() -> dict:
             blocked = [time.perf_counter() - t0]
             wall = time.perf_counter()
             while state.current_job is not None:
-                time.sleep(operators.POLL_SECONDS)
+                time.sleep(jobs.POLL_SECONDS)
                 t0 = time.perf_counter()
-                operators._poll_job()
+                jobs.poll(operators.finish_job)
                 blocked.append(time.perf_counter() - t0)
             calls[name] = blocked + [time.perf_counter() - wall]
         status = scene.pgt2m.status  # read before unregister removes the property
     finally:
-        operators.SYNC_IN_BACKGROUND = True
+        jobs.SYNC_IN_BACKGROUND = True
         unregister()  # bpy hangs (4.5) or crashes (4.2) at exit with Python classes registered
     out = {"blender": bpy.app.version_string, "status": status}
     for name, times in calls.items():

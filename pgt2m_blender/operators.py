@@ -8,7 +8,7 @@ import random
 
 import bpy
 from bpy.props import IntProperty, StringProperty
-from bpy_extras.io_utils import ExportHelper
+from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
 from pgt2m_engine import defaults
@@ -20,11 +20,12 @@ from pgt2m_engine.text.split import clean_prompt
 from pgt2m_engine.timeline import Timeline, TimelineEntry
 
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
+from .jobs import JobOperator, StatusReports
 
-POLL_SECONDS = 0.2
-# In background mode no event loop runs timers, so jobs run at once unless a benchmark that
-# drives the timer itself turns this off.
-SYNC_IN_BACKGROUND = True
+
+class _JobOperator(JobOperator):
+    def apply_job(self, job: state.Job, scene) -> tuple[str, str]:
+        return finish_job(job, scene)
 
 
 def _settings(context):
@@ -40,7 +41,7 @@ def _sub_action(op, context):
     """The sub-action the operator's ``sub_action`` index names, or None after reporting."""
     subs = _settings(context).sub_actions
     if not 0 <= op.sub_action < len(subs):
-        op.report({"ERROR"}, f"no sub-action {op.sub_action}: press Split first ({len(subs)} sub-actions)")
+        op.fail(f"no sub-action {op.sub_action}: press Split first ({len(subs)} sub-actions)")
         return None
     return subs[op.sub_action]
 
@@ -117,20 +118,13 @@ def _idle() -> bool:
     return False
 
 
-def _redraw_sidebars() -> None:
-    wm = bpy.context.window_manager
-    for window in wm.windows if wm else ():
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
-
-
-class PGT2M_OT_split(bpy.types.Operator):
+class PGT2M_OT_split(_JobOperator, bpy.types.Operator):
     """Split the prompt into sub-actions and offer guide poses for each (the first one loads the
     engine, in the background)"""
 
     bl_idname = "pgt2m.split"
     bl_label = "Split"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -141,22 +135,29 @@ class PGT2M_OT_split(bpy.types.Operator):
         try:
             clean_prompt(settings.prompt)  # a bad prompt is reported at once, before any loading
         except Pgt2mError as exc:
-            self.report({"ERROR"}, _one_line(exc))
-            return {"CANCELLED"}
+            return self.fail(_one_line(exc))
         job = state.SplitJob(state.SESSION, settings.seed, prompt=settings.prompt, scene_name=context.scene.name)
-        return start_job(self, context, job)
+        return self.run_job(context, job)
 
 
 class _SubActionOperator:
     sub_action: IntProperty(name="Sub-action", default=0, min=0)
 
+    def refill(self, context) -> set[str]:
+        """Fetch this sub-action's candidates anew (its draw or cluster changed)."""
+        settings = _settings(context)
+        sub = settings.sub_actions[self.sub_action]
+        job = state.SplitJob(state.SESSION, settings.seed, requests=[(self.sub_action, sub.text, sub.draw, sub.cluster)],
+                             scene_name=context.scene.name)
+        return self.run_job(context, job)
 
-class PGT2M_OT_another_pose(_SubActionOperator, bpy.types.Operator):
+
+class PGT2M_OT_another_pose(_SubActionOperator, _JobOperator, bpy.types.Operator):
     """Offer other guide poses from the same cluster"""
 
     bl_idname = "pgt2m.another_pose"
     bl_label = "Another Pose"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
     @classmethod
     def poll(cls, context):
@@ -167,15 +168,15 @@ class PGT2M_OT_another_pose(_SubActionOperator, bpy.types.Operator):
         if sub is None:
             return {"CANCELLED"}
         sub.draw += 1
-        return _refill(self, context)
+        return self.refill(context)
 
 
-class PGT2M_OT_other_clusters(_SubActionOperator, bpy.types.Operator):
+class PGT2M_OT_other_clusters(_SubActionOperator, _JobOperator, bpy.types.Operator):
     """Offer guide poses from the next-nearest cluster of the pose memory"""
 
     bl_idname = "pgt2m.other_clusters"
     bl_label = "Other Clusters"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
     @classmethod
     def poll(cls, context):
@@ -186,23 +187,15 @@ class PGT2M_OT_other_clusters(_SubActionOperator, bpy.types.Operator):
         if sub is None:
             return {"CANCELLED"}
         sub.cluster = (sub.cluster + 1) % state.CLUSTER_CHOICES
-        return _refill(self, context)
+        return self.refill(context)
 
 
-def _refill(op, context):
-    settings = _settings(context)
-    sub = settings.sub_actions[op.sub_action]
-    job = state.SplitJob(state.SESSION, settings.seed, requests=[(op.sub_action, sub.text, sub.draw, sub.cluster)],
-                         scene_name=context.scene.name)
-    return start_job(op, context, job)
-
-
-class PGT2M_OT_pick_pose(_SubActionOperator, bpy.types.Operator):
+class PGT2M_OT_pick_pose(_SubActionOperator, StatusReports, bpy.types.Operator):
     """Guide this sub-action with this pose (candidate -1 clears the pick)"""
 
     bl_idname = "pgt2m.pick_pose"
     bl_label = "Pick Pose"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
     candidate: IntProperty(name="Candidate", default=0, min=-1)
 
@@ -218,24 +211,23 @@ class PGT2M_OT_pick_pose(_SubActionOperator, bpy.types.Operator):
             sub.pick, sub.pick_source = -1, ""
             return {"FINISHED"}
         if not 0 <= self.candidate < len(sub.candidates):
-            self.report({"ERROR"}, f"sub-action {self.sub_action} has {len(sub.candidates)} candidate poses, not {self.candidate + 1}")
-            return {"CANCELLED"}
+            return self.fail(f"sub-action {self.sub_action} has {len(sub.candidates)} candidate poses, not {self.candidate + 1}")
         cand = sub.candidates[self.candidate]
         sub.pick, sub.pick_source = cand.pose_id, cand.source
         return {"FINISHED"}
 
 
-class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
+class PGT2M_OT_use_current_pose(_SubActionOperator, StatusReports, bpy.types.Operator):
     """Use the active armature's pose as this sub-action's guide and save it to your poses"""
 
     bl_idname = "pgt2m.use_current_pose"
     bl_label = "Use Current Pose"
-    bl_options = {"REGISTER", "UNDO"}
+    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
     @classmethod
     def poll(cls, context):
-        if context.active_object is None or context.active_object.type not in ("ARMATURE", "MESH"):
-            cls.poll_message_set("select an armature (SMPL-22, Rigify, Mixamo or mapped) in the pose to use")
+        if rigs.active_rig(context) is None:
+            cls.poll_message_set("select an armature (SMPL-22, Rigify, Mixamo or mapped), or its body, in the pose to use")
             return False
         return _idle() and _has_sub_actions(context)
 
@@ -243,18 +235,17 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, bpy.types.Operator):
         sub = _sub_action(self, context)
         if sub is None:
             return {"CANCELLED"}
-        obj = context.active_object
-        if obj is None or obj.type != "ARMATURE":
-            what = "nothing is active" if obj is None else f"'{obj.name}' is a {obj.type.lower()}, not an armature"
-            self.report({"ERROR"}, f"select an SMPL-22 armature (or a Rigify, Mixamo or mapped rig) in the pose to use ({what})")
-            return {"CANCELLED"}
+        obj = rigs.active_rig(context)  # the armature, or the one a selected body belongs to
+        if obj is None:
+            active = context.active_object
+            what = "nothing is active" if active is None else f"'{active.name}' is a {active.type.lower()}, not an armature"
+            return self.fail(f"select an SMPL-22 armature (or a Rigify, Mixamo or mapped rig) in the pose to use ({what})")
         try:
             rotations = bake.read_pose(obj, context.evaluated_depsgraph_get())
             pose_id = state.SESSION.add_user_pose(sub.text, rotations, f"blender:{obj.name}")
             previews.pose_icon(pose_id, state.SESSION.guide(pose_id).pose)
         except (errors.BakeError, Pgt2mError) as exc:
-            self.report({"ERROR"}, _one_line(exc))
-            return {"CANCELLED"}
+            return self.fail(_one_line(exc))
         sub.pick, sub.pick_source = pose_id, "user"
         self.report({"INFO"}, f"pose of '{obj.name}' saved as pose {pose_id} for '{sub.text}'")
         return {"FINISHED"}
@@ -279,16 +270,24 @@ def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
                     seat_height=settings.seat_height, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
 
 
+def scene_result(scene):
+    """(result, settings to record) of the generation this scene shows, or None. Undoing a
+    Generate brings the scene's earlier ``result_id`` back, and with it the earlier motion."""
+    return state.SESSION.result(scene.pgt2m.result_id) if scene is not None else None
+
+
 def _finish_generation(job: state.GenerationJob, scene) -> tuple[str, str]:
     """Keep a finished generation's clip for Bake/Save; returns (report level, one-line message)."""
     result = job.outcome.result
-    state.SESSION.last = result
     gs = job.settings
-    state.SESSION.last_settings = {"seconds": gs.seconds, "picks": {str(k): v for k, v in gs.picks.items()}}
+    rid = state.SESSION.keep(result, {"seconds": gs.seconds, "picks": {str(k): v for k, v in gs.picks.items()}})
+    if scene is not None:
+        scene.pgt2m.result_id = rid
     clip = result.clip
     warned = f"; warning: {result.warnings[0]}" if result.warnings else ""
-    return ("WARNING" if warned else "INFO",
-            f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions) in {job.outcome.seconds:.1f} s: press Bake{warned}")
+    what = (f"regenerated sub-action {job.regenerate[1] + 1} (seed {gs.seed})" if job.regenerate is not None
+            else f"generated {clip.seconds:.1f} s ({len(clip.sub_actions)} sub-actions)")
+    return "WARNING" if warned else "INFO", f"{what} in {job.outcome.seconds:.1f} s: press Bake{warned}"
 
 
 def _finish_split(job: state.SplitJob, scene) -> tuple[str, str]:
@@ -310,72 +309,12 @@ def finish_job(job: state.Job, scene) -> tuple[str, str]:
     return (_finish_generation if isinstance(job, state.GenerationJob) else _finish_split)(job, scene)
 
 
-def _poll_job():
-    """Timer on the main thread: redraw the progress, apply the result once the worker is done."""
-    job = state.current_job
-    if job is None:
-        return None
-    _redraw_sidebars()
-    if not job.done:
-        return POLL_SECONDS
-    state.current_job = None
-    scene = bpy.data.scenes.get(job.scene_name)
-    level, message = finish_job(job, scene)
-    if scene is not None:
-        scene.pgt2m.status = message
-    _report_in_ui(level, message)
-    _redraw_sidebars()
-    return None
-
-
-def _report_in_ui(level: str, message: str) -> None:
-    """A timer has no operator to report through: show the message in the status bar (and the
-    Info log) the way operator reports appear."""
-    wm = bpy.context.window_manager
-    if wm is not None and wm.windows:
-        with bpy.context.temp_override(window=wm.windows[0]):
-            bpy.ops.pgt2m.report("INVOKE_DEFAULT", level=level, message=message)
-
-
-def start_job(op, context, job: state.Job) -> set[str]:
-    """Run ``job`` off the main thread and apply it in a timer; in background mode (scripts,
-    tests: no event loop runs timers) run it now and report as the operator."""
-    if state.current_job is not None:
-        op.report({"ERROR"}, f"a {state.current_job.noun} is already running: wait or press Cancel")
-        return {"CANCELLED"}
-    if bpy.app.background and SYNC_IN_BACKGROUND:
-        job.run()
-        level, message = finish_job(job, context.scene)
-        context.scene.pgt2m.status = message
-        op.report({level}, message)
-        return {"FINISHED"} if job.outcome.result is not None else {"CANCELLED"}
-    state.current_job = job
-    context.scene.pgt2m.status = f"{job.label.lower()}..."
-    job.start()
-    bpy.app.timers.register(_poll_job, first_interval=POLL_SECONDS)
-    return {"FINISHED"}
-
-
-class PGT2M_OT_report(bpy.types.Operator):
-    """Show a background job's result in the status bar"""
-
-    bl_idname = "pgt2m.report"
-    bl_label = "Report"
-    bl_options = {"INTERNAL"}
-
-    level: StringProperty(default="INFO")
-    message: StringProperty()
-
-    def execute(self, context):
-        self.report({self.level if self.level in ("INFO", "WARNING", "ERROR") else "INFO"}, self.message)
-        return {"FINISHED"}
-
-
-class PGT2M_OT_generate(bpy.types.Operator):
+class PGT2M_OT_generate(_JobOperator, bpy.types.Operator):
     """Generate a motion from the prompt (in the background; Bake puts it on an armature)"""
 
     bl_idname = "pgt2m.generate"
     bl_label = "Generate"
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -394,39 +333,38 @@ class PGT2M_OT_generate(bpy.types.Operator):
                 timeline = _timeline(settings)
             constraints, more = rig_keys.scene_constraints(context, settings, rigs.active_rig(context))
         except (Pgt2mError, errors.BakeError) as exc:
-            self.report({"ERROR"}, _one_line(exc))
-            return {"CANCELLED"}
+            return self.fail(_one_line(exc))
         for note in notes + more:
             self.report({"WARNING" if note in notes else "INFO"}, note)
         job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name, constraints,
                                   timeline=timeline)
-        return start_job(self, context, job)
+        return self.run_job(context, job)
 
 
-class PGT2M_OT_regenerate_sub_action(_SubActionOperator, bpy.types.Operator):
+class PGT2M_OT_regenerate_sub_action(_SubActionOperator, _JobOperator, bpy.types.Operator):
     """Generate this sub-action's frames anew (a new seed), keeping the rest of the motion as it is"""
 
     bl_idname = "pgt2m.regenerate_sub_action"
     bl_label = "Regenerate This Part"
+    bl_options = {"UNDO"}  # undo brings the earlier seed and motion back
 
     @classmethod
     def poll(cls, context):
-        if state.SESSION.last is None:
+        if scene_result(context.scene) is None:
             cls.poll_message_set("generate a motion first")
             return False
         return _idle() and _has_sub_actions(context)
 
     def execute(self, context):
         settings = _settings(context)
-        last = state.SESSION.last
-        if last is None or not 0 <= self.sub_action < len(last.spans):
-            self.report({"ERROR"}, "no generated motion with that sub-action: press Generate first")
-            return {"CANCELLED"}
+        kept = scene_result(context.scene)
+        if kept is None or not 0 <= self.sub_action < len(kept[0].spans):
+            return self.fail("no generated motion with that sub-action: press Generate first")
         settings.seed = random.randrange(0, 2**31 - 1)
         engine_settings, _ = _generation_settings(settings)
         job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name,
-                                  regenerate=(last, self.sub_action))
-        return start_job(self, context, job)
+                                  regenerate=(kept[0], self.sub_action))
+        return self.run_job(context, job)
 
 
 class PGT2M_OT_cancel(bpy.types.Operator):
@@ -456,15 +394,8 @@ class PGT2M_OT_random_seed(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class PGT2M_OT_bake(bpy.types.Operator):
-    """Bake the generated motion (or a clip file) onto the selected SMPL armature, or a new one"""
-
-    bl_idname = "pgt2m.bake"
-    bl_label = "Bake"
-    bl_options = {"REGISTER", "UNDO"}
-
-    filepath: StringProperty(name="Clip file", subtype="FILE_PATH",
-                             description="A .npz clip to bake instead of the last generated motion")
+class _Bake(StatusReports):
+    """Bake the generation the scene shows, or the clip at ``filepath``."""
 
     @classmethod
     def poll(cls, context):
@@ -476,17 +407,14 @@ class PGT2M_OT_bake(bpy.types.Operator):
             try:
                 clip = load_clip(bpy.path.abspath(self.filepath))
             except Pgt2mError as exc:
-                self.report({"ERROR"}, _one_line(exc))
-                return {"CANCELLED"}
-        elif state.SESSION.last is not None:
-            clip, settings = state.SESSION.last.clip, state.SESSION.last_settings
+                return self.fail(_one_line(exc))
+        elif (kept := scene_result(context.scene)) is not None:
+            clip, settings = kept[0].clip, kept[1]
         else:
-            self.report({"ERROR"}, "nothing to bake: press Generate first (or give a clip file)")
-            return {"CANCELLED"}
+            return self.fail("nothing to bake: press Generate first (or Bake Clip File)")
         target, note, problem = rigs.bake_target(context)
         if problem:
-            self.report({"ERROR"}, problem)
-            return {"CANCELLED"}
+            return self.fail(problem)
         if note:
             self.report({"WARNING"}, note)
         created = target is None
@@ -499,11 +427,64 @@ class PGT2M_OT_bake(bpy.types.Operator):
         for note in result.notes:
             self.report({"WARNING"}, note)
         made = f" onto new armature '{target.name}'" if created else f" onto '{target.name}'"
-        self.report({"INFO"}, f"baked '{result.action.name}'{made}, frames {result.frame_start}-{result.frame_end}")
+        message = f"baked '{result.action.name}'{made}, frames {result.frame_start}-{result.frame_end}"
+        s.status = message
+        self.report({"INFO"}, message)
         return {"FINISHED"}
 
 
-class PGT2M_OT_load_from_action(bpy.types.Operator):
+class PGT2M_OT_bake(_Bake, bpy.types.Operator):
+    """Bake the generated motion (or a clip file) onto the selected SMPL armature, or a new one"""
+
+    bl_idname = "pgt2m.bake"
+    bl_label = "Bake"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="Clip file", subtype="FILE_PATH",
+                             description="A .npz clip to bake instead of the last generated motion")
+
+
+class PGT2M_OT_bake_file(_Bake, bpy.types.Operator, ImportHelper):
+    """Bake a saved PG-T2M clip (.npz) onto the selected armature, or a new one"""
+
+    bl_idname = "pgt2m.bake_file"
+    bl_label = "Bake Clip File"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filename_ext = ".npz"
+    filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
+
+    def execute(self, context):
+        if not self.filepath.endswith(".npz"):
+            return self.fail(f"choose a .npz clip to bake ({self.filepath or 'no file chosen'})")
+        return super().execute(context)
+
+
+class PGT2M_OT_make_override(StatusReports, bpy.types.Operator):
+    """Make the active linked rig a library override, so a bake onto it is kept when the file is saved"""
+
+    bl_idname = "pgt2m.make_override"
+    bl_label = "Make Library Override"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if rigs.linked_from(context.active_object) is None:
+            cls.poll_message_set("the active object is not linked from a library")
+            return False
+        return True
+
+    def execute(self, context):
+        name = context.active_object.name
+        if bpy.ops.object.make_override_library() != {"FINISHED"}:
+            return self.fail(f"'{name}' could not be made a library override: try Object > Library Override > Make")
+        rig = rigs.active_rig(context)
+        self.report({"INFO"}, f"'{name}' is now a library override: press Bake" if rig is not None
+                    else f"'{name}' is now a library override: select its armature and press Bake")
+        return {"FINISHED"}
+
+
+class PGT2M_OT_load_from_action(_JobOperator, bpy.types.Operator):
     """Restore the prompt, settings, sub-actions and picked poses stored on the armature's baked action"""
 
     bl_idname = "pgt2m.load_from_action"
@@ -520,22 +501,18 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
         if self.action:
             action = bpy.data.actions.get(self.action)
             if action is None:
-                self.report({"ERROR"}, f"no action named '{self.action}'")
-                return {"CANCELLED"}
+                return self.fail(f"no action named '{self.action}'")
         else:
             rig = rigs.active_rig(context)
             action = rig.animation_data.action if rig is not None and rig.animation_data else None
             if action is None:
-                self.report({"ERROR"}, "select an armature with a PG-T2M baked action (or name the action)")
-                return {"CANCELLED"}
+                return self.fail("select an armature with a PG-T2M baked action (or name the action)")
         try:
             stored = record.stored_generation(action)
         except errors.BakeError as exc:
-            self.report({"ERROR"}, _one_line(exc))
-            return {"CANCELLED"}
+            return self.fail(_one_line(exc))
         if stored is None:
-            self.report({"ERROR"}, f"action '{action.name}' was not baked by PG-T2M: it stores no generation settings")
-            return {"CANCELLED"}
+            return self.fail(f"action '{action.name}' was not baked by PG-T2M: it stores no generation settings")
         settings = _settings(context)
         notes = restore.restore_settings(settings, stored)
         for note in notes:
@@ -544,12 +521,12 @@ class PGT2M_OT_load_from_action(bpy.types.Operator):
         # the thumbnails, as after Split (in the background); the restored settings are usable at once
         requests = [(i, sub.text, sub.draw, sub.cluster) for i, sub in enumerate(settings.sub_actions)]
         picks = [sub.pick for sub in settings.sub_actions if sub.pick >= 0]
-        start_job(self, context, state.SplitJob(state.SESSION, settings.seed, requests=requests, picks=picks,
-                                                scene_name=context.scene.name))
-        return {"FINISHED"}
+        outcome = self.run_job(context, state.SplitJob(state.SESSION, settings.seed, requests=requests, picks=picks,
+                                                       scene_name=context.scene.name))
+        return outcome if outcome == {"RUNNING_MODAL"} else {"FINISHED"}  # the settings are loaded either way
 
 
-class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
+class PGT2M_OT_save_clip(StatusReports, bpy.types.Operator, ExportHelper):
     """Save the generated motion as a PG-T2M clip (.npz)"""
 
     bl_idname = "pgt2m.save_clip"
@@ -560,21 +537,20 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 
     @classmethod
     def poll(cls, context):
-        if state.SESSION.last is None:
+        if scene_result(context.scene) is None:
             cls.poll_message_set("nothing to save: press Generate first")
             return False
         return True
 
     def execute(self, context):
-        if state.SESSION.last is None:
-            self.report({"ERROR"}, "nothing to save: press Generate first")
-            return {"CANCELLED"}
+        kept = scene_result(context.scene)
+        if kept is None:
+            return self.fail("nothing to save: press Generate first")
         path = bpy.path.abspath(self.filepath)
         try:
-            save_clip(state.SESSION.last.clip, path)
+            save_clip(kept[0].clip, path)
         except (Pgt2mError, OSError) as exc:
-            self.report({"ERROR"}, f"{path}: {_one_line(exc)}")
-            return {"CANCELLED"}
+            return self.fail(f"{path}: {_one_line(exc)}")
         self.report({"INFO"}, f"saved {path}")
         return {"FINISHED"}
 
@@ -582,7 +558,7 @@ class PGT2M_OT_save_clip(bpy.types.Operator, ExportHelper):
 CLASSES = (
     PGT2M_OT_split, PGT2M_OT_another_pose, PGT2M_OT_other_clusters, PGT2M_OT_pick_pose,
     PGT2M_OT_use_current_pose, PGT2M_OT_generate, PGT2M_OT_regenerate_sub_action, PGT2M_OT_cancel, PGT2M_OT_random_seed,
-    PGT2M_OT_bake, PGT2M_OT_save_clip, PGT2M_OT_load_from_action, PGT2M_OT_report,
+    PGT2M_OT_bake, PGT2M_OT_bake_file, PGT2M_OT_make_override, PGT2M_OT_save_clip, PGT2M_OT_load_from_action,
 )
 
 
@@ -595,7 +571,5 @@ def unregister() -> None:
     if state.current_job is not None:
         state.current_job.cancel()
         state.current_job = None
-    if bpy.app.timers.is_registered(_poll_job):
-        bpy.app.timers.unregister(_poll_job)
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)

@@ -4,6 +4,8 @@
 engine is never loaded from here (drawing happens many times a second).
 """
 
+import textwrap
+
 import bpy
 
 from . import operators as ops, previews, record, rigs, state
@@ -37,6 +39,7 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         s = context.scene.pgt2m
+        layout.label(text="Prompt")
         layout.prop(s, "prompt", text="")
         col = layout.column(align=True)
         col.prop(s, "seconds")
@@ -58,10 +61,12 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
             layout.operator(ops.PGT2M_OT_generate.bl_idname, icon="PLAY")
         else:
             row = layout.row(align=True)
-            row.progress(factor=job.progress, type="BAR", text=f"{job.label} {round(100 * job.progress)}%")
+            row.progress(factor=job.progress, type="BAR", text=f"{job.text} {round(100 * job.progress)}%")
             row.operator(ops.PGT2M_OT_cancel.bl_idname, text="", icon="CANCEL")
         if s.status:
-            layout.label(text=s.status, icon="INFO")
+            col = layout.column(align=True)
+            for i, line in enumerate(wrapped(s.status, context.region.width if context.region else 0)):
+                col.label(text=line, icon="INFO" if i == 0 else "BLANK1")
 
 
 class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
@@ -113,10 +118,19 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         layout.operator(ops.PGT2M_OT_regenerate_sub_action.bl_idname, icon="FILE_REFRESH").sub_action = i
 
 
+def wrapped(text: str, region_width: int) -> list[str]:
+    """``text`` in lines that fit a sidebar ``region_width`` pixels wide (labels are cut, not
+    wrapped, by Blender), at about 7 px a character at the user's UI scale."""
+    scale = (bpy.context.preferences.system.ui_scale if bpy.context.preferences else 0) or 1.0
+    chars = max(20, int((region_width or 300) / (7 * scale)) - 6)
+    return textwrap.wrap(text, chars) or [""]
+
+
 def _start_seconds(s, index: int) -> float | None:
     """When sub-action ``index`` started in the last generation (durations scaled to fill the
     clip), while the list is the one it used; else None."""
-    last = state.SESSION.last
+    kept = state.SESSION.result(s.result_id)
+    last = kept[0] if kept is not None else None
     if last is not None and [e.text for e in last.timeline.entries] == [sub.text for sub in s.sub_actions]:
         return last.timeline.entries[index].start
     return None
@@ -146,13 +160,18 @@ class PGT2M_PT_output(_SidebarPanel, bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
+        rig = rigs.active_rig(context)
+        if rigs.linked_from(rig) is not None:
+            layout.label(text=f"'{rig.name}' is linked: a bake needs an override", icon="LIBRARY_DATA_DIRECT")
+            layout.operator(ops.PGT2M_OT_make_override.bl_idname, icon="LIBRARY_DATA_OVERRIDE")
         col = layout.column(align=True)
-        col.enabled = state.SESSION.last is not None
+        col.enabled = ops.scene_result(context.scene) is not None
         col.operator(ops.PGT2M_OT_bake.bl_idname, icon="ACTION")
         row = col.row(align=True)
         row.prop(context.scene.pgt2m, "bake_in_place", toggle=True)
         row.prop(context.scene.pgt2m, "bake_scale_root", toggle=True)
         col.operator(ops.PGT2M_OT_save_clip.bl_idname, icon="FILE_TICK")
+        layout.operator(ops.PGT2M_OT_bake_file.bl_idname, text="Bake Clip File...", icon="FILE_FOLDER")
         row = layout.row(align=True)
         obj = context.active_object
         row.enabled = obj is not None and obj.type == "ARMATURE"

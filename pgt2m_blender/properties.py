@@ -102,6 +102,8 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     path_object: PointerProperty(name="Path", type=bpy.types.Object, poll=lambda self, obj: obj.type == "CURVE",
                                  description="A curve the character walks along (on the ground; the prompt sets the speed)")
     status: StringProperty(name="Status")
+    result_id: IntProperty(name="Generation", default=0, options={"HIDDEN"},
+                           description="Which kept generation Bake and Save use (undo restores the earlier one)")
 
 
 CLASSES = (PGT2M_Candidate, PGT2M_SubAction, PGT2M_Settings)

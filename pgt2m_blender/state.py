@@ -11,7 +11,7 @@ import os
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -30,6 +30,11 @@ from .thumbnails import thumbnail_pixels
 
 CANDIDATES_PER_CLUSTER = 6
 CLUSTER_CHOICES = 4  # "other clusters" cycles through this many nearest clusters
+KEPT_RESULTS = 16  # generations kept for undo: an undone Generate bakes the one before
+# Loading the engine, stage by stage, with the share of the load each one starts at (measured:
+# spaCy's parser is about 70% of it, warm or cold).
+LOAD_STAGES = (("motion model", 0.0), ("text encoder", 0.05), ("parser", 0.2), ("pose memory", 0.9))
+LOAD_SHARE = 0.6  # of a job's progress bar when the job loads the engine first
 
 
 class GenerationCancelled(Exception):
@@ -48,8 +53,34 @@ class Session:
         self._lock = threading.Lock()
         self._generator: Generator | None = None
         self.threads = default_threads()
-        self.last: Result | None = None
-        self.last_settings: dict[str, Any] = {}
+        # generations by id; a scene's ``pgt2m.result_id`` names its own, so undo brings the
+        # previous one back (ids start at a random base: another file's id never matches)
+        self._results: dict[int, tuple[Result, dict[str, Any]]] = {}
+        self._next_id = int.from_bytes(os.urandom(3), "little") + 1
+
+    @property
+    def loaded(self) -> bool:
+        return self._generator is not None
+
+    def keep(self, result: Result, settings: dict[str, Any]) -> int:
+        """Keep a generation (with the settings a bake records); returns its id."""
+        rid, self._next_id = self._next_id, self._next_id + 1
+        self._results[rid] = (result, settings)
+        for old in sorted(self._results)[:-KEPT_RESULTS]:
+            del self._results[old]
+        return rid
+
+    def result(self, rid: int) -> tuple[Result, dict[str, Any]] | None:
+        """The kept generation with this id, or None (never generated, or dropped as old)."""
+        return self._results.get(rid)
+
+    @property
+    def last(self) -> Result | None:
+        """The newest generation in this session."""
+        return self._results[max(self._results)][0] if self._results else None
+
+    def forget(self) -> None:
+        self._results.clear()
 
     def configure(self, threads: int | None = None) -> None:
         """New settings (preferences): the generator reloads with them on next use."""
@@ -57,15 +88,29 @@ class Session:
             self.threads = threads or default_threads()
             self._generator = None
 
-    def generator(self) -> Generator:
-        """The warm generator (model, encoder, pose memory with the user's overlay).
+    def generator(self, on_stage: Callable[[str, float], None] | None = None) -> Generator:
+        """The warm generator (model, encoder, pose memory with the user's overlay), loaded on
+        first use with ``on_stage(name, share_done)`` called as each stage begins.
 
         A fresh :class:`TextEncoder` rather than the engine's process-wide one, so a changed
         assets folder takes effect.
         """
         with self._lock:
             if self._generator is None:
-                self._generator = Generator(model=MotionModel(threads=self.threads), encoder=TextEncoder())
+                stages = iter(LOAD_STAGES)
+
+                def next_stage() -> None:
+                    if on_stage is not None:
+                        on_stage(*next(stages))
+
+                next_stage()
+                model = MotionModel(threads=self.threads)
+                next_stage()
+                encoder = TextEncoder()
+                next_stage()
+                split_prompt("a person stands")  # spaCy, the longest stage
+                next_stage()
+                self._generator = Generator(model=model, encoder=encoder)
             return self._generator
 
     def split(self, prompt: str) -> list[SubActionPlan]:
@@ -151,14 +196,33 @@ class Job:
         self.cancel_requested = False
         self.outcome: JobOutcome | None = None
         self._thread: threading.Thread | None = None
+        self._loads = not session.loaded  # this job loads the engine before its own work
+        self._load_stage, self._loaded = "", 0.0
 
     def work(self) -> Any:
         raise NotImplementedError
 
+    def generator(self) -> Generator:
+        """The session's generator, loading it (with progress) if this job is the first."""
+        gen = self.session.generator(on_stage=self._on_stage)
+        self._loaded = 1.0
+        return gen
+
+    def _on_stage(self, name: str, share_done: float) -> None:
+        self._load_stage, self._loaded = name, share_done
+
     @property
     def progress(self) -> float:
-        """0..1 (loading the engine counts as 0)."""
-        return min(1.0, self.steps_done / max(1, self.total_steps))
+        """0..1: loading the engine (when this job does) fills the first ``LOAD_SHARE``."""
+        work = min(1.0, self.steps_done / max(1, self.total_steps))
+        return LOAD_SHARE * self._loaded + (1 - LOAD_SHARE) * work if self._loads else work
+
+    @property
+    def text(self) -> str:
+        """The progress bar's words: the loading stage while loading, else the label."""
+        if self._loads and self._loaded < 1.0:
+            return f"Loading {self._load_stage}" if self._load_stage else "Loading"
+        return self.label
 
     @property
     def done(self) -> bool:
@@ -208,7 +272,7 @@ class GenerationJob(Job):
         self.total_steps = settings.steps
 
     def work(self) -> Result:
-        base = self.session.generator()
+        base = self.generator()
         gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
         gen.model = _ObservedModel(base.model, self)
         if self.regenerate is not None:
@@ -245,7 +309,7 @@ class SplitJob(Job):
     the candidates of some sub-actions (``requests``: (index, text, draw, cluster) each) and draw
     picked poses (``picks``). The first one loads the engine, which takes seconds."""
 
-    label = "Loading"
+    label = "Fetching poses"
     noun = "split"
 
     def __init__(self, session: Session, seed: int, prompt: str | None = None,
@@ -255,6 +319,7 @@ class SplitJob(Job):
         self.seed, self.prompt, self.requests, self.picks = seed, prompt, requests or [], picks or []
 
     def work(self) -> SplitResult:
+        self.generator()
         plans = self.session.split(self.prompt) if self.prompt is not None else None
         requests = [(i, p.text, 0, 0) for i, p in enumerate(plans)] if plans is not None else self.requests
         self.total_steps = len(requests)

@@ -18,7 +18,7 @@ from pgt2m_engine.skeleton import JOINT_NAMES  # noqa: E402
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
     monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.last = None
+    state.SESSION.forget()
     sc = empty_scene(bpy, fps=24)
     s = sc.pgt2m
     s.prompt, s.seconds, s.seed, s.steps = "a person walks forward", 3.0, 1, 3

@@ -17,7 +17,7 @@ from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip  #
 
 bpy = require_bpy()
 
-from pgt2m_blender import armature, bake, operators, state  # noqa: E402
+from pgt2m_blender import armature, bake, jobs, operators, state  # noqa: E402
 from pgt2m_engine.clip import load_clip, save_clip  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
@@ -27,7 +27,7 @@ PROMPT = "a person walks forward, then waves with the right hand"
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
     monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.last = None
+    state.SESSION.forget()
     sc = empty_scene(bpy, fps=20)
     s = sc.pgt2m
     s.prompt, s.seconds, s.seed, s.steps, s.guidance = PROMPT, 2.0, 3, 3, 2.5
@@ -149,7 +149,8 @@ def test_bad_input_is_reported(scene):
     # greyed out, with the reason on the button (and in a script's error)
     assert "select an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     bpy.ops.mesh.primitive_cube_add()
-    assert "not an armature" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
+    # a mesh without an armature is refused by poll(), as the greyed-out button shows
+    assert "or its body" in _report_of(lambda: bpy.ops.pgt2m.use_current_pose(sub_action=0))
     rig = bpy.data.objects.new("bare", bpy.data.armatures.new("bare"))
     scene.collection.objects.link(rig)
     bpy.context.view_layer.objects.active = rig
@@ -186,13 +187,13 @@ def test_background_job_reports_progress_and_cancels(scene):
     while not job.done and time.monotonic() < deadline:
         time.sleep(0.01)
     assert job.outcome.cancelled
-    assert operators._poll_job() is None and state.current_job is None
+    assert jobs.poll(operators.finish_job) == ("WARNING", "generation cancelled") and state.current_job is None
     assert scene.pgt2m.status == "generation cancelled" and state.SESSION.last is None
 
     job = state.GenerationJob(state.SESSION, PROMPT, Settings(seconds=1.0, steps=2), scene.name)
     state.current_job = job
     job.start()
-    while operators._poll_job() is not None:
+    while jobs.poll(operators.finish_job) is None:
         time.sleep(0.01)
     assert state.SESSION.last is job.outcome.result and "press Bake" in scene.pgt2m.status
 
@@ -233,7 +234,7 @@ def test_load_from_action_then_generate_repeats_the_bake(scene):
     s = scene.pgt2m
     s.prompt, s.seconds, s.seed, s.steps, s.guidance = "a person jumps", 4.0, 99, 7, 1.0
     bpy.ops.pgt2m.split()
-    state.SESSION.last = None
+    state.SESSION.forget()
     assert bpy.ops.pgt2m.load_from_action() == {"FINISHED"}
     assert (s.prompt, s.seconds, s.seed, s.steps, s.guidance) == (PROMPT, 2.0, 3, 3, 2.5)
     assert [x.text for x in s.sub_actions] == ["a person walks forward", "a person waves with the right hand"]

@@ -24,7 +24,7 @@ def draw(panel_cls) -> FakeLayout:
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
     monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.last = None
+    state.SESSION.forget()
     state.current_job = None
     sc = empty_scene(bpy)
     sc.pgt2m.prompt = "a person jumps, then sits down"
@@ -54,11 +54,17 @@ def test_main_panel_offers_load_from_a_baked_action(scene):
 def test_main_panel_shows_progress_and_cancel_while_running(scene):
     job = state.GenerationJob(state.SESSION, scene.pgt2m.prompt, Settings(steps=10), scene.name)
     job.steps_done = 4
+    job._loads = True  # as for the first job of a session: loading fills the first part of the bar
+    job._on_stage("parser", 0.5)  # what Session.generator() calls as each loading stage begins
     state.current_job = job
     layout = draw(panel.PGT2M_PT_main)
     (progress,) = layout.find("progress")
-    assert progress[2]["factor"] == pytest.approx(0.4) and "40%" in progress[2]["text"]
+    loading = state.LOAD_SHARE * 0.5 + (1 - state.LOAD_SHARE) * 0.4
+    assert progress[2]["factor"] == pytest.approx(loading) and progress[2]["text"] == f"Loading parser {round(100 * loading)}%"
     assert "pgt2m.cancel" in [n for n, _ in layout.operators()] and "pgt2m.generate" not in [n for n, _ in layout.operators()]
+    job._loads = False  # a warm session: the bar is the job's own steps
+    (progress,) = draw(panel.PGT2M_PT_main).find("progress")
+    assert progress[2]["factor"] == pytest.approx(0.4) and progress[2]["text"] == "Generating 40%"
 
 
 def test_guides_panel_before_and_after_split(scene):
