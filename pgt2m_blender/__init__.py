@@ -19,6 +19,14 @@ def register() -> None:
 
     if bpy.app.version < (4, 2, 0):
         raise RuntimeError(f"PG-T2M needs {SUPPORTED}; this is Blender {bpy.app.version_string}")
+    from . import missing
+
+    if absent := missing.missing_modules():
+        missing.register(absent)  # a Blender without numpy: say why and how to fix it, nothing else
+        return
+    from . import native
+
+    native.isolate_clashing_symbols()
     from pgt2m_engine import places
 
     # The engine finds its assets beside its own source by default; inside the extension they
@@ -46,6 +54,11 @@ def _extension_user_folder() -> str | None:
 
 
 def unregister() -> None:
+    from . import missing
+
+    if missing.registered():
+        missing.unregister()
+        return
     from . import mapping, operators, panel, preferences, previews, properties
 
     mapping.unregister()
