@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .auto_map import AutoMap, auto_map_bvh
 from .bvh.reader import BvhMotion, read_bvh
+from .clip_ops import on_ground
 from .errors import Pgt2mError
 from .humanml3d import import_new_joints
 from .joint_map import JointMap, JointMapError, load_map, shipped_maps
 from .retarget import RetargetResult, retarget_bvh
+from .support import grounded_start
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,14 @@ def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = 
     if suffix == ".bvh":
         motion = read_bvh(path, max_seconds)
         joint_map, auto = choose_map(motion, str(path), map_path)
-        return ImportedMotion(retarget_bvh(motion, joint_map, text=text), joint_map, auto)
+        return ImportedMotion(_on_floor(retarget_bvh(motion, joint_map, text=text)), joint_map, auto)
     if suffix == ".npy":
-        return ImportedMotion(import_new_joints(path, text=text, max_seconds=max_seconds), None)
+        return ImportedMotion(_on_floor(import_new_joints(path, text=text, max_seconds=max_seconds)), None)
     raise Pgt2mError(f"{path}: unsupported file type {suffix or '(none)'!r}; expected .bvh or HumanML3D new_joints .npy")
+
+
+def _on_floor(result: RetargetResult) -> RetargetResult:
+    """The clip with its first frame on the floor: a take is grounded by its soles over all its
+    frames, which can leave the first one floating (a skeleton without toes, a take that starts
+    on a step); then moved as a whole so the soles' floor over the take stays at z = 0."""
+    return replace(result, clip=on_ground(grounded_start(result.clip)))

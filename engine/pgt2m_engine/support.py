@@ -116,3 +116,17 @@ def supported(clip: MotionClip, seat_height: float | None = defaults.SEAT_HEIGHT
     root = clip.root_translation.copy()
     root[:, 2] -= drop
     return replace(clip, root_translation=root)
+
+
+def grounded_start(clip: MotionClip) -> MotionClip:
+    """``clip`` with its first frame on the floor (within :data:`EDGE_TOUCH`), the drop eased out
+    over :data:`EDGE_EASE_SECONDS`: an imported take whose first frame floats above the floor its
+    other frames stand on (or below it: raised the same way)."""
+    lowest = clearance(clip.positions())
+    drop = _start_drop(lowest, clip.fps) - _start_drop(-lowest, clip.fps)
+    if not drop.any():
+        return clip
+    root = clip.root_translation.copy()
+    root[:, 2] -= drop
+    return replace(clip, root_translation=root)
+
