@@ -276,6 +276,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     data_record = corpus_data(corpus, init_record)
     net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None) \
         if group.world > 1 else model
+    torch.manual_seed(tc.seed + 1000 * group.rank + step)  # dropout masks: each rank (and each resume) its own
     abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32, device=device)
     n_params = sum(p.numel() for p in model.parameters())
     per_step = tc.batch * tc.accumulate * group.world
