@@ -41,6 +41,8 @@ def load_path(path: str) -> GroundPath:
     if not isinstance(data, dict) or not isinstance(data.get("points"), list):
         raise ConstraintError(f"{where}: expected an object with \"points\": [[x, y], ...]")
     points, times = data["points"], data.get("times")
+    if times is not None and not isinstance(times, list):
+        raise ConstraintError(f"{where}: \"times\" must be a list of seconds, one per point")
     if len(points) > MAX_PATH_POINTS:
         raise ConstraintError(f"{where}: {len(points)} points; the limit is {MAX_PATH_POINTS}")
     if len(points) < 2:

@@ -14,6 +14,7 @@ import json
 import os
 import stat
 import sys
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -166,9 +167,14 @@ NpzHeaders = dict[str, tuple[tuple[int, ...], np.dtype]]
 
 
 def _member_header(fh: BinaryIO) -> tuple[tuple[int, ...], np.dtype]:
-    version = np.lib.format.read_magic(fh)
-    shape, _, dtype = (np.lib.format.read_array_header_1_0(fh) if version == (1, 0)
-                       else np.lib.format.read_array_header_2_0(fh))
+    """Shape and dtype from an npy header; ValueError for a damaged one (numpy parses it as
+    Python source, so it can also raise SyntaxError, TokenError, TypeError ...)."""
+    try:
+        version = np.lib.format.read_magic(fh)
+        shape, _, dtype = (np.lib.format.read_array_header_1_0(fh) if version == (1, 0)
+                           else np.lib.format.read_array_header_2_0(fh))
+    except (SyntaxError, tokenize.TokenError, TypeError, KeyError, IndexError, MemoryError, RecursionError) as exc:
+        raise ValueError(f"damaged array header ({exc.__class__.__name__})") from None
     return tuple(shape), dtype
 
 
