@@ -1,9 +1,12 @@
-"""Property-based fuzzing (Hypothesis) of every reader of user input: random and mutated BVH
-files, joint maps, clip files, prompts and prompts files are either accepted as a valid result or
-rejected with the project's error (Pgt2mError), never anything else, and each within a time bound.
+"""Property-based fuzzing (Hypothesis) of every reader of user input: the reader gate (any bytes,
+any kind of file), random and mutated BVH files, joint maps, clip files, keys files, HumanML3D
+``.npy`` files, timelines, paths, captions files, prompts and prompts files are either accepted as
+a valid result or rejected with the project's error (Pgt2mError), never anything else, and each
+within a time bound.
 
-The examples per test come from the Hypothesis profile: "ci" (default, a few hundred) or "long"
-(``HYPOTHESIS_PROFILE=long``: 100,000 for the BVH reader and the clip loader; scripts/fuzz.sh).
+The examples per test come from the Hypothesis profile: "ci" (default: 150 a reader, 300 for the
+prompt readers) or "long" (``HYPOTHESIS_PROFILE=long``: 100,000 a reader, or
+``PGT2M_FUZZ_EXAMPLES``, 300 for the prompt readers; scripts/fuzz.sh).
 """
 
 from __future__ import annotations
@@ -24,17 +27,23 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from bvh_fixtures import write_chain_bvh  # noqa: E402
+from pgt2m_engine import limits  # noqa: E402
 from pgt2m_engine.bvh.reader import read_bvh  # noqa: E402
 from pgt2m_engine.clip import MotionClip, load_clip, save_clip  # noqa: E402
+from pgt2m_engine.control import load_path  # noqa: E402
+from pgt2m_engine.corpus.library import read_captions  # noqa: E402
 from pgt2m_engine.errors import Pgt2mError  # noqa: E402
+from pgt2m_engine.humanml3d import load_new_joints  # noqa: E402
 from pgt2m_engine.joint_map import load_map  # noqa: E402
-from pgt2m_engine.limits import MAX_FRAMES  # noqa: E402
+from pgt2m_engine.keys import KEY_ARRAYS, load_keys  # noqa: E402
+from pgt2m_engine.limits import MAX_EXTENT_M, MAX_FRAMES  # noqa: E402
+from pgt2m_engine.timeline import load_timeline  # noqa: E402
 from pgt2m_engine.rotations import qidentity  # noqa: E402
 from pgt2m_engine.skeleton import JOINT_NAMES, REST_OFFSETS  # noqa: E402
 
 COMMON = dict(deadline=2000, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.register_profile("ci", max_examples=150, **COMMON)
-settings.register_profile("long", max_examples=100_000, **COMMON)
+settings.register_profile("long", max_examples=int(os.environ.get("PGT2M_FUZZ_EXAMPLES", 100_000)), **COMMON)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 OUTCOMES: Counter = Counter()  # (reader, "accepted"|"rejected") -> count, printed by scripts/fuzz.sh
@@ -53,7 +62,7 @@ def _outcome(reader: str, fn):
 
 
 def _seed_bvh() -> bytes:
-    path = write_chain_bvh(TMP / "seed.bvh", frames=np.random.default_rng(0).normal(size=(5, 9)) * 10)
+    path = write_chain_bvh(TMP / "seed.bvh", frames=np.random.default_rng(0).normal(size=(5, 12)) * 10)
     return path.read_bytes()
 
 
@@ -198,6 +207,189 @@ def test_prompts_file_reader(lines, sep):
     if prompts is not None:
         # text mode reads \r\n and a lone \r as line ends too; nothing else splits a prompt
         assert len(prompts) <= len(re.split(r"\r\n|\r|\n", sep.join(lines))) and all(p.strip() for p in prompts)
+
+
+@st.composite
+def file_kinds(draw) -> Path:
+    """Any bytes (maybe with a UTF-8 byte-order mark) in a regular file, or a FIFO, a folder, a
+    symlink to a device, a missing name: what the reader gate is handed."""
+    kind = draw(st.sampled_from(["bytes", "bytes", "bytes", "fifo", "folder", "device", "missing"]))
+    path = TMP / f"gate-{kind}"
+    for p in (path,):
+        if p.is_symlink() or p.is_file() or p.is_fifo():
+            p.unlink()
+        elif p.is_dir():
+            p.rmdir()
+    if kind == "bytes":
+        data = draw(st.binary(max_size=300) | st.text(max_size=100).map(lambda t: t.encode("utf-8"))
+                    | json_values.map(lambda v: json.dumps(v).encode("utf-8")))
+        path.write_bytes((b"\xef\xbb\xbf" if draw(st.booleans()) else b"") + data)
+    elif kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "folder":
+        path.mkdir()
+    elif kind == "device":
+        path.symlink_to("/dev/zero")
+    return path
+
+
+@given(file_kinds())
+def test_reader_gate(path):
+    text = _outcome("gate: text", lambda: limits.read_text(path, 1000))
+    if text is not None:
+        assert isinstance(text, str) and not text.startswith("\ufeff")
+    _outcome("gate: json", lambda: limits.read_json(path, "file"))
+
+
+def _npz_bytes(data: dict, draw) -> bytes:
+    """``data`` saved as an .npz, its bytes maybe damaged or cut short."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **data)
+    raw = bytearray(buf.getvalue())
+    for _ in range(draw(st.integers(0, 2))):
+        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
+    if draw(st.booleans()):
+        raw = raw[: draw(st.integers(0, len(raw)))]
+    return bytes(raw)
+
+
+key_arrays = arrays | st.just(np.array([0.0, 0.5])) | st.just(np.zeros((2, 22, 4)) + [1, 0, 0, 0]) | st.just(np.zeros((2, 3)))
+
+
+@st.composite
+def keys_files(draw) -> bytes:
+    """Keys files near valid (two keys) with arrays replaced, dropped or added."""
+    data = {"times": np.array([0.0, 0.5]), "rotations": np.tile([1.0, 0, 0, 0], (2, 22, 1)), "root_translation": np.zeros((2, 3))}
+    for _ in range(draw(st.integers(0, 4))):
+        key = draw(st.sampled_from(KEY_ARRAYS))
+        if draw(st.booleans()) and key in data:
+            del data[key]
+        else:
+            data[key] = draw(key_arrays)
+    return _npz_bytes(data, draw)
+
+
+@given(keys_files())
+def test_keys_loader(data):
+    path = TMP / "k.npz"
+    path.write_bytes(data)
+    keys = _outcome("keys", lambda: load_keys(path))
+    for k in keys or []:
+        assert k.frame >= -1 and (k.root is None or np.all(np.abs(k.root) <= MAX_EXTENT_M))
+        assert k.rotations is None or np.allclose(np.linalg.norm(k.rotations, axis=-1), 1.0)
+
+
+@st.composite
+def new_joints_files(draw) -> bytes:
+    """``.npy`` files: random shapes and dtypes, near-valid (T, 22, 3) arrays, damaged bytes."""
+    shape = draw(st.sampled_from([(4, 22, 3), (1, 22, 3), (0, 22, 3), (4, 21, 3), (4, 22), (2, 2, 22, 3)]))
+    dtype = draw(st.sampled_from(["<f4", "<f8", "<i2", "<U1", "<c8", "|b1", ">f8"]))
+    arr = np.zeros(shape, dtype=dtype)
+    if arr.dtype.kind == "f" and arr.size and draw(st.booleans()):
+        arr.flat[draw(st.integers(0, arr.size - 1))] = draw(st.sampled_from([np.nan, np.inf, 1e30]))
+    buf = io.BytesIO()
+    np.save(buf, arr)
+    raw = bytearray(buf.getvalue())
+    for _ in range(draw(st.integers(0, 2))):
+        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
+    if draw(st.booleans()):
+        raw = raw[: draw(st.integers(0, len(raw)))]
+    return bytes(raw)
+
+
+@given(new_joints_files())
+def test_humanml3d_reader(data):
+    path = TMP / "j.npy"
+    path.write_bytes(data)
+    pos = _outcome("humanml3d", lambda: load_new_joints(path))
+    if pos is not None:
+        assert pos.ndim == 3 and pos.shape[1:] == (22, 3) and 1 <= len(pos) <= MAX_FRAMES and np.all(np.isfinite(pos))
+
+
+seconds_values = st.integers(-5, 200) | st.floats(allow_nan=True, allow_infinity=True) | json_values
+
+
+def _mutated(draw, doc: dict, fields: dict) -> dict:
+    """``doc`` with 0..3 of ``fields`` (dotted paths into it -> strategies) set to drawn values."""
+    for _ in range(draw(st.integers(0, 3))):
+        where = draw(st.sampled_from(sorted(fields)))
+        *parents, leaf = where.split(".")
+        node = doc
+        try:  # an earlier replacement may have taken the field's parent away
+            for part in parents:
+                node = node[int(part)] if isinstance(node, list) else node[part]
+            node[int(leaf) if isinstance(node, list) else leaf] = draw(fields[where])
+        except (KeyError, IndexError, TypeError, ValueError):
+            continue
+    return doc
+
+
+@st.composite
+def timelines(draw) -> bytes:
+    """A valid two-part timeline with some fields set to other values or types, or any JSON."""
+    doc = {"seconds": 4, "sub_actions": [{"text": "a person walks forward", "start": 0, "end": 2},
+                                         {"text": "a person waves", "start": 2, "end": 4, "pose": 1, "simultaneous": False}]}
+    fields = {f"sub_actions.{i}.{k}": seconds_values for i in (0, 1) for k in ("start", "end", "pose", "simultaneous")}
+    fields.update({"seconds": seconds_values, "sub_actions.0.text": st.text(max_size=10) | json_values})
+    return json.dumps(draw(st.just(_mutated(draw, doc, fields)) | json_values)).encode()
+
+
+@given(timelines())
+def test_timeline_loader(data):
+    path = TMP / "t.json"
+    path.write_bytes(data)
+    timeline = _outcome("timeline", lambda: load_timeline(path))
+    if timeline is not None:
+        assert all(0 <= e.start < e.end <= timeline.seconds + 1e-6 and isinstance(e.simultaneous, bool)
+                   for e in timeline.entries)
+
+
+@st.composite
+def paths(draw) -> bytes:
+    """A valid three-point path with timed points, some values set to other numbers or types."""
+    number = st.floats(-20, 20) | st.floats(allow_nan=True, allow_infinity=True) | st.integers() | json_values
+    doc = {"points": [[0, 0], [1, 0], [2, 1]], "times": [0, 1, 2]}
+    fields = {f"points.{i}.{k}": number for i in range(3) for k in range(2)}
+    fields.update({f"times.{i}": number for i in range(3)}, points=json_values, times=json_values)
+    return json.dumps(_mutated(draw, doc, fields)).encode()
+
+
+@given(paths())
+def test_path_loader(data):
+    path = TMP / "p.json"
+    path.write_bytes(data)
+    ground = _outcome("path", lambda: load_path(str(path)))
+    if ground is not None:
+        assert np.all(np.abs(ground.points) <= MAX_EXTENT_M) and len(ground.points) >= 2
+
+
+@st.composite
+def captions_files(draw) -> tuple[str, bytes]:
+    """CSV rows or JSON entries with captions and sub-action times of any type, in UTF-8 or not."""
+    if draw(st.booleans()):
+        cell = st.sampled_from(["w.bvh", "a person walks", "0", "1.5", "inf", "nan", "-1", "1e999", ""]) | st.text(max_size=6)
+        rows = [",".join(draw(st.lists(cell, min_size=1, max_size=4))) for _ in range(draw(st.integers(0, 4)))]
+        header = draw(st.sampled_from(["file,caption", "file,caption,start,end", "name,text"]))
+        text, name = "\n".join([header] + rows), "c.csv"
+    else:
+        entry = st.fixed_dictionaries({"file": st.just("w.bvh") | json_values},
+                                      optional={"caption": json_values, "captions": json_values,
+                                                "sub_actions": st.lists(st.fixed_dictionaries(
+                                                    {"text": st.just("walks") | json_values, "start": seconds_values,
+                                                     "end": seconds_values}), max_size=3) | json_values})
+        text, name = json.dumps(draw(st.lists(entry, max_size=3) | json_values)), "c.json"
+    encoding = draw(st.sampled_from(["utf-8", "utf-8-sig", "latin-1"]))
+    return name, text.encode(encoding, "replace")
+
+
+@given(captions_files())
+def test_captions_reader(case):
+    name, data = case
+    path = TMP / name
+    path.write_bytes(data)
+    entries = _outcome("captions", lambda: read_captions(path))
+    for e in entries or []:
+        assert isinstance(e["file"], str) and all(isinstance(c, str) for c in e["captions"])
 
 
 def test_known_hostile_inputs_are_one_line_errors(tmp_path):
