@@ -207,3 +207,31 @@ def test_two_process_ddp_run_has_equal_ranks_mean_loss_and_resumes(tmp_path):
     assert re.search(r"step 4: train [\d.]+ \(mean of 2 ranks: ", done.stdout)
     assert "identical on all 2 ranks" in done.stdout
     assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)["step"] == 4
+
+
+@pytest.mark.data
+@pytest.mark.skipif(not SAMPLES, reason="HumanML3D samples not found under ../shared/data")
+def test_a_rank_holds_only_what_it_reads(tmp_path):
+    """Training reads features from a memory-mapped cache; the corpus's motions are never loaded
+    by a process that finds the cache built."""
+    import numpy as np
+
+    from pgt2m_engine.assets import sha256_file, verify_file
+    from pgt2m_engine.corpus.build import Corpus, build_corpus
+    from pgt2m_engine.memory.default import MEMORY_ASSET
+    from pgt2m_engine.model.data import normalise, prepare
+    from pgt2m_engine.text.encoder import TextEncoder
+
+    make_humanml3d_folder(tmp_path / "HumanML3D")
+    build_corpus(tmp_path / "corpus", humanml3d=tmp_path / "HumanML3D")
+    args = (TextEncoder(), sha256_file(verify_file(MEMORY_ASSET)))
+    with np.load(tmp_path / "corpus" / "norm.npz") as norm:
+        mean, std = norm["mean"], norm["std"]
+    first = prepare(Corpus(tmp_path / "corpus"), "train", *args, mean, std)  # builds the cache
+    corpus = Corpus(tmp_path / "corpus")
+    data = prepare(corpus, "train", *args, mean, std)
+    assert "_motions" not in vars(corpus)  # this "rank" never read motions.npz
+    assert isinstance(data.features.flat, np.memmap)
+    crop = data.features.crop(0, 5, 25)
+    np.testing.assert_allclose(crop, normalise(np.asarray(first.features.flat[5:25]), mean, std), rtol=1e-6)
+    assert crop.shape == (20, 140) and len(data.features) == 8

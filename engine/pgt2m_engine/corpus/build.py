@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -518,19 +519,32 @@ def corpus_licence(folder: Path) -> dict:
 
 
 class Corpus:
-    """A built corpus folder: its samples and their motions."""
+    """A built corpus folder: its samples and their motions. The motions (the bulk: about 1.5 GB
+    at HumanML3D size) are read on the first clip asked for, so a training rank that only reads
+    the feature cache never holds them."""
 
     def __init__(self, folder: str | os.PathLike | None = None):
         self.folder = Path(folder) if folder else cache_dir() / f"corpus-v{CORPUS_VERSION}"
         if not (self.folder / "motions.npz").is_file():
             raise Pgt2mError(f"{self.folder}: no corpus here; run 'pgt2m data build' first")
         with np.load(self.folder / "motions.npz", allow_pickle=False) as npz:
-            self._rot, self._root, off = npz["rotations"], npz["root"], npz["offsets"]
-            # how far each frame was lowered onto the floor from where it was captured (support.py)
-            self._lifted = npz["lifted"].astype(np.float32) if "lifted" in npz.files else np.zeros(len(self._root), np.float32)
+            off = npz["offsets"]
             self._index = {str(cid): (int(off[i]), int(off[i + 1])) for i, cid in enumerate(npz["ids"])}
         self.samples = [json.loads(l) for l in (self.folder / "samples.jsonl").read_text().splitlines() if l]
         self.blend_frames = int(json.loads((self.folder / "corpus.json").read_text())["blend_frames"])
+
+    @functools.cached_property
+    def _motions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rotations ``(N, 22, 4)``, root ``(N, 3)`` and lift ``(N,)`` of every frame."""
+        with np.load(self.folder / "motions.npz", allow_pickle=False) as npz:
+            root = npz["root"]
+            # how far each frame was lowered onto the floor from where it was captured (support.py)
+            lifted = npz["lifted"].astype(np.float32) if "lifted" in npz.files else np.zeros(len(root), np.float32)
+            return npz["rotations"], root, lifted
+
+    def release_motions(self) -> None:
+        """Drop the motions read so far (they are read again if a clip is asked for)."""
+        self.__dict__.pop("_motions", None)
 
     def clip_ids(self) -> list[str]:
         """Every source clip's id, in the order stored."""
@@ -539,14 +553,15 @@ class Corpus:
     def clip(self, clip_id: str, start: int = 0, stop: int | None = None) -> MotionClip:
         a, b = self._index[clip_id]
         stop = b - a if stop is None else stop
-        return MotionClip(self._rot[a + start : a + stop], self._root[a + start : a + stop], GENERATED_FPS)
+        rot, root, _ = self._motions
+        return MotionClip(rot[a + start : a + stop], root[a + start : a + stop], GENERATED_FPS)
 
     def lifted(self, clip_id: str, start: int = 0, stop: int | None = None) -> np.ndarray:
         """``(F,)`` metres each frame of a source clip was lowered to stand on the floor (0 where
         the capture stood on it; a platform, a bar or a climb otherwise)."""
         a, b = self._index[clip_id]
         stop = b - a if stop is None else stop
-        return self._lifted[a + start : a + stop]
+        return self._motions[2][a + start : a + stop]
 
     def materialize(self, sample: dict) -> MotionClip:
         """The motion of a sample: its segments chained (multi-action) and mirrored as recorded."""

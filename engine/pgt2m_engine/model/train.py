@@ -252,6 +252,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     memory_path = Path(os.path.expanduser(tc.memory)) if tc.memory else verify_file(MEMORY_ASSET)
     memory_sha = sha256_file(memory_path)
     train_set, val_set = prepared_sets(group, corpus, encoder, memory_sha, mean, std)
+    corpus.release_motions()  # the sets read features from their cache from here on
     if val_set is None and group.main:
         print(f"warning: {corpus.folder} has no val split: no validation loss (a library of ten or more clips has one)",
               file=sys.stderr)
