@@ -48,8 +48,8 @@ def test_fifo_device_folder_and_missing_are_refused_without_opening(tmp_path):
 def test_size_is_checked_before_reading(tmp_path):
     path = tmp_path / "t.json"
     path.write_bytes(b"[" + b" " * 200 + b"]")
-    with pytest.raises(limits.LimitError, match="the limit is"):
-        limits.read_bytes(path, 100, "timeline")
+    with pytest.raises(limits.LimitError, match=r"the timeline is 202 bytes; the limit is .* \(100 bytes\)"):
+        limits.read_bytes(path, 100, "timeline")  # a size just over a limit does not read as equal to it
 
 
 def test_text_utf8_with_bom_accepted_latin1_named(tmp_path):
@@ -87,7 +87,7 @@ def _npy(arr: np.ndarray) -> bytes:
 def test_npz_total_cap_checked_before_any_member_is_inflated(tmp_path, monkeypatch):
     path = _npz_with(tmp_path / "k.npz", {k: _npy(np.zeros(40_000)) for k in ("times", "rotations", "root_translation")})
     monkeypatch.setattr(limits, "MAX_NPZ_BYTES", 700_000)  # each member 320 KB: two fit, three do not
-    with pytest.raises(limits.LimitError, match="inflate to .* together; the limit is"):
+    with pytest.raises(limits.LimitError, match=r"inflate to 0.9 MiB; the limit is 0.6676 MiB \(700,000 bytes\) together"):
         limits.npz_members(path, ("times", "rotations", "root_translation"))
     assert set(limits.npz_members(path, ("times", "rotations"))) == {"times", "rotations"}
 

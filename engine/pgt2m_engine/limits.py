@@ -56,9 +56,10 @@ def shown(path: str | os.PathLike) -> str:
     return text if text.isprintable() else text.encode("unicode_escape").decode("ascii")
 
 
-def _mib(n: float) -> str:
-    """Bytes as MiB with enough digits that a size just over a limit does not read as equal."""
-    return f"{n / MiB:.1f} MiB" if n < MAX_FILE_BYTES else f"{n / MiB:,.0f} MiB"
+def _over(size: float, limit: int) -> str:
+    """``size``, over ``limit`` bytes, in words that cannot read as equal to it (4.0 MiB vs 4 MiB)."""
+    shown_size = f"{size / MiB:,.1f} MiB" if size - limit >= MiB / 10 else f"{size:,.0f} bytes"
+    return f"{shown_size}; the limit is {limit / MiB:,.4g} MiB ({limit:,} bytes)"
 
 
 def regular_file(path: str | os.PathLike, limit: int = MAX_FILE_BYTES, what: str = "file") -> int:
@@ -76,7 +77,7 @@ def regular_file(path: str | os.PathLike, limit: int = MAX_FILE_BYTES, what: str
     if not stat.S_ISREG(st.st_mode):
         raise Pgt2mError(f"{where}: not a regular file (a pipe, device or socket); give a {what}")
     if st.st_size > limit:
-        raise LimitError(f"{where}: the {what} is {_mib(st.st_size)}; the limit is {limit / MiB:.0f} MiB")
+        raise LimitError(f"{where}: the {what} is {_over(st.st_size, limit)}")
     return st.st_size
 
 
@@ -84,7 +85,7 @@ def _read_capped(fh: BinaryIO, limit: int, where: str, what: str) -> bytes:  # o
     """At most ``limit`` bytes of ``fh`` (a file that grew since it was checked, or a pipe)."""
     data = fh.read(limit + 1)
     if len(data) > limit:
-        raise LimitError(f"{where}: the {what} is over {limit / MiB:.0f} MiB; the limit is {limit / MiB:.0f} MiB")
+        raise LimitError(f"{where}: the {what} is longer than the limit of {limit / MiB:,.0f} MiB ({limit:,} bytes)")
     return data
 
 
@@ -196,11 +197,9 @@ def npz_members(path: str | os.PathLike, keys: tuple[str, ...], what: str = "fil
             total = sum(info.file_size for info in infos.values())
             for key, info in infos.items():
                 if info.file_size > MAX_MEMBER_BYTES:
-                    raise LimitError(f"{where}: '{key}' inflates to {_mib(info.file_size)}; the limit is "
-                                     f"{MAX_MEMBER_BYTES / MiB:.0f} MiB an array")
+                    raise LimitError(f"{where}: '{key}' inflates to {_over(info.file_size, MAX_MEMBER_BYTES)} an array")
             if total > MAX_NPZ_BYTES:
-                raise LimitError(f"{where}: its arrays inflate to {_mib(total)} together; the limit is "
-                                 f"{MAX_NPZ_BYTES / MiB:.0f} MiB")
+                raise LimitError(f"{where}: its arrays inflate to {_over(total, MAX_NPZ_BYTES)} together")
             for key, info in infos.items():
                 with zf.open(info) as fh:
                     shape, dtype = _member_header(fh)
