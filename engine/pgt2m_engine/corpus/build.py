@@ -236,8 +236,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         default_name = f"corpus-v{CORPUS_VERSION}"
     else:
         where = str(Path(humanml3d).resolve())
-        inputs = {"humanml3d": where, "clips": len(list(Path(humanml3d).glob("new_joints/*.npy"))),
-                  "texts": _listing_digest(Path(humanml3d), ["texts/*.txt", "*.txt"])}
+        inputs = {"humanml3d": where, "clips": len(list(Path(humanml3d).glob("new_joints/*.npy")))}
         # one cache per source folder: two HumanML3D copies (full, a subset) do not overwrite each other
         default_name = f"corpus-humanml3d-{hashlib.sha1(where.encode()).hexdigest()[:8]}-v{CORPUS_VERSION}"
     out = Path(out) if out else cache_dir() / default_name
@@ -248,6 +247,8 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         "captions": _captions_digest(),
         "support": _digest(Path(support.__file__)),
         "library_captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest() if library is not None else None,
+        # HumanML3D's captions and splits change the samples, not the imported motions
+        "humanml3d_texts": _listing_digest(Path(humanml3d), ["texts/*.txt", "*.txt"]) if humanml3d is not None else None,
     }))
     stamp = out / "build.json"
     if not force and stamp.is_file() and json.loads(stamp.read_text()) == signature and (out / "stats.json").is_file():
