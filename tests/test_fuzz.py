@@ -61,6 +61,41 @@ def _outcome(reader: str, fn):
     return result
 
 
+def _damaged(draw, data: bytes) -> bytes:
+    """``data`` with up to two bytes changed, maybe cut short."""
+    raw = bytearray(data)
+    for _ in range(draw(st.integers(0, 2))):
+        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
+    if draw(st.booleans()):
+        raw = raw[: draw(st.integers(0, len(raw)))]
+    return bytes(raw)
+
+
+def _npz_bytes(data: dict, draw) -> bytes:
+    """``data`` saved as an .npz, its bytes maybe damaged (:func:`_damaged`)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **data)
+    return _damaged(draw, buf.getvalue())
+
+
+def _mutated_npz(draw, data: dict, names: list[str], values) -> bytes:
+    """``data`` with 0..4 of ``names`` dropped or set to ``values``, as damaged .npz bytes."""
+    for _ in range(draw(st.integers(0, 4))):
+        key = draw(st.sampled_from(names))
+        if draw(st.booleans()) and key in data:
+            del data[key]
+        else:
+            data[key] = draw(values)
+    return _npz_bytes(data, draw)
+
+
+def _read(name: str, data: bytes, reader: str, read):
+    """``data`` written to a file ``name`` and given to ``read`` (:func:`_outcome`)."""
+    path = TMP / name
+    path.write_bytes(data)
+    return _outcome(reader, lambda: read(path))
+
+
 def _seed_bvh() -> bytes:
     path = write_chain_bvh(TMP / "seed.bvh", frames=np.random.default_rng(0).normal(size=(5, 12)) * 10)
     return path.read_bytes()
@@ -99,9 +134,7 @@ def _check_bvh(motion) -> None:
 
 @given(mutated_bvh() | st.binary(max_size=400))
 def test_bvh_reader(data):
-    path = TMP / "x.bvh"
-    path.write_bytes(data)
-    motion = _outcome("bvh", lambda: read_bvh(path))
+    motion = _read("x.bvh", data, "bvh", read_bvh)
     if motion is not None:
         _check_bvh(motion)
 
@@ -136,9 +169,7 @@ def joint_maps(draw) -> bytes:
 
 @given(joint_maps())
 def test_joint_map_loader(data):
-    path = TMP / "map.json"
-    path.write_bytes(data)
-    _outcome("joint map", lambda: load_map(path))
+    _read("map.json", data, "joint map", load_map)
 
 
 def _valid_clip_arrays() -> dict:
@@ -160,28 +191,12 @@ arrays = st.one_of(
 @st.composite
 def mutated_clips(draw) -> bytes:
     """A valid clip with keys dropped or replaced by odd arrays, or its bytes damaged."""
-    data = dict(SEED_CLIP)
-    for _ in range(draw(st.integers(0, 4))):
-        key = draw(st.sampled_from(sorted(data) + ["extra", "fps.npy"]))
-        if draw(st.booleans()) and key in data:
-            del data[key]
-        else:
-            data[key] = draw(arrays)
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **data)
-    raw = bytearray(buf.getvalue())
-    for _ in range(draw(st.integers(0, 2))):
-        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
-    if draw(st.booleans()):
-        raw = raw[: draw(st.integers(0, len(raw)))]
-    return bytes(raw)
+    return _mutated_npz(draw, dict(SEED_CLIP), sorted(SEED_CLIP) + ["extra", "fps.npy"], arrays)
 
 
 @given(mutated_clips())
 def test_clip_loader(data):
-    path = TMP / "c.npz"
-    path.write_bytes(data)
-    clip = _outcome("clip", lambda: load_clip(path))
+    clip = _read("c.npz", data, "clip", load_clip)
     if clip is not None:
         assert clip.num_frames >= 1 and np.all(np.isfinite(clip.positions())) and 1 <= clip.fps <= 1000
 
@@ -241,18 +256,6 @@ def test_reader_gate(path):
     _outcome("gate: json", lambda: limits.read_json(path, "file"))
 
 
-def _npz_bytes(data: dict, draw) -> bytes:
-    """``data`` saved as an .npz, its bytes maybe damaged or cut short."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **data)
-    raw = bytearray(buf.getvalue())
-    for _ in range(draw(st.integers(0, 2))):
-        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
-    if draw(st.booleans()):
-        raw = raw[: draw(st.integers(0, len(raw)))]
-    return bytes(raw)
-
-
 key_arrays = arrays | st.just(np.array([0.0, 0.5])) | st.just(np.zeros((2, 22, 4)) + [1, 0, 0, 0]) | st.just(np.zeros((2, 3)))
 
 
@@ -260,20 +263,12 @@ key_arrays = arrays | st.just(np.array([0.0, 0.5])) | st.just(np.zeros((2, 22, 4
 def keys_files(draw) -> bytes:
     """Keys files near valid (two keys) with arrays replaced, dropped or added."""
     data = {"times": np.array([0.0, 0.5]), "rotations": np.tile([1.0, 0, 0, 0], (2, 22, 1)), "root_translation": np.zeros((2, 3))}
-    for _ in range(draw(st.integers(0, 4))):
-        key = draw(st.sampled_from(KEY_ARRAYS))
-        if draw(st.booleans()) and key in data:
-            del data[key]
-        else:
-            data[key] = draw(key_arrays)
-    return _npz_bytes(data, draw)
+    return _mutated_npz(draw, data, list(KEY_ARRAYS), key_arrays)
 
 
 @given(keys_files())
 def test_keys_loader(data):
-    path = TMP / "k.npz"
-    path.write_bytes(data)
-    keys = _outcome("keys", lambda: load_keys(path))
+    keys = _read("k.npz", data, "keys", load_keys)
     for k in keys or []:
         assert k.frame >= -1 and (k.root is None or np.all(np.abs(k.root) <= MAX_EXTENT_M))
         assert k.rotations is None or np.allclose(np.linalg.norm(k.rotations, axis=-1), 1.0)
@@ -289,19 +284,12 @@ def new_joints_files(draw) -> bytes:
         arr.flat[draw(st.integers(0, arr.size - 1))] = draw(st.sampled_from([np.nan, np.inf, 1e30]))
     buf = io.BytesIO()
     np.save(buf, arr)
-    raw = bytearray(buf.getvalue())
-    for _ in range(draw(st.integers(0, 2))):
-        raw[draw(st.integers(0, len(raw) - 1))] = draw(st.integers(0, 255))
-    if draw(st.booleans()):
-        raw = raw[: draw(st.integers(0, len(raw)))]
-    return bytes(raw)
+    return _damaged(draw, buf.getvalue())
 
 
 @given(new_joints_files())
 def test_humanml3d_reader(data):
-    path = TMP / "j.npy"
-    path.write_bytes(data)
-    pos = _outcome("humanml3d", lambda: load_new_joints(path))
+    pos = _read("j.npy", data, "humanml3d", load_new_joints)
     if pos is not None:
         assert pos.ndim == 3 and pos.shape[1:] == (22, 3) and 1 <= len(pos) <= MAX_FRAMES and np.all(np.isfinite(pos))
 
@@ -336,9 +324,7 @@ def timelines(draw) -> bytes:
 
 @given(timelines())
 def test_timeline_loader(data):
-    path = TMP / "t.json"
-    path.write_bytes(data)
-    timeline = _outcome("timeline", lambda: load_timeline(path))
+    timeline = _read("t.json", data, "timeline", load_timeline)
     if timeline is not None:
         assert all(0 <= e.start < e.end <= timeline.seconds + 1e-6 and isinstance(e.simultaneous, bool)
                    for e in timeline.entries)
@@ -356,9 +342,7 @@ def paths(draw) -> bytes:
 
 @given(paths())
 def test_path_loader(data):
-    path = TMP / "p.json"
-    path.write_bytes(data)
-    ground = _outcome("path", lambda: load_path(str(path)))
+    ground = _read("p.json", data, "path", lambda p: load_path(str(p)))
     if ground is not None:
         assert np.all(np.abs(ground.points) <= MAX_EXTENT_M) and len(ground.points) >= 2
 
@@ -384,10 +368,7 @@ def captions_files(draw) -> tuple[str, bytes]:
 
 @given(captions_files())
 def test_captions_reader(case):
-    name, data = case
-    path = TMP / name
-    path.write_bytes(data)
-    entries = _outcome("captions", lambda: read_captions(path))
+    entries = _read(*case, "captions", read_captions)
     for e in entries or []:
         assert isinstance(e["file"], str) and all(isinstance(c, str) for c in e["captions"])
 
