@@ -8,13 +8,14 @@ rotations by inverse kinematics.
 from __future__ import annotations
 
 import csv
+import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from .errors import Pgt2mError
-from .limits import LONGER_TAKE, LimitError, check_frames, npy_header, real_dtype, shown
+from .limits import LONGER_TAKE, MAX_TEXT_BYTES, LimitError, check_frames, npy_header, read_text, real_dtype, shown
 from .retarget import RetargetResult, measured_rest_offsets, retarget_positions, to_z_up
 from .skeleton import NUM_JOINTS
 
@@ -70,8 +71,7 @@ def read_index(root: str | os.PathLike) -> list[dict[str, str]]:
     path = Path(root) / "index.csv"
     if not path.is_file():
         raise HumanML3DError(f"{path}: no such file (is this a HumanML3D folder?)")
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
+    return list(csv.DictReader(io.StringIO(read_text(path, MAX_TEXT_BYTES, "HumanML3D index"), newline="")))
 
 
 def read_split(root: str | os.PathLike, name: str) -> list[str]:
@@ -79,4 +79,4 @@ def read_split(root: str | os.PathLike, name: str) -> list[str]:
     path = Path(root) / f"{name}.txt"
     if not path.is_file():
         raise HumanML3DError(f"{path}: no such split file")
-    return [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    return [line.strip() for line in read_text(path, MAX_TEXT_BYTES, "split file").splitlines() if line.strip()]
