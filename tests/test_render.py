@@ -13,7 +13,7 @@ from pgt2m_engine import cli
 from pgt2m_engine.clip import MotionClip, save_clip
 from pgt2m_engine.kinematics import rest_positions
 from pgt2m_engine.render.png import encode_gif, encode_png, gif_delays, write_png
-from pgt2m_engine.render.preview import GAP, frame_indices, make_animation, make_contact_sheet
+from pgt2m_engine.render.preview import BAND, GAP, frame_indices, make_animation, make_contact_sheet
 from pgt2m_engine.render.raster import BACKGROUND, VIEWS, make_camera, pose_bounds, render_pose
 from pgt2m_engine.rotations import qidentity
 from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
@@ -196,7 +196,8 @@ def test_cli_writes_png_contact_sheet(clip_file, tmp_path, capsys):
     rc = cli.main(["preview", str(clip_file), "--out", str(out), "--size", "40x30", "--frames", "4", "--view", "side"])
     assert rc == 0
     img = read_png(out.read_bytes())
-    assert img.shape == (2 * 30 + GAP, 2 * 40 + GAP, 4)  # 4 frames -> 2 x 2 cells of 40 wide, 30 high
+    title = img.shape[0] - (2 * (30 + BAND) + GAP)
+    assert img.shape[1] == 2 * 40 + GAP and title > 0  # 4 frames -> 2 x 2 cells of 40 wide, 30 high, under a title
 
 
 def test_cli_writes_gif(clip_file, tmp_path):

@@ -111,7 +111,25 @@ def test_preview_labels_its_frames():
     without = preview.make_animation(clip, size=(80, 80), labels=False)
     diff = (with_labels[1] != without[1]).any(axis=-1)
     rows, cols = np.nonzero(diff)
-    assert diff.any() and rows.max() < 3 + LINE_HEIGHT and cols.max() < 3 + text_width("1 0.05s") + 1
+    assert diff.any() and rows.max() < 3 + LINE_HEIGHT and cols.max() < 3 + text_width("frame 2 | 0.05 s") + 1
+    assert preview.frame_label(1, 20.0) == "frame 2 | 0.05 s"  # Blender's frame numbers: from 1
+
+
+def test_contact_sheet_has_a_title_sub_action_strips_and_guide_frames():
+    from pgt2m_engine.clip import MotionClip
+    from pgt2m_engine.skeleton import REST_OFFSETS
+    trans = np.tile(REST_OFFSETS[0], (40, 1))
+    guides = [{"frames": [0, 20], "guide_frame": 5}, {"frames": [20, 40], "guide_frame": 30}]
+    clip = MotionClip(rotations=qidentity((40, 22)), root_translation=trans, fps=20.0, text="a person walks, then sits",
+                      sub_actions=["a person walks", "a person sits"], guides=guides)
+    idx = preview.frame_indices(40, 8)
+    assert preview.guide_cells(clip, idx) == {1, 5} and preview.sub_action_at(clip, 25) == 1
+    sheet = preview.make_contact_sheet(clip, frames=8, cols=4, cell=(60, 50))
+    bare = preview.make_contact_sheet(clip, frames=8, cols=4, cell=(60, 50), labels=False)
+    assert sheet.shape[1] == bare.shape[1] and sheet.shape[0] > bare.shape[0] + 5 * LINE_HEIGHT  # title block
+    top = sheet.shape[0] - bare.shape[0] - preview.BAND * 2  # the grid starts under the title block
+    strip = sheet[top + 60 + 1, 5]  # under the first cell: the first sub-action's colour
+    assert tuple(strip) == preview.SUB_ACTION_COLORS[0]
 
 
 # --- pose sheet ---------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from ..control import Constraints, load_path
 from ..generate import Settings, describe_turn
 from ..keys import load_keys, start_pose
 from ..limits import MAX_SECONDS, shown
+from ..render.preview import PREVIEW_SUFFIXES
 from ..sampling import SAMPLERS
 from ..timeline import load_timeline, to_json
 
@@ -32,8 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, help="output folder (batch form)")
     p.add_argument("--bvh", type=Path, nargs="?", const=True, help="also write this BVH (single form); batch form: "
                    "a bare --bvh writes DIR/NNNN.bvh beside each clip")
-    p.add_argument("--preview", type=Path, nargs="?", const=True, help="also write a contact sheet .png (single form); "
-                   "batch form: a bare --preview writes DIR/NNNN.png")
+    p.add_argument("--preview", type=Path, nargs="?", const=True, help="also write a preview: a contact sheet .png "
+                   "or an animated .gif (single form); batch form: a bare --preview writes DIR/NNNN.png")
     p.add_argument("--seconds", type=float, default=None,
                    help=f"length, {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s (default {defaults.SECONDS:g}; "
                    "a --timeline has its own)")
@@ -128,14 +129,13 @@ def _write_outputs(result, paths: dict[str, Path]) -> None:
     """The clip and, where named, its BVH and contact sheet."""
     from ..bvh.writer import write_bvh
     from ..clip import save_clip
-    from ..render.png import write_png
-    from ..render.preview import make_contact_sheet
+    from ..render.preview import write_preview
 
     save_clip(result.clip, paths["clip"])
     if "bvh" in paths:
         write_bvh(result.clip, paths["bvh"])
     if "preview" in paths:
-        write_png(paths["preview"], make_contact_sheet(result.clip, frames=12))
+        write_preview(result.clip, paths["preview"])
 
 
 def _write_all(result, paths: dict[str, Path], as_json: bool) -> None:
@@ -206,9 +206,10 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
         raise Pgt2mError("a bare --bvh or --preview, and --shard, are for the batch form (--prompts FILE --out-dir DIR)")
     if not (args.prompt or args.timeline) or not args.out:
         raise Pgt2mError("give PROMPT (or --timeline FILE.json) and --out FILE.npz (or --prompts FILE --out-dir DIR)")
-    for path, what, suffix in ((args.out, "--out", ".npz"), (args.bvh, "--bvh", ".bvh"), (args.preview, "--preview", ".png")):
-        if path is not None and path.suffix.lower() != suffix:
-            raise Pgt2mError(f"{what} {path}: must end in {suffix}")
+    for path, what, suffixes in ((args.out, "--out", (".npz",)), (args.bvh, "--bvh", (".bvh",)),
+                                 (args.preview, "--preview", PREVIEW_SUFFIXES)):
+        if path is not None and path.suffix.lower() not in suffixes:
+            raise Pgt2mError(f"{what} {path}: must end in {' or '.join(suffixes)}")
     for path, what in ((args.out, "--out"), (args.bvh, "--bvh"), (args.preview, "--preview")):
         if path is not None:
             _folder_exists(path, what)

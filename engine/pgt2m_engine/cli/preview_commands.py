@@ -10,11 +10,9 @@ from pathlib import Path
 from ..clip import load_clip
 from ..errors import Pgt2mError
 from ..limits import MAX_PREVIEW_FRAMES, MAX_PREVIEW_PIXELS
-from ..render.png import MAX_FPS, write_gif, write_png
-from ..render.preview import make_animation, make_contact_sheet
+from ..render.preview import PREVIEW_SUFFIXES, SHEET_FRAMES, write_preview
 from ..render.raster import BACKGROUND, DEFAULT_VIEW, VIEWS
 
-SHEET_FRAMES = 24
 MAX_SIDE = 4096
 
 
@@ -28,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("clip", metavar="CLIP.npz", help="motion clip (pgt2m-motion/1)")
     p.add_argument("--out", required=True, metavar="FILE", help="output: FILE.png (contact sheet) or FILE.gif")
     p.add_argument("--view", default=DEFAULT_VIEW, help=f"camera: {', '.join(VIEWS)} (default {DEFAULT_VIEW})")
-    p.add_argument("--size", default="160x160", metavar="WxH", help="pixels of one frame (default 160x160)")
+    p.add_argument("--size", default="240x240", metavar="WxH", help="pixels of one frame (default 240x240)")
     p.add_argument("--frames", metavar="N", help=f"frames in the sheet (default {SHEET_FRAMES}) or the GIF "
                    "(default all, at most 25 per second of motion)")
     p.add_argument("--transparent", action="store_true", help="transparent background")
@@ -55,7 +53,7 @@ def _count(text: str | None) -> int | None:
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     kind = out.suffix.lower()
-    if kind not in (".png", ".gif"):
+    if kind not in PREVIEW_SUFFIXES:
         raise Pgt2mError(f"--out {args.out}: unknown extension {out.suffix!r}; use .png (contact sheet) or .gif (animation)")
     if args.view not in VIEWS:
         raise Pgt2mError(f"--view {args.view!r}: expected one of {', '.join(VIEWS)}")
@@ -69,12 +67,7 @@ def run(args: argparse.Namespace) -> int:
         raise Pgt2mError(f"{drawn} frames of {size[1]}x{size[0]} are {drawn * size[0] * size[1] / 1e6:.0f} Mpx; the limit is "
                          f"{MAX_PREVIEW_PIXELS / 1e6:.0f} Mpx a preview (pass fewer --frames or a smaller --size)")
     background = None if args.transparent else BACKGROUND
-    if kind == ".png":
-        write_png(out, make_contact_sheet(clip, drawn, cell=size, view=args.view, background=background))
-    else:
-        frames = make_animation(clip, size=size, view=args.view, frames=min(count or drawn, drawn), background=background)
-        drawn = len(frames)
-        write_gif(out, frames, min(len(frames) / clip.seconds, MAX_FPS))  # MAX_FPS: a clip under 1/50 s
+    drawn = write_preview(clip, out, drawn, size, args.view, background)
     if args.json:
         print(json.dumps({"written": {kind[1:]: str(out)}, "frames": drawn, "seconds": clip.seconds, "warnings": []}))
         return 0
