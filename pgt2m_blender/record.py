@@ -16,10 +16,34 @@ PROP_KEY = "pgt2m"  # custom property group on Actions and armatures
 MAX_NAME = 63  # Blender 4.x ID names are at most 63 bytes
 
 
+SUBJECTS = ("a person ", "the person ", "a man ", "a woman ", "someone ", "person ", "he ", "she ")
+
+
 def action_name_for(clip: MotionClip) -> str:
-    """A readable action name from the prompt (Blender adds .001 etc. on clashes)."""
-    text = " ".join(clip.text.split()) or "motion"
-    return f"PG-T2M {text}"[:MAX_NAME].rstrip()
+    """A readable action name that names every sub-action within Blender's 63 bytes ("PG-T2M
+    walks forward | waves with the left hand | sits down"): subjects dropped, then the longest
+    parts shortened a word at a time. The whole prompt is in the action's record. Blender adds
+    .001 etc. on clashes."""
+    parts = [_without_subject(" ".join(t.split())) for t in (clip.sub_actions or [clip.text])] or ["motion"]
+    words = [p.split() or ["motion"] for p in parts]
+    room = MAX_NAME - 4  # Blender's ".001" on a clash
+    while len(_joined(words).encode()) > room and max(len(w) for w in words) > 1:
+        longest = max(range(len(words)), key=lambda i: len(" ".join(words[i])))
+        words[longest] = words[longest][:-1]
+    name = _joined(words).encode()[:room].decode(errors="ignore").rstrip(" |")
+    return name
+
+
+def _joined(words: list[list[str]]) -> str:
+    return "PG-T2M " + " | ".join(" ".join(w) for w in words)
+
+
+def _without_subject(text: str) -> str:
+    low = text.lower()
+    for subject in SUBJECTS:
+        if low.startswith(subject):
+            return text[len(subject):]
+    return text
 
 
 def generation_record(clip: MotionClip, settings: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -60,13 +60,22 @@ def test_baked_heads_follow_clip_within_1mm(object_transform):
         assert err < 1e-3, f"frame {i}: joints off by {err * 1000:.2f} mm"
 
 
+def test_action_names_keep_every_sub_action_within_blenders_limit():
+    clip = wavy_clip(text="a person walks forward, then waves with the left hand, then sits down")
+    clip.sub_actions = ["a person walks forward", "a person waves with the left hand", "a person sits down",
+                        "a person stands up and walks back to where they started"]
+    name = record.action_name_for(clip)
+    assert len(name.encode()) <= record.MAX_NAME - 4 and name.count(" | ") == 3
+    assert name.startswith("PG-T2M walks forward | waves") and "| sits down |" in name
+
+
 def test_new_action_has_provenance_and_bulk_keys():
     scene = empty_scene(bpy)
     clip = wavy_clip(frames=21, text="a person jumps")
     obj = armature.create_smpl_armature(bpy.context)
     result = bake.bake_clip(obj, clip, scene, settings={"steps": 12, "guidance": 2.5, "picks": {"0": 17}})
     action = result.action
-    assert action.name.startswith("PG-T2M a person jumps")
+    assert action.name == "PG-T2M jumps"
     rec = action[record.PROP_KEY]
     assert rec["prompt"] == "a person jumps" and rec["seed"] == clip.seed and rec["steps"] == 12
     assert json.loads(rec["sub_actions"]) == ["a person jumps"] and json.loads(rec["picks"]) == {"0": 17}
