@@ -91,7 +91,7 @@ class JobOperator(StatusReports):
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        if event.type != "TIMER" or event.timer is not self._timer:
+        if event.type != "TIMER":
             return {"PASS_THROUGH"}  # the UI stays fully usable while the job runs
         job = state.current_job
         ended = poll(self.apply_job)

@@ -3,12 +3,13 @@ must be Blender's own): the reason and the fix, in its preferences and in the si
 instead of a traceback from ``register()``. Imports nothing beyond bpy and the standard library."""
 
 import importlib.util
-import textwrap
 
 import bpy
 
+from .ui_text import draw_lines
+
 # module -> how to get it where Blender comes from a distribution's packages
-NEEDED = {"numpy": "Debian/Ubuntu: sudo apt install python3-numpy; Fedora: sudo dnf install python3-numpy"}
+NEEDED = {"numpy": "Debian, Ubuntu: sudo apt install python3-numpy; Fedora: sudo dnf install python3-numpy"}
 
 _problem = ""
 
@@ -21,21 +22,14 @@ def missing_modules() -> list[str]:
 def message(missing: list[str]) -> str:
     names = ", ".join(missing)
     fixes = "; ".join(NEEDED[m] for m in missing)
-    return (f"PG-T2M needs {names}, which this Blender's Python does not have ({fixes}; or use Blender from "
-            "blender.org, which ships it), then restart Blender")
-
-
-def _draw_lines(layout, text: str) -> None:
-    col = layout.column(align=True)
-    for i, line in enumerate(textwrap.wrap(text, 70)):
-        col.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+    return f"PG-T2M needs {names}, which this Blender lacks. Install it ({fixes}) or use Blender from blender.org, then restart Blender"
 
 
 class PGT2M_MissingPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
     def draw(self, context):
-        _draw_lines(self.layout, _problem)
+        draw_lines(self.layout, _problem, context.region.width if context.region else 600, icon="ERROR")
 
 
 class PGT2M_PT_missing(bpy.types.Panel):
@@ -45,7 +39,7 @@ class PGT2M_PT_missing(bpy.types.Panel):
     bl_category = "PG-T2M"
 
     def draw(self, context):
-        _draw_lines(self.layout, _problem)
+        draw_lines(self.layout, _problem, context.region.width if context.region else 0, icon="ERROR")
 
 
 CLASSES = (PGT2M_MissingPreferences, PGT2M_PT_missing)
@@ -54,7 +48,7 @@ CLASSES = (PGT2M_MissingPreferences, PGT2M_PT_missing)
 def register(missing: list[str]) -> None:
     global _problem
     _problem = message(missing)
-    print(_problem)  # the one console line; the preferences and the sidebar say it in the UI
+    print(_problem, flush=True)  # the one console line; the preferences and the sidebar say it in the UI
     for cls in CLASSES:
         bpy.utils.register_class(cls)
 

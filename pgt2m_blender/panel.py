@@ -4,11 +4,9 @@
 engine is never loaded from here (drawing happens many times a second).
 """
 
-import textwrap
-
 import bpy
 
-from . import operators as ops, previews, record, rigs, state
+from . import operators as ops, previews, record, rigs, state, ui_text
 
 CATEGORY = "PG-T2M"
 THUMB_SCALE = 4.0  # template_icon scale: ~80 px wide in the sidebar at default UI scale
@@ -64,9 +62,7 @@ class PGT2M_PT_main(_SidebarPanel, bpy.types.Panel):
             row.progress(factor=job.progress, type="BAR", text=f"{job.text} {round(100 * job.progress)}%")
             row.operator(ops.PGT2M_OT_cancel.bl_idname, text="", icon="CANCEL")
         if s.status:
-            col = layout.column(align=True)
-            for i, line in enumerate(wrapped(s.status, context.region.width if context.region else 0)):
-                col.label(text=line, icon="INFO" if i == 0 else "BLANK1")
+            ui_text.draw_lines(layout, s.status, context.region.width if context.region else 0)
 
 
 class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
@@ -116,14 +112,6 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
             op = layout.operator(ops.PGT2M_OT_pick_pose.bl_idname, text=f"Clear pick (pose {sub.pick}, {sub.pick_source})", icon="X")
             op.sub_action, op.candidate = i, -1
         layout.operator(ops.PGT2M_OT_regenerate_sub_action.bl_idname, icon="FILE_REFRESH").sub_action = i
-
-
-def wrapped(text: str, region_width: int) -> list[str]:
-    """``text`` in lines that fit a sidebar ``region_width`` pixels wide (labels are cut, not
-    wrapped, by Blender), at about 7 px a character at the user's UI scale."""
-    scale = (bpy.context.preferences.system.ui_scale if bpy.context.preferences else 0) or 1.0
-    chars = max(20, int((region_width or 300) / (7 * scale)) - 6)
-    return textwrap.wrap(text, chars) or [""]
 
 
 def _start_seconds(s, index: int) -> float | None:
