@@ -35,8 +35,10 @@ WHEEL_CACHE = REPO / "build" / "wheels"
 
 # Run-time wheels: onnxruntime, tokenizers, spaCy and its model, and everything they import when
 # the engine generates (checked by tests/test_blender_extension.py, which runs the engine on these
-# wheels alone). Pinned to the versions the tests ran with. Left out because Blender ships them:
-# numpy, requests (with certifi, urllib3, idna, charset-normalizer), Cython, zstandard; and
+# wheels alone). Pinned to the versions the tests ran with. requests (with certifi, urllib3, idna,
+# charset-normalizer) is bundled although blender.org's builds ship it: spaCy does not import
+# without it, and distribution builds (Debian's) lack it; Blender's own copy, earlier on sys.path,
+# wins where it exists. Left out: numpy (Blender's must be the only one), Cython, zstandard, and
 # tokenizers' huggingface-hub, which only its download helpers import.
 RUNTIME_WHEELS = (
     "onnxruntime==1.32.0", "flatbuffers==26.12.11", "protobuf==7.37.0", "packaging==26.4",
@@ -48,6 +50,7 @@ RUNTIME_WHEELS = (
     "jinja2==3.1.6", "markupsafe==3.0.4", "httpx2==2.18.1",
     "pydantic==2.14.4", "pydantic-core==2.50.5", "annotated-types==0.8.0", "typing-inspection==0.4.5",
     "typing-extensions==4.16.0", "platformdirs==4.14.10",
+    "requests==2.34.2", "urllib3==2.8.1", "idna==3.22", "certifi==2026.10.19.post1", "charset-normalizer==3.5.3",
 )
 FORBIDDEN_WHEELS = ("numpy",)  # Blender's numpy must be the only one
 
