@@ -248,3 +248,12 @@ def test_sparse_take_starting_above_its_floor_imports_standing(tmp_path):
     path.write_text(head + f"MOTION\nFrames: 40\nFrame Time: 0.0333333\n" + "\n".join(" ".join(r) for r in take) + "\n")
     low = clearance(import_motion(path).retarget.clip.positions())
     assert abs(low[0]) < 0.011 and abs(np.percentile(low, 50)) < 0.002
+
+
+def test_a_map_that_does_not_fit_names_the_map_file(tmp_path):
+    doc = json.loads((RIGS / "mixamo.map.json").read_text())
+    doc["joints"]["left_knee"] = doc["joints"]["right_knee"]
+    path = tmp_path / "m_same_twice.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(Pgt2mError, match=rf"^{path}: map 'mixamo' puts both left_knee and right_knee"):
+        import_motion(RIGS / "mixamo.bvh", path)

@@ -12,6 +12,7 @@ from .clip_ops import on_ground
 from .errors import Pgt2mError
 from .humanml3d import import_new_joints
 from .joint_map import JointMap, JointMapError, load_map, shipped_maps
+from .limits import shown
 from .retarget import RetargetResult, retarget_bvh
 from .support import grounded_start
 
@@ -53,7 +54,11 @@ def import_motion(path: str | os.PathLike, map_path: str | os.PathLike | None = 
     if suffix == ".bvh":
         motion = read_bvh(path, max_seconds)
         joint_map, auto = choose_map(motion, str(path), map_path)
-        return ImportedMotion(_on_floor(retarget_bvh(motion, joint_map, text=text)), joint_map, auto)
+        try:
+            result = retarget_bvh(motion, joint_map, text=text)
+        except JointMapError as exc:  # a map that does not fit this skeleton: name the user's file
+            raise JointMapError(f"{shown(map_path)}: {exc}" if map_path else str(exc)) from None
+        return ImportedMotion(_on_floor(result), joint_map, auto)
     if suffix == ".npy":
         return ImportedMotion(_on_floor(import_new_joints(path, text=text, max_seconds=max_seconds)), None)
     raise Pgt2mError(f"{path}: unsupported file type {suffix or '(none)'!r}; expected .bvh or HumanML3D new_joints .npy")
