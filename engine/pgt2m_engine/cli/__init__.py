@@ -54,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, _terminated)
             if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where a shell ignores it
                 signal.signal(signal.SIGINT, _interrupted)
+        if "--debug" in (sys.argv[1:] if argv is None else argv):  # everything shown, as it comes
+            return _run(argv, str)
         with _library_output() as chatter:
             return _run(argv, chatter)
     except KeyboardInterrupt:
@@ -81,10 +83,11 @@ def _library_output() -> Iterator[Callable[[], str]]:
     """While a command runs, what libraries print (numpy warnings; onnxruntime, OpenCV and other
     C code writing to file descriptor 2) is held back, and the command's own stderr lines still
     go out. Yields a function giving the first held-back line, to fold into an error line."""
-    caught: list[warnings.WarningMessage] = []
-    with warnings.catch_warnings(record=True) as caught, _fd2_held() as held:
-        warnings.simplefilter("always")
-        yield lambda: _first_line([str(w.message) for w in caught] + held())
+    first: list[str] = []  # only the first is kept: a long run may warn at every step
+    with warnings.catch_warnings(), _fd2_held() as held:
+        warnings.simplefilter("default")
+        warnings.showwarning = lambda message, *args, **kwargs: first or first.append(str(message))
+        yield lambda: _first_line(first + held())
 
 
 @contextlib.contextmanager
