@@ -66,7 +66,7 @@ def test_action_names_keep_every_sub_action_within_blenders_limit():
                         "a person stands up and walks back to where they started"]
     name = record.action_name_for(clip)
     assert len(name.encode()) <= record.MAX_NAME - 4 and name.count(" | ") == 3
-    assert name.startswith("PG-T2M walks forward | waves") and "| sits down |" in name
+    assert [part.split()[0] for part in name.removeprefix("PG-T2M ").split(" | ")] == ["walks", "waves", "sits", "stands"]
 
 
 def test_new_action_has_provenance_and_bulk_keys():

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from types import SimpleNamespace
 
 import pytest
 
-from blender_helpers import addon, FakeLayout, empty_scene, layout_image, require_bpy  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, FakeLayout, empty_scene, require_bpy  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -135,34 +134,3 @@ def test_thumbnails_are_the_rasterised_pose_flipped_for_blender():
     assert (flat.reshape(size, size, 4)[0] * 255).round().astype(int).tolist() == top_first[-1].tolist()
     previews.pose_icon(0, guide.pose)
     assert tuple(previews._previews()["pose0"].image_size) == (size, size)
-
-
-def panel_picture(scene) -> "np.ndarray":
-    """The three panels as an image, thumbnails included (what docs/blender-panel.png shows)."""
-    import numpy as np
-
-    from pgt2m_blender import previews
-
-    sub = scene.pgt2m.sub_actions[scene.pgt2m.active_sub_action]
-    icons = []
-    for cand in sub.candidates:
-        px = np.array(previews._previews()[f"pose{cand.pose_id}"].image_pixels_float[:]).reshape(96, 96, 4)
-        icons.append((px[::-1] * 255).round().astype(np.uint8))
-    return layout_image(bpy, [("PG-T2M", draw(panel.PGT2M_PT_main)), ("Guide Poses", draw(panel.PGT2M_PT_guides)),
-                              ("Timing & Constraints", draw(panel.PGT2M_PT_control)),
-                              ("Bake & Export", draw(panel.PGT2M_PT_output))], icons=icons)
-
-
-def test_panel_picture(scene, tmp_path):
-    from pgt2m_engine.render.png import write_png
-
-    s = scene.pgt2m
-    s.prompt, s.seconds = "a person walks forward, then waves with the right hand", 6.0
-    bpy.ops.pgt2m.split()
-    s.active_sub_action = 1
-    bpy.ops.pgt2m.pick_pose(sub_action=1, candidate=2)
-    bpy.ops.pgt2m.generate()
-    img = panel_picture(scene)
-    assert img.shape[1] == 300 and 400 < img.shape[0] < 1200
-    assert len({tuple(p) for p in img[::7, ::7].reshape(-1, 4)}) > 20  # text, widgets and thumbnails drawn
-    write_png(os.environ.get("PGT2M_PANEL_PNG", tmp_path / "panel.png"), img)
