@@ -131,7 +131,7 @@ def test_timeline_with_another_length_is_an_error(tmp_path, capsys):
     assert code == 2 and "--seconds 4: the timeline" in err and "lasts 8 s" in err
 
 
-@pytest.mark.parametrize("value", ["1e308,1e308", "nan,1", "0,1"])
+@pytest.mark.parametrize("value", ["1e308,1e308", "nan,1", "inf,1"])
 def test_absurd_durations(tmp_path, capsys, value):
     code, _, err = run(["generate", "a person walks, then waves", "--durations", value, "--out", tmp_path / "o.npz"], capsys)
     assert code == 2 and "is not a duration" in err and err.count("\n") == 1

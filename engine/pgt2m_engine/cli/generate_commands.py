@@ -99,7 +99,7 @@ def _durations(text: str | None) -> list[float] | None:
         out = [float(x) for x in text.split(",")]
     except ValueError:
         raise Pgt2mError(f"--durations {text!r}: expected seconds separated by commas, e.g. 2.5,3.5") from None
-    bad = next((d for d in out if not 0 < d <= MAX_SECONDS), None)  # nan fails too
+    bad = next((d for d in out if not -MAX_SECONDS <= d <= MAX_SECONDS), None)  # nan too; the sign: Settings.check
     if bad is not None:
         raise Pgt2mError(f"--durations {text!r}: {bad:g} is not a duration; each is 0..{MAX_SECONDS:g} s")
     return out
