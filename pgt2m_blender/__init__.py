@@ -1,14 +1,39 @@
 """PG-T2M for Blender: text to motion in the 3D view's sidebar (tab "PG-T2M").
 
-Installed as an extension, the zip carries the engine (as a wheel), its run-time wheels and the
-assets; run from a checkout (tests, development), the engine and assets are the repository's.
+Installed as an extension, the zip carries the engine (its source, beside this file), its run-time
+wheels and the assets; run from a checkout (tests, development), the engine and assets are the
+repository's.
 Nothing here imports bpy at module level, so the add-on's plain-Python parts (``resample``,
 ``state``) import and test without Blender.
 """
 
+import importlib.abc
+import importlib.util
+import sys
 from pathlib import Path
 
 BUNDLED_ASSETS = Path(__file__).resolve().parent / "assets"
+BUNDLED_ENGINE = Path(__file__).resolve().parent / "pgt2m_engine"
+
+
+class _BundledEngine(importlib.abc.MetaPathFinder):
+    """Inside the extension the engine is a folder beside this file; it is imported under its own
+    top-level name, ``pgt2m_engine``, which the add-on and the engine itself use. Only that one
+    name is resolved here (its submodules follow its ``__path__``): sys.path stays as Blender
+    set it, and one copy of each module exists."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != "pgt2m_engine":
+            return None
+        return importlib.util.spec_from_file_location(fullname, BUNDLED_ENGINE / "__init__.py",
+                                                      submodule_search_locations=[str(BUNDLED_ENGINE)])
+
+
+if (BUNDLED_ENGINE / "__init__.py").is_file():
+    # an add-on reload brings a new finder class: drop the old one, and find the bundled engine
+    # before any other install of it
+    sys.meta_path[:] = [f for f in sys.meta_path if type(f).__name__ != "_BundledEngine"]
+    sys.meta_path.insert(0, _BundledEngine())
 
 
 SUPPORTED = "Blender 4.2 LTS or later (tested on 4.2, 4.5, 5.0, 5.2 and 5.3)"

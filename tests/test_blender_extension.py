@@ -1,7 +1,7 @@
 """Build the extension zip, install it into a fresh Blender user folder, enable it and drive it.
 
 The install runs in a child Python that sees only bpy and what Blender itself ships (numpy,
-requests, ...): so the engine, spaCy and onnxruntime it uses must come from the zip's wheels.
+requests, ...): so the engine must come from the zip, and spaCy and onnxruntime from its wheels.
 """
 
 from __future__ import annotations
@@ -129,9 +129,11 @@ def test_install_enable_generate_and_bake(package, blender_only_path, tmp_path):
     out = json.loads(lines[0][len("RESULT "):])
     assert out["install"] == ["FINISHED"] and out["enabled"] == [True, True]
     ext_site = resources / "extensions" / ".local"
+    installed = resources / "extensions" / "user_default" / "pgt2m"
+    # the engine is the extension's own code, beside the add-on; the third-party modules are wheels
+    assert Path(out["files"].pop("pgt2m_engine")) == installed / "pgt2m_engine" / "__init__.py"
     for name, path in out["files"].items():
         assert Path(path).is_relative_to(ext_site), f"{name} came from {path}, not the extension's wheels"
-    installed = resources / "extensions" / "user_default" / "pgt2m"
     assert Path(out["assets"]) == installed / "assets"
     # the user's files go to Blender's folder for this extension; nothing was put in os.environ
     assert Path(out["user_poses"]).is_relative_to(resources / "extensions") and out["environ"] == []
