@@ -37,7 +37,8 @@ def read_manifest(root: Path | None = None) -> dict[str, dict[str, Any]]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise Pgt2mError(f"asset manifest not found: {path}") from None
+        raise Pgt2mError(f"asset manifest not found: {path} (the pgt2m wheel carries no model: set PGT2M_ASSETS to a "
+                         "model folder made by 'pgt2m export-model', or install from a checkout with 'make demo')") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise Pgt2mError(f"asset manifest {path} is unreadable: {exc}") from None
     if not isinstance(data, dict) or not all(isinstance(data.get(s, {}), dict) for s in SECTIONS):

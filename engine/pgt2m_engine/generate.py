@@ -24,7 +24,7 @@ from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement, TurnTarget, steer_turns
 from .control import Constraints
-from .errors import Pgt2mError
+from .errors import Pgt2mError, needs_extra
 from .features import CONTACT_FEATURES, FEATURE_DIM, HEIGHT_AND_ROTATIONS, ROTATION_FEATURES, decode
 from .keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
@@ -188,8 +188,10 @@ class MotionModel:
     """The exported denoiser and pose encoder, checked against the asset manifest."""
 
     def __init__(self, folder: Path | None = None, threads: int = 2):
-        import onnxruntime as ort
-
+        try:
+            import onnxruntime as ort
+        except ImportError as exc:
+            raise needs_extra(exc, "the motion model") from None
         root, folder = model_files(folder)
         rel = folder.relative_to(root) if folder.is_relative_to(root) else None
         paths = {}

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..assets import assets_dir, sha256_file, verify_file
 from ..clip import MotionClip
-from ..errors import Pgt2mError
+from ..errors import Pgt2mError, needs_extra
 from ..features import encode
 from ..model.data import normalise
 
@@ -27,8 +27,10 @@ def motion_input(clip_features: np.ndarray, mean: np.ndarray, std: np.ndarray) -
 
 class Evaluator:
     def __init__(self, folder: Path | None = None, threads: int = 2):
-        import onnxruntime as ort
-
+        try:
+            import onnxruntime as ort
+        except ImportError as exc:
+            raise needs_extra(exc, "the evaluator") from None
         root = assets_dir()
         folder = folder or root / EVALUATOR_DIR
         names = ("evaluator.json", "norm.npz", "motion_encoder.onnx", "text_encoder.onnx")

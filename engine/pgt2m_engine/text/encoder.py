@@ -16,7 +16,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from ..assets import read_manifest, verify_file
-from ..errors import Pgt2mError
+from ..errors import Pgt2mError, needs_extra
 
 # One intra-op thread: a prompt is a handful of short sub-actions (~5 ms for one text on one core),
 # where more threads win little, and inside Blender they would compete with the UI and depsgraph.
@@ -47,7 +47,7 @@ class TextEncoder:
             import onnxruntime as ort
             from tokenizers import Tokenizer
         except ImportError as exc:
-            raise Pgt2mError(f"the text encoder needs {exc.name}: pip install 'pgt2m[text]'") from None
+            raise needs_extra(exc, "the text encoder") from None
         spec = read_manifest(root)["encoders"].get("text")
         if spec is None:
             raise Pgt2mError("no text encoder listed in the asset manifest (run scripts/export_text_encoder.py)")
