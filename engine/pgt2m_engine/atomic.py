@@ -104,11 +104,12 @@ def remove_stale_temporaries(path: str | os.PathLike, suffix: str | None = None)
     was killed: only those whose writer is gone (another live process's are in flight). Returns
     how many."""
     path = Path(path)
-    pattern = re.compile(rf"\.{re.escape(path.name)}\.(\d+)-[a-z0-9_]{{8}}{re.escape(suffix or path.suffix or '.tmp')}")
+    # without a pid: named by an engine before pids were in the names, so never in flight now
+    pattern = re.compile(rf"\.{re.escape(path.name)}\.(?:(\d+)-)?[a-z0-9_]{{8}}{re.escape(suffix or path.suffix or '.tmp')}")
     removed = 0
     for p in path.parent.glob(f".{glob.escape(path.name)}.*"):
         m = pattern.fullmatch(p.name)
-        if m and not _alive(int(m.group(1))) and p.is_file():
+        if m and not (m.group(1) and _alive(int(m.group(1)))) and p.is_file():
             p.unlink(missing_ok=True)
             removed += 1
     return removed
