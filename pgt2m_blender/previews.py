@@ -4,7 +4,7 @@ import bpy
 import bpy.utils.previews
 import numpy as np
 
-from .thumbnails import THUMB_SIZE, thumbnail_pixels
+from .thumbnails import ICON_SIZE, THUMB_SIZE, icon_pixels, thumbnail_pixels
 _collection = None
 
 
@@ -23,8 +23,11 @@ def pose_icon(pose_id: int, pose: np.ndarray, pixels: np.ndarray | None = None) 
     preview = pcoll.get(key)
     if preview is None:
         preview = pcoll.new(key)
+        pixels = thumbnail_pixels(pose) if pixels is None else pixels
         preview.image_size = (THUMB_SIZE, THUMB_SIZE)
-        preview.image_pixels_float.foreach_set(thumbnail_pixels(pose) if pixels is None else pixels)
+        preview.image_pixels_float.foreach_set(pixels)
+        preview.icon_size = (ICON_SIZE, ICON_SIZE)  # what a list row shows
+        preview.icon_pixels_float.foreach_set(icon_pixels(pixels))
     return preview.icon_id
 
 

@@ -121,6 +121,8 @@ def test_output_panel_enabled_only_with_a_result():
 
 
 def test_thumbnails_are_the_rasterised_pose_flipped_for_blender():
+    import numpy as np
+
     from pgt2m_blender import previews, thumbnails
     from pgt2m_engine.memory.pose import pose_positions
     from pgt2m_engine.render.raster import render_pose
@@ -133,4 +135,10 @@ def test_thumbnails_are_the_rasterised_pose_flipped_for_blender():
     # Blender stores images bottom row first.
     assert (flat.reshape(size, size, 4)[0] * 255).round().astype(int).tolist() == top_first[-1].tolist()
     previews.pose_icon(0, guide.pose)
-    assert tuple(previews._previews()["pose0"].image_size) == (size, size)
+    preview = previews._previews()["pose0"]
+    assert tuple(preview.image_size) == (size, size)
+    # the list row draws the small icon: it must hold the same picture, averaged down
+    icon = np.array(preview.icon_pixels_float[:]).reshape(thumbnails.ICON_SIZE, thumbnails.ICON_SIZE, 4)
+    k = size // thumbnails.ICON_SIZE
+    assert np.allclose(icon[0, 0], flat.reshape(size, size, 4)[:k, :k].mean(axis=(0, 1)), atol=1e-6)
+    assert icon.std() > 0.01  # not blank
