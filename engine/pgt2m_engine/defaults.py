@@ -11,6 +11,9 @@ TURN_STRENGTH = 1.0  # a sub-action turns as far as its words (text/stated_turns
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
 MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED
 FPS_CHOICES = (20, 24, 25, 30, 50, 60)  # frame rates a clip is written at (generated at 20)
+# the demo's BVH: Blender's default scene rate, as its BVH importer puts one file frame on each
+# scene frame (a 20 fps file plays 5/6 as long in a 24 fps scene)
+DEMO_BVH_FPS = 24
 # m: what a sitting body sits on (support.py): a chair's seat. The corpus's only sitting (CMU 01_08,
 # on playground equipment, lowered until the dangling feet reach the floor) sits at that height.
 SEAT_HEIGHT = 0.45
