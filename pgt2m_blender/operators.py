@@ -459,6 +459,12 @@ class PGT2M_OT_bake_file(_Bake, bpy.types.Operator, ImportHelper):
             return self.fail(f"choose a .npz clip to bake ({self.filepath or 'no file chosen'})")
         return super().execute(context)
 
+    def invoke(self, context, event):
+        if not self.filepath:
+            self.filepath = _settings(context).clip_path  # the clip saved last, if any
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
 
 class PGT2M_OT_make_override(StatusReports, bpy.types.Operator):
     """Make the active linked rig a library override, so a bake onto it is kept when the file is saved"""
@@ -551,8 +557,17 @@ class PGT2M_OT_save_clip(StatusReports, bpy.types.Operator, ExportHelper):
             save_clip(kept[0].clip, path)
         except (Pgt2mError, OSError) as exc:
             return self.fail(f"{path}: {_one_line(exc)}")
-        self.report({"INFO"}, f"saved {path}")
+        _settings(context).clip_path = path  # Bake Clip File offers it next
+        message = f"saved {path}"
+        _settings(context).status = message
+        self.report({"INFO"}, message)
         return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if not self.filepath:  # named after the motion, in the blend file's folder (else the browser's)
+            folder = bpy.path.abspath("//") if bpy.data.filepath else ""
+            self.filepath = folder + bpy.path.clean_name(record.action_name_for(scene_result(context.scene)[0].clip)) + ".npz"
+        return ExportHelper.invoke(self, context, event)
 
 
 CLASSES = (

@@ -102,6 +102,8 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     path_object: PointerProperty(name="Path", type=bpy.types.Object, poll=lambda self, obj: obj.type == "CURVE",
                                  description="A curve the character walks along (on the ground; the prompt sets the speed)")
     status: StringProperty(name="Status")
+    clip_path: StringProperty(name="Last saved clip", subtype="FILE_PATH", options={"HIDDEN"},
+                              description="Where Save Clip last wrote: Bake Clip File starts there")
     result_id: IntProperty(name="Generation", default=0, options={"HIDDEN"},
                            description="Which kept generation Bake and Save use (undo restores the earlier one)")
 

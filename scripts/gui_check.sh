@@ -9,7 +9,7 @@
 #   1. without python3-numpy: the add-on's message (sidebar and preferences);
 #   2. with numpy and python3-requests: tab, Split (load bar), Pick, Generate, Bake, the rig at
 #      three frames and an undo, each a screenshot (scripts/gui_check_drive.py);
-#   3. the demo BVH imported with Blender's own importer into a 24 fps scene: length and height.
+#   3. `pgt2m demo`'s BVH imported with Blender's own importer into a 24 fps scene: length, height.
 set -euo pipefail
 REPO="$(cd "$(dirname "$0")/.." && pwd)"
 OUT="$(realpath -m "${1:-$REPO/docs/gui}")"
@@ -37,8 +37,7 @@ W=/tmp/gui_check
 rm -rf "$ROOT$W"; mkdir -p "$ROOT$W/out"
 cp "$ZIP" "$ROOT$W/pgt2m.zip"
 cp "$REPO/scripts/gui_check_setup.py" "$REPO/scripts/gui_check_drive.py" "$ROOT$W/"
-"$REPO/.venv/bin/pgt2m" generate "a person walks forward, then waves with the left hand, then sits down" \
-    --seconds 6 --seed 0 --out "$ROOT$W/demo.npz" --bvh "$ROOT$W/demo.bvh" | tail -1
+"$REPO/.venv/bin/pgt2m" demo --out "$ROOT$W/demo" | tail -1
 
 in_root() { chroot "$ROOT" env HOME=$W/home DISPLAY=:99 GUI_GEOMETRY=$W/geom.json GUI_STATE=$W/state.json "$@"; }
 apt_in_root() { DEBIAN_FRONTEND=noninteractive chroot "$ROOT" apt-get "$@" >/dev/null; }
@@ -74,7 +73,7 @@ echo "== 3. demo.bvh in Blender's own BVH importer, 24 fps scene"
 in_root blender -b --factory-startup --python-expr "
 import bpy
 bpy.context.scene.render.fps = 24
-bpy.ops.import_anim.bvh(filepath='$W/demo.bvh', update_scene_fps=False, update_scene_duration=True)
+bpy.ops.import_anim.bvh(filepath='$W/demo/demo.bvh', update_scene_fps=False, update_scene_duration=True)
 obj = bpy.context.active_object
 sc = bpy.context.scene
 first, last = (round(v) for v in obj.animation_data.action.frame_range)

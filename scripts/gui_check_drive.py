@@ -27,7 +27,7 @@ AT = {
     "prompt": (134, 72), "split": (134, 250), "generate": (134, 276),
     "second_sub_action": (129, 581), "pick_third": (212, 779),
 }
-AT_BOTTOM = {"bake": (134, -140)}  # from the sidebar's bottom-left corner, scrolled to its end
+AT_BOTTOM = {"bake": (134, -140), "save_clip": (134, -99), "bake_file": (134, -73)}  # from the sidebar's bottom-left corner, scrolled to its end
 TAB = (279, 175)  # the PG-T2M tab, from the sidebar's top-left corner
 
 
@@ -86,6 +86,15 @@ def sidebar_bottom() -> tuple[int, int]:
     view = next(a for a in geo["areas"] if a["type"] == "VIEW_3D")
     x, y, _, h = view["regions"]["UI"]
     return x, y + h
+
+
+def scroll_to_end(origin: tuple[int, int]) -> None:
+    """Bake and Save sit below the thumbnails: scroll the sidebar to its end, where the last panels
+    have a fixed place above the region's bottom edge whatever the lines above them hold."""
+    xdo("mousemove", str(origin[0] + 134), str(origin[1] + 400))
+    time.sleep(0.2)
+    xdo("click", "--repeat", "40", "--delay", "15", "5")
+    time.sleep(0.8)
 
 
 def loading_shots(s: dict) -> None:
@@ -147,13 +156,7 @@ def main() -> None:
     shot("05-undo-generate")
     xdo("key", "ctrl+shift+z")  # and redo brings the same motion back
     wait("redo of generate", lambda s: s.get("result_id") == made, 10)
-    # Bake sits below the thumbnails: scroll the sidebar to its end, where the last panels have
-    # a fixed place above the region's bottom edge whatever the lines above them hold
-    x, y = origin[0] + 134, origin[1] + 400
-    xdo("mousemove", str(x), str(y))
-    time.sleep(0.2)
-    xdo("click", "--repeat", "40", "--delay", "15", "5")
-    time.sleep(0.8)
+    scroll_to_end(origin)
     shot("05-scrolled")
     xdo("mousemove", "500", "450")
     xdo("key", "Delete")  # the default Cube: the bake then makes a new SMPL armature
@@ -172,6 +175,23 @@ def main() -> None:
         wait(f"frame {frame}", lambda s, f=frame: s.get("frame") == f, 10)
         time.sleep(0.8)
         shot(name)
+    scroll_to_end(origin)
+    click("save_clip", sidebar_bottom())
+    time.sleep(1.5)
+    shot("10-save-clip")
+    xdo("mousemove", "800", "500")  # keys go to the window under the pointer: the file browser
+    xdo("key", "Return")  # the file browser's Save, with the name it offers
+    saved = wait("save clip", lambda s: s.get("clip_path"), 20)["clip_path"]
+    scroll_to_end(origin)
+    click("bake_file", sidebar_bottom())
+    time.sleep(1.5)
+    shot("11-bake-clip-file-browser")
+    xdo("mousemove", "800", "500")
+    xdo("key", "Return")  # the browser opens on the clip saved last: bake it onto the selected rig
+    wait("bake clip file", lambda s: len(s.get("actions", [])) == 2, 20)
+    time.sleep(1)
+    shot("12-bake-clip-file")
+    print(f"baked the saved clip {saved}", flush=True)
     print("gui_check: done", flush=True)
 
 

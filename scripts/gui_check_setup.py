@@ -40,7 +40,7 @@ def _state() -> dict:
            "job": f"{job.text} {round(100 * job.progress)}%" if job is not None else None}
     s = getattr(scene, "pgt2m", None)
     if s is not None:
-        out.update(status=s.status, prompt=s.prompt, seed=s.seed, result_id=s.result_id,
+        out.update(status=s.status, prompt=s.prompt, seed=s.seed, result_id=s.result_id, clip_path=s.clip_path,
                    sub_actions=[{"text": a.text, "candidates": len(a.candidates), "pick": a.pick} for a in s.sub_actions])
     return out
 

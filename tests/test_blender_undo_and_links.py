@@ -101,3 +101,11 @@ def test_without_numpy_the_add_on_says_how_to_get_it():
         pgt2m_blender.unregister()  # unregisters the message only
         pgt2m_blender.register()
     assert not missing.registered() and hasattr(bpy.types, "PGT2M_PT_main")
+
+
+def test_save_clip_remembers_its_path_for_bake_clip_file(scene, tmp_path):
+    assert bpy.ops.pgt2m.generate() == {"FINISHED"}
+    out = tmp_path / "walk.npz"
+    assert bpy.ops.pgt2m.save_clip(filepath=str(out)) == {"FINISHED"} and out.is_file()
+    assert scene.pgt2m.clip_path == str(out) and scene.pgt2m.status == f"saved {out}"
+    assert bpy.ops.pgt2m.bake_file(filepath=scene.pgt2m.clip_path) == {"FINISHED"}
