@@ -118,10 +118,32 @@ def open_window() -> tuple[int, int]:
 
 
 def missing() -> None:
-    """Blender without numpy: the tab says what is missing and how to get it."""
+    """Blender without numpy: the tab and the add-on's preferences say what is missing and how to
+    get it."""
     open_window()
     shot("00-no-numpy")
-    print("gui_check: missing-numpy shot done", flush=True)
+    for x, y in ((82, 13), (135, 283)):  # Edit > Preferences...
+        xdo("mousemove", str(x), str(y))
+        time.sleep(0.3)
+        xdo("click", "1")
+        time.sleep(1.5)
+    # without a window manager the new window opens partly off the screen: bring it in
+    for window in subprocess.run(["xdotool", "search", "--name", "Preferences"], capture_output=True,
+                                 text=True).stdout.split():
+        xdo("windowmove", window, "200", "150")
+    time.sleep(1)
+    for x, y in ((240, 347), (388, 492)):  # Add-ons, then the PG-T2M row's expand arrow
+        xdo("mousemove", str(x - 5), str(y))
+        time.sleep(0.3)
+        xdo("mousemove", str(x), str(y))
+        time.sleep(0.3)
+        xdo("click", "1")
+        time.sleep(1.5)
+    xdo("mousemove", "600", "500")
+    xdo("click", "--repeat", "6", "--delay", "30", "5")  # down to the add-on's preferences
+    time.sleep(1)
+    shot("00-no-numpy-preferences")
+    print("gui_check: missing-numpy shots done", flush=True)
 
 
 def main() -> None:
