@@ -14,7 +14,8 @@ from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
 from pgt2m_engine import defaults
 from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import Settings, describe_turn
+from pgt2m_engine.generate import Settings
+from pgt2m_engine.wording import describe_turn
 from pgt2m_engine.spans import layout_spans
 from pgt2m_engine.text.split import clean_prompt
 from pgt2m_engine.timeline import Timeline, TimelineEntry

@@ -198,3 +198,18 @@ def test_sigterm_during_a_batch_leaves_no_temporary_file(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and err.strip().splitlines()[-1] == "pgt2m: interrupted"
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+@needs_model
+def test_on_step_reports_every_step_and_cancels():
+    """The progress hook: called before the first step and after each; False stops the work."""
+    from pgt2m_engine.generate import GenerationCancelled, Generator, Settings
+
+    gen = Generator()
+    seen = []
+    result = gen.generate("a person walks", Settings(seconds=2.0, steps=3), on_step=lambda done, total: seen.append((done, total)) or True)
+    assert seen == [(0, 3), (1, 3), (2, 3), (3, 3)]
+    again = gen.regenerate(result, 0, Settings(seconds=2.0, steps=2, seed=1), on_step=lambda done, total: seen.append(done) or True)
+    assert seen[-3:] == [0, 1, 2] and again.clip.num_frames == result.clip.num_frames
+    with pytest.raises(GenerationCancelled, match="after 1 of 3"):
+        gen.generate_timeline(result.timeline, Settings(steps=3), on_step=lambda done, total: done < 1)

@@ -29,7 +29,7 @@ def test_occurrences_that_agree_give_their_turn_and_mixed_ones_none():
 
 
 def test_the_sub_action_that_turns_furthest_decides_a_shared_span():
-    from pgt2m_engine.generate import SubActionPlan, turn_targets_of
+    from pgt2m_engine.plans import SubActionPlan, turn_targets_of
 
     # "waves while turning left, then bows": the wave and the turn share frames 0-60
     plans = [SubActionPlan("x", 1.0, None, None, turn) for turn in (0.0, 93.0, -1.0, None)]
@@ -145,7 +145,7 @@ def test_words_that_state_no_body_turn(text):
 
 
 def test_a_turn_said_without_a_direction_goes_the_way_the_seed_draws():
-    from pgt2m_engine.generate import SubActionPlan, turn_targets_of
+    from pgt2m_engine.plans import SubActionPlan, turn_targets_of
 
     around = [SubActionPlan("a person turns around", 1.0, None, None, 180.0, turn_stated=True, turn_either_way=True)]
     signs = {seed: np.sign(turn_targets_of([(0, 40)], around, seed)[0].turn) for seed in range(12)}

@@ -13,7 +13,8 @@ from ..atomic import atomic_outputs
 from ..clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control import Constraints, load_path
-from ..generate import Settings, describe_turn
+from ..generate import Settings
+from ..wording import describe_turn
 from ..keys import load_keys, start_pose
 from ..limits import MAX_SECONDS, shown
 from ..render.preview import PREVIEW_SUFFIXES

@@ -22,7 +22,8 @@ from ..assets import assets_dir, sha256_file
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
 from .. import defaults
-from ..generate import SAMPLING_REVISION, Settings, model_files
+from ..generate import SAMPLING_REVISION, Settings
+from ..onnx_model import model_files
 from . import metrics
 from .evaluator import Evaluator
 
