@@ -6,7 +6,6 @@ Operators call into this module; only they touch Blender data, always on the mai
 
 from __future__ import annotations
 
-import copy
 import os
 import threading
 import time
@@ -17,7 +16,7 @@ import numpy as np
 
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import Generator, MotionModel, Result, Settings, SubActionPlan
+from pgt2m_engine.generate import GenerationCancelled, Generator, MotionModel, Result, Settings, SubActionPlan
 from pgt2m_engine.memory.default import open_retriever
 from pgt2m_engine.memory.overlay import add_user_pose, user_poses_path
 from pgt2m_engine.memory.pose import encode_pose
@@ -35,10 +34,6 @@ KEPT_RESULTS = 16  # generations kept for undo: an undone Generate bakes the one
 # spaCy's parser is about 70% of it, warm or cold).
 LOAD_STAGES = (("motion model", 0.0), ("text encoder", 0.05), ("parser", 0.2), ("pose memory", 0.9))
 LOAD_SHARE = 0.6  # of a job's progress bar when the job loads the engine first
-
-
-class GenerationCancelled(Exception):
-    """Raised inside the worker thread at the next denoising step after Cancel."""
 
 
 def default_threads() -> int:
@@ -145,28 +140,6 @@ class Session:
         return len(gen.retriever.memory.poses) + index
 
 
-class _ObservedModel:
-    """The motion model with a step counter and a cancel check around each denoising call.
-
-    The generator calls ``predict_x0`` once per step, so this is where progress is known and
-    where a Cancel can stop the work without the engine knowing about the add-on.
-    """
-
-    def __init__(self, model: MotionModel, job: "GenerationJob") -> None:
-        self._model = model
-        self._job = job
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._model, name)
-
-    def predict_x0(self, *args: Any, **kwargs: Any) -> np.ndarray:
-        if self._job.cancel_requested:
-            raise GenerationCancelled()
-        out = self._model.predict_x0(*args, **kwargs)
-        self._job.steps_done += 1
-        return out
-
-
 @dataclass
 class JobOutcome:
     """How a finished job ended: exactly one of ``result`` / ``error`` / ``cancelled``."""
@@ -271,17 +244,20 @@ class GenerationJob(Job):
         self.regenerate = regenerate  # (the result, which sub-action): vary one part, keep the rest
         self.total_steps = settings.steps
 
+    def _on_step(self, done: int, total: int) -> bool:
+        """The engine's progress hook: counts the denoising steps, False once Cancel is pressed."""
+        self.steps_done, self.total_steps = done, total
+        return not self.cancel_requested
+
     def work(self) -> Result:
-        base = self.generator()
-        gen = copy.copy(base)  # the shared generator keeps its plain model for other jobs
-        gen.model = _ObservedModel(base.model, self)
+        gen = self.generator()
         if self.regenerate is not None:
-            return gen.regenerate(*self.regenerate, self.settings)
+            return gen.regenerate(*self.regenerate, self.settings, on_step=self._on_step)
         if self.timeline is not None:
-            result = gen.generate_timeline(self.timeline, self.settings, self.constraints)
+            result = gen.generate_timeline(self.timeline, self.settings, self.constraints, on_step=self._on_step)
             result.clip.text = self.prompt
             return result
-        return gen.generate(self.prompt, self.settings, self.constraints)
+        return gen.generate(self.prompt, self.settings, self.constraints, on_step=self._on_step)
 
 
 @dataclass
