@@ -3,7 +3,7 @@
 Installed as an extension, the zip carries the engine (its source, beside this file), its run-time
 wheels and the assets; run from a checkout (tests, development), the engine and assets are the
 repository's.
-Nothing here imports bpy at module level, so the add-on's plain-Python parts (``resample``,
+Nothing here imports bpy at module level, so the add-on's plain-Python parts (``bone_space``,
 ``state``) import and test without Blender.
 """
 

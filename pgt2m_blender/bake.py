@@ -2,7 +2,7 @@
 (``retarget``), as a new Action; and reading a rig's pose back.
 
 Plain functions on bpy data (the operators stay thin, Rigify style). Rotations are converted into
-each bone's rest frame (``resample.smpl_to_bone_space``), so the joint positions equal the clip's
+each bone's rest frame (``bone_space.smpl_to_bone_space``), so the joint positions equal the clip's
 whatever the bone rolls are.
 """
 
@@ -19,15 +19,16 @@ from mathutils import Quaternion
 
 from pgt2m_engine.auto_map import AutoMap, Skeleton, auto_map
 from pgt2m_engine.clip import MotionClip
+from pgt2m_engine.clip_ops import resample
 from pgt2m_engine.joint_map import JointMapError
 from pgt2m_engine.rotations import qcontinuous, quat_from_matrix
 from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 
 from . import actions, control_rig, retarget
 from .armature import bone_rest_quats, is_smpl_armature
+from .bone_space import smpl_from_pose_matrices, smpl_to_bone_space
 from .errors import BakeError
 from .record import PROP_KEY, action_name_for, generation_record
-from .resample import resample, smpl_from_pose_matrices, smpl_to_bone_space
 
 
 @dataclass

@@ -30,7 +30,9 @@ from pgt2m_engine.generate import Generator, Settings
 from pgt2m_engine.skeleton import JOINT_NAMES
 
 from . import armature, bake
-from .resample import resample, smpl_to_bone_space
+from pgt2m_engine.clip_ops import resample
+
+from .bone_space import smpl_to_bone_space
 
 SECONDS, FPS = 10.0, 30
 GENERATE_STEPS = 4  # the motion's quality does not matter here, only its length

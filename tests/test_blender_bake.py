@@ -16,7 +16,7 @@ from pgt2m_engine.kinematics import forward_kinematics  # noqa: E402
 from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS  # noqa: E402
 
 from pgt2m_blender import actions, armature, bake, errors, record  # noqa: E402
-from pgt2m_blender.resample import resample, resampled_frame_count  # noqa: E402
+from pgt2m_engine.clip_ops import resample, resampled_frame_count  # noqa: E402
 
 
 def _positions_at(obj, scene, frame: int) -> np.ndarray:

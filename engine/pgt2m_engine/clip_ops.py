@@ -20,16 +20,27 @@ from .skeleton import FOOT_JOINTS, JOINT_INDEX, MIRROR_INDEX, PARENTS, SOLE_HEIG
 GROUND_PERCENTILE = 2.0
 
 
+def resampled_frame_count(num_frames: int, src_fps: float, dst_fps: float) -> int:
+    """Frames at ``dst_fps`` covering ``num_frames`` frames at ``src_fps``: the last lands on or
+    just before the source's last frame, never past it, so nothing is extrapolated."""
+    if num_frames < 1 or not src_fps > 0 or not dst_fps > 0:
+        raise ValueError(f"cannot resample {num_frames} frames from {src_fps} to {dst_fps} fps")
+    # the epsilon keeps e.g. 119 * 30 / 20 = 178.5 and 60 * 24 / 20 = 72 from flooring one short;
+    # rates are ratios of small integers, so a count short of a whole number is short by far more
+    return int(np.floor((num_frames - 1) * dst_fps / src_fps + 1e-6)) + 1
+
+
 def resample(rotations: np.ndarray, root: np.ndarray, src_fps: float, dst_fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Resample to ``dst_fps``: slerp for rotations, linear for the root. Keeps the duration.
 
     ``rotations (F, J, 4)``, ``root (F, 3)`` -> ``(G, J, 4)``, ``(G, 3)`` with
-    ``G = floor((F - 1) * dst_fps / src_fps) + 1``.
+    ``G = resampled_frame_count(F, src_fps, dst_fps)``; frame ``g`` is at time ``g / dst_fps``.
+    Equal rates (and a single frame) return copies.
     """
     F = rotations.shape[0]
+    n = resampled_frame_count(F, src_fps, dst_fps)
     if F == 1 or abs(src_fps - dst_fps) < 1e-9:
         return rotations.copy(), root.copy()
-    n = int(np.floor((F - 1) * dst_fps / src_fps + 1e-6)) + 1
     t = np.arange(n) * (src_fps / dst_fps)
     i0 = np.minimum(np.floor(t).astype(int), F - 2)
     w = t - i0
