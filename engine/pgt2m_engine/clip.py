@@ -21,7 +21,7 @@ from .rotations import qnormalize
 from .skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, REST_OFFSETS
 
 FORMAT_ID = "pgt2m-motion/1"
-GENERATED_FPS = 20.0
+GENERATED_FPS = 20.0  # the model's frame rate, HumanML3D's: every rate in the engine that means "generated" is this
 FK_TOLERANCE = 1e-4
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .clip import MotionClip
+from .clip import GENERATED_FPS, MotionClip
 from .clip_ops import facing_angle
 from .rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
 from .skeleton import FOOT_JOINTS, NUM_JOINTS, SOLE_HEIGHT
@@ -69,7 +69,7 @@ def encode(clip: MotionClip) -> np.ndarray:
     return feats.astype(np.float32)
 
 
-def decode(features: np.ndarray, fps: float = 20.0, start_xy: np.ndarray | None = None, start_heading: float = -np.pi / 2) -> MotionClip:
+def decode(features: np.ndarray, fps: float = GENERATED_FPS, start_xy: np.ndarray | None = None, start_heading: float = -np.pi / 2) -> MotionClip:
     """A clip from feature vectors ``(F, 140)``: heading and ground path integrated from the
     velocities, starting at ``start_xy`` (default the origin) facing ``start_heading`` (default
     -Y, conventions.md)."""

@@ -14,12 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .clip import GENERATED_FPS  # HumanML3D's rate: the model generates at it
 from .errors import Pgt2mError
 from .limits import LONGER_TAKE, MAX_TEXT_BYTES, LimitError, check_frames, npy_header, read_text, real_dtype, shown
 from .retarget import RetargetResult, measured_rest_offsets, retarget_positions, to_z_up
 from .skeleton import NUM_JOINTS
-
-HUMANML3D_FPS = 20.0
 
 
 class HumanML3DError(Pgt2mError, ValueError):
@@ -36,9 +35,9 @@ def load_new_joints(path: str | os.PathLike, max_seconds: float | None = None) -
             raise HumanML3DError(f"{where}: expected new_joints of shape (T, 22, 3), got {shape}")
         if not real_dtype(dtype):
             raise HumanML3DError(f"{where}: new_joints must hold real numbers, not {dtype}")
-        frames = shape[0] if max_seconds is None else max(1, min(shape[0], round(max_seconds * HUMANML3D_FPS)))
+        frames = shape[0] if max_seconds is None else max(1, min(shape[0], round(max_seconds * GENERATED_FPS)))
         try:
-            check_frames(frames, HUMANML3D_FPS, where)
+            check_frames(frames, GENERATED_FPS, where)
         except LimitError as exc:
             raise HumanML3DError(f"{exc}: {LONGER_TAKE}") from None
         arr = np.load(path, mmap_mode="r", allow_pickle=False)[:frames].astype(np.float64)
@@ -62,8 +61,8 @@ def import_new_joints(path: str | os.PathLike, *, keep_proportions: bool = False
     """
     pos = load_new_joints(path, max_seconds)
     if keep_proportions:
-        return retarget_positions(pos, HUMANML3D_FPS, rest_offsets=measured_rest_offsets(pos), text=text, scale=1.0, map_name="humanml3d")
-    return retarget_positions(pos, HUMANML3D_FPS, text=text, map_name="humanml3d")
+        return retarget_positions(pos, GENERATED_FPS, rest_offsets=measured_rest_offsets(pos), text=text, scale=1.0, map_name="humanml3d")
+    return retarget_positions(pos, GENERATED_FPS, text=text, map_name="humanml3d")
 
 
 def read_index(root: str | os.PathLike) -> list[dict[str, str]]:

@@ -40,10 +40,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clip import MotionClip
+from ..clip import GENERATED_FPS, MotionClip
 from ..clip_ops import resample
 from ..errors import Pgt2mError
-from ..humanml3d import HUMANML3D_FPS
 from ..kinematics import forward_kinematics
 from ..retarget import to_z_up
 from ..rotations import qconj, qmul, qrot, quat_between, sixd_from_quat
@@ -259,7 +258,7 @@ def hml263_from_clip(clip: MotionClip) -> np.ndarray:
     HumanML3D's Y-up frame (our -Y facing becomes +Z).
     """
     rotations, root = clip.rotations, clip.root_translation
-    if abs(clip.fps - HUMANML3D_FPS) > 1e-9:
-        rotations, root = resample(rotations, root, clip.fps, HUMANML3D_FPS)
+    if abs(clip.fps - GENERATED_FPS) > 1e-9:
+        rotations, root = resample(rotations, root, clip.fps, GENERATED_FPS)
     positions = forward_kinematics(rotations, root, clip.rest_offsets, PARENTS)[0]
     return hml263_from_joints(to_humanml3d_frame(positions))

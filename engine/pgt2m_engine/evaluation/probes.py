@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..clip import MotionClip
+from ..clip import GENERATED_FPS, MotionClip
 from ..clip_ops import face_and_ground, facing_angle
 from ..control import Constraints
 from ..features import CONTACT_HEIGHT
@@ -43,7 +43,7 @@ def leftward_distance(p: Positions) -> float:
     return float(p[-1, 0, 0] - p[0, 0, 0])
 
 
-def ground_speed(p: Positions, fps: float = 20.0) -> float:
+def ground_speed(p: Positions, fps: float = GENERATED_FPS) -> float:
     return float(np.linalg.norm(np.diff(p[:, 0, :2], axis=0), axis=1).mean() * fps)
 
 
@@ -85,13 +85,13 @@ def forward_reach(p: Positions) -> float:
     return float(np.einsum("fwk,fk->fw", wrists, fwd).max())
 
 
-def wrist_speed(p: Positions, fps: float = 20.0) -> float:
+def wrist_speed(p: Positions, fps: float = GENERATED_FPS) -> float:
     """Peak speed (m/s) of either wrist relative to the pelvis, over 3-frame windows."""
     rel = p[:, [J["left_wrist"], J["right_wrist"]]] - p[:, None, 0]
     return float((np.linalg.norm(rel[3:] - rel[:-3], axis=-1) * fps / 3).max()) if len(p) > 3 else 0.0
 
 
-def limb_motion(p: Positions, fps: float = 20.0) -> float:
+def limb_motion(p: Positions, fps: float = GENERATED_FPS) -> float:
     """Mean speed (m/s) of the wrists and ankles relative to the pelvis: how much the body moves."""
     limbs = [J["left_wrist"], J["right_wrist"], J["left_ankle"], J["right_ankle"]]
     rel = p[:, limbs] - p[:, None, 0]
@@ -112,7 +112,7 @@ def hands_meet(p: Positions) -> float:
     return float(np.linalg.norm(p[:, J["left_wrist"]] - p[:, J["right_wrist"]], axis=-1).min())
 
 
-def foot_skating(p: Positions, fps: float = 20.0) -> float:
+def foot_skating(p: Positions, fps: float = GENERATED_FPS) -> float:
     """Share of in-contact foot frames (sole within 5 cm of the ground) whose foot moves faster
     than ``SKATE_SPEED`` on the ground plane."""
     feet = p[:, FOOT_JOINTS]

@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from .. import defaults
+from ..clip import GENERATED_FPS
 from ..corpus.build import Corpus
 from ..corpus.observed import SIDES, ankle_rise, kicks, steps, wrist_reach
 from ..generate import Generator, Settings
@@ -187,7 +188,7 @@ def run_realism(gen: Generator, seeds: int = 3, seat_height: float = defaults.SE
         sentences.append(item | {"passed": sum(values), "of": seeds})
     corpus = corpus or Corpus()
     test = [s for s in corpus.samples if s["split"] == "test" and s["kind"] == "single" and not s["mirror"]]
-    real = physics_report([(corpus.materialize(s).positions(), 20.0) for s in test])
+    real = physics_report([(corpus.materialize(s).positions(), GENERATED_FPS) for s in test])
     return RealismResult(physics_report(clips), real, checks, sentences)
 
 

@@ -22,6 +22,7 @@ import torch
 
 from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_manifest, verify_file
 from ..atomic import atomic_path, write_text
+from ..clip import GENERATED_FPS
 from ..corpus.build import CORPUS_VERSION, SHARED_DATA
 from ..errors import Pgt2mError
 from ..features import FEATURE_DIM
@@ -109,7 +110,7 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
         "train_minutes": history[-1]["minutes"] if history else None,
         "norm_mean": np.asarray(state["norm_mean"]).tolist(),
         "norm_std": np.asarray(state["norm_std"]).tolist(),
-        "fps": 20.0,
+        "fps": GENERATED_FPS,
         "data": trained_on(state),
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")
