@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import defaults
 from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod, previous_timestep, strided_timesteps
 
 
@@ -15,12 +16,10 @@ class Sampler:
     noisy sample, and ``add_noise(x0, noise, t)`` is the forward process ``q(x_t | x_0)``.
     """
 
-    default_steps = 20
-
     def __init__(self, train_timesteps: int = TRAIN_TIMESTEPS):
         self.alphas_cumprod = cosine_alphas_cumprod(train_timesteps)
         self.train_timesteps = train_timesteps
-        self.set_timesteps(self.default_steps)
+        self.set_timesteps(defaults.STEPS)  # the generation default, until the caller sets its own
 
     def set_timesteps(self, n: int) -> None:
         self.timesteps = strided_timesteps(n, self.train_timesteps)

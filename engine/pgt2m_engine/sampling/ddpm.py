@@ -13,8 +13,6 @@ class DDPMSampler(Sampler):
     ``sqrt(a_prev) beta / (1 - a_t) x0 + sqrt(a_t / a_prev) (1 - a_prev) / (1 - a_t) x_t`` and
     variance ``beta (1 - a_prev) / (1 - a_t)``, with ``beta = 1 - a_t / a_prev`` the strided step's."""
 
-    default_steps = 1000
-
     def step(self, x0_pred: np.ndarray, t: int, x_t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         a = self.alphas(t)
         if a is None:
