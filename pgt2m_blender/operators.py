@@ -361,7 +361,7 @@ class PGT2M_OT_regenerate_sub_action(_SubActionOperator, _JobOperator, bpy.types
         kept = scene_result(context.scene)
         if kept is None or not 0 <= self.sub_action < len(kept[0].spans):
             return self.fail("no generated motion with that sub-action: press Generate first")
-        settings.seed = random.randrange(0, 2**31 - 1)
+        settings.seed = random.randint(0, defaults.MAX_SEED)
         engine_settings, _ = _generation_settings(settings)
         job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name,
                                   regenerate=(kept[0], self.sub_action))
@@ -391,7 +391,7 @@ class PGT2M_OT_random_seed(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        _settings(context).seed = random.randrange(0, 2**31 - 1)
+        _settings(context).seed = random.randint(0, defaults.MAX_SEED)
         return {"FINISHED"}
 
 

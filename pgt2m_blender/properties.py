@@ -7,7 +7,7 @@ from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProper
 
 from pgt2m_engine.defaults import GUIDANCE as DEFAULT_GUIDANCE, STEPS as DEFAULT_STEPS, MAX_SECONDS
 from pgt2m_engine.defaults import POSE_STRENGTH as DEFAULT_POSE_STRENGTH, TURN_STRENGTH as DEFAULT_TURN_STRENGTH
-from pgt2m_engine.defaults import MAX_SEAT_HEIGHT, SEAT_HEIGHT as DEFAULT_SEAT_HEIGHT
+from pgt2m_engine.defaults import MAX_SEAT_HEIGHT, MAX_SEED, SEAT_HEIGHT as DEFAULT_SEAT_HEIGHT
 
 from . import preferences
 
@@ -64,7 +64,7 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
     seconds: FloatProperty(name="Seconds", min=0.0, soft_min=1.0, max=MAX_SECONDS, step=50, get=_get_seconds,
                            set=_set_seconds, unit="TIME_ABSOLUTE",
                            description="Length of the motion (until set: the Default duration preference)")
-    seed: IntProperty(name="Seed", default=0, min=0, description="Same prompt, settings and seed give the same motion")
+    seed: IntProperty(name="Seed", default=0, min=0, max=MAX_SEED, description="Same prompt, settings and seed give the same motion")
     guidance: FloatProperty(name="Guidance", default=DEFAULT_GUIDANCE, min=0.0, soft_max=8.0,
                             description="How strongly the motion follows the text (classifier-free guidance)")
     steps: IntProperty(name="Steps", default=DEFAULT_STEPS, min=1, max=1000, soft_max=100,

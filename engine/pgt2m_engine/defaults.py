@@ -9,7 +9,7 @@ GUIDANCE = 1.5  # probes: 16/27 seed-checks at 1.5 vs 15/27 at 2.5 (docs/model.m
 POSE_STRENGTH = 1.0  # the guide pose is the pose at its frame
 TURN_STRENGTH = 1.0  # a sub-action turns as far as its words (text/stated_turns.py) or the corpus (memory/turns.py) say
 MAX_GUIDANCE = 20.0  # beyond this classifier-free guidance only amplifies noise
-MAX_SEED = 2**32 - 1  # numpy's seed range; seeds are 0..MAX_SEED
+MAX_SEED = 2**31 - 1  # seeds are 0..MAX_SEED: the most a Blender IntProperty (32-bit signed) holds, so every seed fits the add-on
 FPS_CHOICES = (20, 24, 25, 30, 50, 60)  # frame rates a clip is written at (generated at 20)
 # the demo's BVH: Blender's default scene rate, as its BVH importer puts one file frame on each
 # scene frame (a 20 fps file plays 5/6 as long in a 24 fps scene)
