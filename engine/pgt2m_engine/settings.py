@@ -57,8 +57,9 @@ class Settings:
                 "loop": self.loop, "in_place": self.in_place, "fps": self.fps, "seat_height": self.seat_height}
 
     def check(self) -> None:
-        """The one validation of generation settings (the CLI and the add-on both call it);
-        raises :class:`GenerationError` naming the setting."""
+        """The one validation of generation settings; raises :class:`GenerationError` naming the
+        setting. The CLI and the add-on call it before the model loads, to fail at once; the
+        generator calls it again for callers of the Python API (it costs microseconds)."""
         if not defaults.MIN_SECONDS <= self.seconds <= defaults.MAX_SECONDS:
             raise GenerationError(f"length {self.seconds:g} s is out of range: {defaults.MIN_SECONDS:g}..{defaults.MAX_SECONDS:g} s")
         if self.steps < 1 or self.steps > 1000:
