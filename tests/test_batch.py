@@ -86,3 +86,17 @@ def test_bare_outputs_and_shard_belong_to_the_batch_form(tmp_path, capsys):
     path = jsonl(tmp_path, {"prompt": "a person waves"})
     assert main(["generate", "--prompts", str(path), "--out-dir", str(tmp_path), "--bvh", str(tmp_path / "x.bvh")]) == 2
     assert "without a file" in capsys.readouterr().err
+
+
+def test_prompts_on_standard_input_are_capped_before_they_fill_memory():
+    """``--prompts -`` fed from an endless source (``< /dev/zero``) stops at the text limit."""
+    import subprocess
+    import sys
+
+    from pgt2m_engine.limits import MAX_TEXT_BYTES
+
+    run = subprocess.run([sys.executable, "-m", "pgt2m_engine", "generate", "--prompts", "-", "--out-dir", "unused"],
+                         input=b"\0" * (MAX_TEXT_BYTES + 1), capture_output=True, timeout=120)
+    assert run.returncode == 2
+    assert run.stderr.decode().strip() == (f"pgt2m: error: standard input: the prompts file is longer than the limit of "
+                                           f"4 MiB ({MAX_TEXT_BYTES:,} bytes)")

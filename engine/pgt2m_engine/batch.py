@@ -15,13 +15,13 @@ whatever the sharding, and no two shards write one file.
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .errors import Pgt2mError
 from .generate import Settings
+from .limits import MAX_TEXT_BYTES, read_text
 from .text.split import PromptError, clean_prompt
 
 LINE_KEYS = {"prompt": str, "seconds": (int, float), "seed": int, "variations": int, "fps": (int, float)}
@@ -50,16 +50,6 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     if not 0 <= index < count:
         raise Pgt2mError(f"--shard {text}: I must be 0..N-1 (tasks are numbered from 0)")
     return index, count
-
-
-def read_text(path: str) -> str:
-    """The prompts file's text (``-``: standard input), or a one-line error."""
-    try:
-        return sys.stdin.read() if path == "-" else Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise Pgt2mError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise Pgt2mError(f"{path}: cannot read it as UTF-8 text ({exc.__class__.__name__})") from None
 
 
 def is_jsonl(path: str, text: str) -> bool:
@@ -103,7 +93,7 @@ def plain_lines(text: str) -> list[tuple[int, dict]]:
 def read_jobs(path: str, base: Settings) -> list[Job]:
     """Every job of the prompts file ``path``, each prompt and its settings checked (errors name
     the line) before anything is generated; ``base`` holds the command line's settings."""
-    text = read_text(path)
+    text = read_text(path, MAX_TEXT_BYTES, "prompts file")
     entries = jsonl_lines(path, text) if is_jsonl(path, text) else plain_lines(text)
     if not entries:
         raise PromptError(f"{path}: no prompts in it (one per line)")
