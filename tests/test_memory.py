@@ -209,3 +209,34 @@ def test_shipped_memory_holds_the_peak_of_an_action_at_its_height():
     assert np.mean(np.array(lifts) >= 0.3) >= 0.7
     heights = r.memory.pose_height
     assert heights is not None and np.isfinite(heights).all() and 0.2 < np.median(heights) < 1.2
+
+
+def test_user_poses_go_through_the_reader_gate(tmp_path, monkeypatch):
+    """An overlay whose arrays would inflate past the npz limit is skipped before inflating."""
+    import warnings
+
+    from pgt2m_engine import limits
+    from pgt2m_engine.memory.overlay import add_user_pose, read_user_poses
+
+    path = tmp_path / "user_poses.npz"
+    add_user_pose(path, "a person waves", np.ones(8, np.float32) / np.sqrt(8), np.zeros(132, np.float32), "test", "enc")
+    assert len(read_user_poses(path, "enc")) == 1
+    monkeypatch.setattr(limits, "MAX_NPZ_BYTES", 100)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert read_user_poses(path, "enc") is None
+    assert "user poses skipped" in str(caught[0].message) and "(100 bytes) together" in str(caught[0].message)
+
+
+def test_a_caption_that_is_a_fifo_is_not_waited_on_and_a_huge_one_is_refused(tmp_path):
+    import os
+
+    from pgt2m_engine.errors import Pgt2mError
+    from pgt2m_engine.limits import MAX_TEXT_BYTES
+    from pgt2m_engine.memory.images import caption_for
+
+    os.mkfifo(tmp_path / "photo.txt")
+    assert caption_for(tmp_path / "photo.jpg") is None  # not a caption file: no read, no hang
+    (tmp_path / "big.txt").write_bytes(b"a" * (MAX_TEXT_BYTES + 1))
+    with pytest.raises(Pgt2mError, match="the caption file is 4,194,305 bytes; the limit is 4 MiB"):
+        caption_for(tmp_path / "big.jpg")

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import Pgt2mError
 from ..ik import solve_rotations
+from ..limits import MAX_TEXT_BYTES, read_text
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 from .pose import encode_pose, pose_positions
 from ..text.stated_turns import without_circles
@@ -288,10 +289,7 @@ def caption_for(image: Path) -> str | None:
     caption = image.with_suffix(".txt")
     if not caption.is_file():
         return None
-    try:
-        lines = caption.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError):
-        raise Pgt2mError(f"{caption.name}: cannot read it as UTF-8 text") from None
+    lines = read_text(caption, MAX_TEXT_BYTES, "caption file").splitlines()  # the gate: no FIFO, a size cap
     return lines[0].strip() if lines else ""
 
 

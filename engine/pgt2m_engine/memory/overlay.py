@@ -18,10 +18,13 @@ import numpy as np
 
 from .. import places
 from ..atomic import atomic_path
+from ..errors import Pgt2mError
+from ..limits import npz_arrays, npz_members
 from .pose import POSE_DIM
 from .store import PoseMemoryError
 
 FORMAT_ID = "pgt2m-user-poses/1"
+OVERLAY_KEYS = ("format", "encoder_id", "texts", "embeddings", "poses", "sources")
 
 
 def user_poses_path() -> Path:
@@ -51,20 +54,22 @@ def read_user_poses(path: str | os.PathLike, encoder_id: str) -> UserPoses | Non
     if not path.is_file():
         return None
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            if str(npz["format"]) != FORMAT_ID:
-                raise ValueError(f"format {str(npz['format'])!r}")
-            if str(npz["encoder_id"]) != encoder_id:
-                raise ValueError(f"made with encoder {str(npz['encoder_id'])!r}, not {encoder_id!r}")
-            out = UserPoses(encoder_id, [str(t) for t in npz["texts"]], npz["embeddings"].astype(np.float32),
-                            npz["poses"].astype(np.float32), [str(s) for s in npz["sources"]])
+        # through the reader gate: a damaged or hostile file cannot inflate past the npz limits
+        npz = npz_arrays(path, npz_members(path, OVERLAY_KEYS, "user poses file"))
+        if str(npz["format"]) != FORMAT_ID:
+            raise ValueError(f"format {str(npz['format'])!r}")
+        if str(npz["encoder_id"]) != encoder_id:
+            raise ValueError(f"made with encoder {str(npz['encoder_id'])!r}, not {encoder_id!r}")
+        out = UserPoses(encoder_id, [str(t) for t in npz["texts"]], npz["embeddings"].astype(np.float32),
+                        npz["poses"].astype(np.float32), [str(s) for s in npz["sources"]])
         n = len(out.texts)
         if out.poses.shape != (n, POSE_DIM) or out.embeddings.shape[0] != n or len(out.sources) != n:
             raise ValueError("arrays of inconsistent shapes")
         if not np.all(np.isfinite(out.poses)):
             raise ValueError("poses contain NaN")
         return out
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
+    except (Pgt2mError, OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError,
+            RuntimeError) as exc:
         warnings.warn(f"{path}: user poses skipped ({exc})", stacklevel=2)
         return None
 
