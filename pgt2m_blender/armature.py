@@ -1,7 +1,7 @@
 """The SMPL-22 armature and its body (the user's SMPL mesh, or a mannequin) in a scene.
 
 Bones point from each joint to its child, as animators expect to see them; the rest pose is the
-canonical T-pose (conventions.md), so a local rotation means the same on any SMPL-topology rig.
+canonical T-pose (docs/skeleton.md), so a local rotation means the same on any SMPL-topology rig.
 """
 
 from __future__ import annotations

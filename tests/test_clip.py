@@ -23,7 +23,7 @@ def test_round_trip_keeps_everything(tmp_path):
     np.testing.assert_allclose(back.positions(), clip.positions(), atol=1e-5)
     assert (back.text, back.sub_actions, back.guides, back.seed, back.model) == (
         clip.text, clip.sub_actions, clip.guides, clip.seed, clip.model)
-    with np.load(path, allow_pickle=False) as npz:  # the file itself follows conventions.md
+    with np.load(path, allow_pickle=False) as npz:  # the file itself follows docs/clip-format.md
         assert str(npz["format"]) == FORMAT_ID
         assert npz["rotations"].dtype == np.float32 and npz["parents"].dtype == np.int32
         assert json.loads(str(npz["guides"]))[0]["source"] == "memory"

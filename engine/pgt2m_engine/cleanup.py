@@ -16,7 +16,7 @@ foot is out of reach); the upper body and the pelvis orientation are left exactl
 :func:`foot_skate` and :func:`penetration` measure the two artefacts (tests and quality probes).
 
 Foot joints and contact arrays follow :data:`~pgt2m_engine.skeleton.FOOT_JOINTS`: columns are
-left ankle, right ankle, left toe, right toe; the ground is z = 0 (conventions.md).
+left ankle, right ankle, left toe, right toe; the ground is z = 0 (docs/clip-format.md).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The motion clip: one in-memory dataclass and its ``.npz`` file (format ``pgt2m-motion/1``).
 
-Every part of the product speaks this format (conventions.md). Files are read with
+Every part of the product speaks this format (docs/clip-format.md). Files are read with
 ``allow_pickle=False`` and checked key by key, since users open files made by others.
 """
 
@@ -38,7 +38,7 @@ class MotionClip:
         root_translation: ``(F, 3)`` world pelvis position, metres, Z up.
         fps: frames per second.
         rest_offsets: ``(22, 3)`` rest T-pose offsets (defaults to the canonical skeleton).
-        text, sub_actions, guides, seed, model: provenance (see conventions.md).
+        text, sub_actions, guides, seed, model: provenance (see docs/clip-format.md).
         generation: how a generated clip was sampled (sampler, steps, guidance, pose strength,
             durations), stored as the JSON key ``generation``; empty for imported data.
         root_motion: ``(F, 2)`` the ground-plane root motion an in-place clip had removed
@@ -178,7 +178,7 @@ def _clip_from_arrays(data: dict[str, np.ndarray], where: str) -> MotionClip:
     if str(data["format"]) != FORMAT_ID:
         raise ClipError(f"{where}: format is {str(data['format'])!r}, expected {FORMAT_ID!r}")
     if tuple(str(n) for n in data["joint_names"]) != JOINT_NAMES:
-        raise ClipError(f"{where}: 'joint_names' are not the SMPL-22 names of conventions.md")
+        raise ClipError(f"{where}: 'joint_names' are not the SMPL-22 names of docs/skeleton.md")
     if not np.array_equal(data["parents"], PARENTS):
         raise ClipError(f"{where}: 'parents' are not the SMPL-22 hierarchy")
     try:

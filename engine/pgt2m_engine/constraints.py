@@ -21,7 +21,7 @@ from .errors import Pgt2mError
 from .features import CONTACT_FEATURES
 from .rotations import wrap_angle
 
-START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (conventions.md)
+START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (docs/clip-format.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)
 STANDING_SHARE = 0.8  # walking has both feet down on ~20 % of its frames, standing on nearly all
 

@@ -72,7 +72,7 @@ def encode(clip: MotionClip) -> np.ndarray:
 def decode(features: np.ndarray, fps: float = GENERATED_FPS, start_xy: np.ndarray | None = None, start_heading: float = -np.pi / 2) -> MotionClip:
     """A clip from feature vectors ``(F, 140)``: heading and ground path integrated from the
     velocities, starting at ``start_xy`` (default the origin) facing ``start_heading`` (default
-    -Y, conventions.md)."""
+    -Y, docs/clip-format.md)."""
     f = np.asarray(features, dtype=np.float64)
     F = f.shape[0]
     heading = start_heading + np.concatenate([[0.0], np.cumsum(f[:-1, 3])])

@@ -4,7 +4,7 @@ when one sub-action is regenerated.
 
 A key fixes, at one frame, the body pose (local rotations) and/or the root position; with both,
 also the heading. ``--keys FILE.npz`` holds ``rotations (K, 22, 4)`` and/or ``root_translation
-(K, 3)`` as in a clip file (``conventions.md``) and either ``times (K,)`` in seconds or ``frames
+(K, 3)`` as in a clip file (``docs/clip-format.md``) and either ``times (K,)`` in seconds or ``frames
 (K,)`` with ``fps``. Keys land on the nearest frame of the 20 fps generation grid.
 """
 

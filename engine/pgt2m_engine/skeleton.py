@@ -1,4 +1,4 @@
-"""The canonical SMPL-22 skeleton (conventions.md): names, parents, rest T-pose.
+"""The canonical SMPL-22 skeleton (docs/skeleton.md): names, parents, rest T-pose.
 
 World frame: metres, Z up, the body faces -Y, its left side is +X.
 

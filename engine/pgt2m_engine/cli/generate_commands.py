@@ -1,4 +1,4 @@
-"""``pgt2m generate``: text to motion, one prompt or a file of prompts (conventions.md)."""
+"""``pgt2m generate``: text to motion, one prompt or a file of prompts (clips: docs/clip-format.md)."""
 
 from __future__ import annotations
 

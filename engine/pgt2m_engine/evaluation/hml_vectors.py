@@ -68,7 +68,7 @@ RAW_OFFSETS = np.array([
 ], dtype=np.float64)
 
 # t2m kinematic chain (paramUtil.py): right leg, left leg, spine to head, right arm, left arm.
-# Its parent relation is SMPL's (conventions.md); the chain order matters for the arms' quirk.
+# Its parent relation is SMPL's (docs/skeleton.md); the chain order matters for the arms' quirk.
 KINEMATIC_CHAIN = ((0, 2, 5, 8, 11), (0, 1, 4, 7, 10), (0, 3, 6, 9, 12, 15), (9, 14, 17, 19, 21), (9, 13, 16, 18, 20))
 
 # Bone lengths (m, joint -> parent; 0 for the root) of HumanML3D's target skeleton, the first

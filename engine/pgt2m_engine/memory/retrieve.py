@@ -29,7 +29,7 @@ class Guide:
     """One retrieved guide pose.
 
     ``pose_id``: index into the memory's poses, or ``len(memory.poses) + i`` for user pose ``i``.
-    ``source``: ``"memory"`` or ``"user"`` (conventions.md's ``guides`` entry); ``provenance``:
+    ``source``: ``"memory"`` or ``"user"`` (the clip file's ``guides`` entry, docs/clip-format.md); ``provenance``:
     where the pose came from (clip and frame, image, user); ``text``: the key text it was filed
     under; ``similarity``: cosine of the query to the cluster centre.
     """

@@ -5,7 +5,7 @@ and discs. Work is vectorised per primitive over its pixel bounding box, never p
 
 Pixel coordinates are (column, row), row 0 at the top, pixel ``(r, c)`` covering
 ``[c, c + 1) x [r, r + 1)``. Images are RGBA ``uint8`` arrays of shape ``(H, W, 4)``.
-World frame as in conventions.md: metres, Z up, the body faces -Y, its left side is +X.
+World frame as in docs/clip-format.md: metres, Z up, the body faces -Y, its left side is +X.
 """
 
 from __future__ import annotations
