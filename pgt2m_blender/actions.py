@@ -110,7 +110,7 @@ def write_keys(fc: bpy.types.FCurve, frames: np.ndarray, values: np.ndarray) -> 
     """Fill an empty F-curve with one key per frame in a single bulk call.
 
     ``keyframe_points.add`` + ``foreach_set("co")`` is 16-26x faster than ``keyframe_insert``
-    per key (platform-notes); ``update()`` then computes the handles once.
+    per key (docs/blender.md, "Blender facts the code relies on"); ``update()`` then computes the handles once.
     """
     n = len(frames)
     co = np.empty(2 * n, dtype=np.float32)

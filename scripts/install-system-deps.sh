@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Shared libraries Blender's bpy module needs on Debian (platform-notes.md). Installs only what
+# Shared libraries Blender's bpy module needs on Debian (docs/blender.md). Installs only what
 # is missing, only as root with apt-get; otherwise says what to install and carries on.
 set -eu
 pkgs="libgl1 libegl1 libxi6 libxkbcommon0 libsm6 libxrender1 libxfixes3 libxext6 libx11-6 libegl-mesa0 libgl1-mesa-dri"

@@ -52,7 +52,7 @@ def wavy_clip(frames: int = 61, seed: int = 0, text: str = "a person waves both 
 
 def render_frame(bpy, scene, arm, frame: int, path, size: int = 480, pelvis: str = "pelvis") -> None:
     """Render ``frame`` of the baked ``arm`` with Workbench (EEVEE is unusable in background
-    mode, platform-notes) from a camera in front of it, to its right, on a floor."""
+    mode, docs/blender.md) from a camera in front of it, to its right, on a floor."""
     import bmesh
     from mathutils import Vector
 
