@@ -349,7 +349,6 @@ def _build_into(out: Path, sources: list[Source], skipped: list[list[str]], sign
     for cid in ids:
         if by_id[cid].phrases:  # human captions (HumanML3D) are not chained: they have no verb phrases
             per_split.setdefault(split_of(cid, config.seed), []).append(cid)
-    n_multi = 0
     for split, members in sorted(per_split.items()):
         for k in range(int(len(members) * config.multi_per_split_clip) if len(members) >= 3 else 0):
             parts = list(rng.choice(members, size=int(rng.integers(2, 4)), replace=False))
@@ -375,7 +374,6 @@ def _build_into(out: Path, sources: list[Source], skipped: list[list[str]], sign
                 ],
                 "frames": spans[-1][1],
             })
-            n_multi += 1
 
     train = [s for s in samples if s["split"] == "train"]
     if not train:

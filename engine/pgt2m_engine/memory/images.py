@@ -244,12 +244,6 @@ class PoseDetector:
         return pose_from_landmarks(np.array([[m.x, m.y, m.z] for m in marks]), np.array([m.visibility for m in marks]))
 
 
-def pose_from_image(path: str | os.PathLike) -> ImagePose:
-    """The pose of the person in one image (a fresh detector: use :class:`PoseDetector` for many)."""
-    with PoseDetector() as detector:
-        return detector.detect(path)
-
-
 @contextmanager
 def _native_stderr_muted() -> Iterator[None]:
     """Send file descriptor 2 to the null device meanwhile (Python exceptions still propagate)."""
