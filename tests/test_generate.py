@@ -214,3 +214,23 @@ def test_on_step_reports_every_step_and_cancels():
     assert seen[-3:] == [0, 1, 2] and again.clip.num_frames == result.clip.num_frames
     with pytest.raises(GenerationCancelled, match="after 1 of 3"):
         gen.generate_timeline(result.timeline, Settings(steps=3), on_step=lambda done, total: done < 1)
+
+
+@needs_model
+def test_the_model_reads_its_schedule_from_model_json(tmp_path):
+    """model.json's "schedule" is the one sampling uses; the shipped one predates the record and
+    gets the default it was trained with; a broken record is one line naming the file."""
+    from pgt2m_engine.generate import GenerationError, MotionModel
+    from pgt2m_engine.sampling.schedule import DEFAULT_SCHEDULE, Schedule
+
+    assert MotionModel().schedule == DEFAULT_SCHEDULE
+    shipped = assets_dir() / "model"
+    for name in ("denoiser.onnx", "pose_encoder.onnx"):
+        (tmp_path / name).symlink_to(shipped / name)
+    meta = json.loads((shipped / "model.json").read_text())
+    (tmp_path / "model.json").write_text(json.dumps(meta | {"schedule": Schedule(500).as_record()}))
+    assert MotionModel(tmp_path).schedule == Schedule(500)
+    (tmp_path / "model.json").write_text(json.dumps(meta | {"schedule": {"kind": "linear"}}))
+    with pytest.raises(GenerationError, match="model.json: schedule must be") as err:
+        MotionModel(tmp_path)
+    assert "\n" not in str(err.value)

@@ -30,6 +30,9 @@ def test_onnx_matches_torch(tmp_path, temporal):
     assert (tmp_path / "folder" / "text_encoder" / "model.int8.onnx").is_file()  # a complete model folder
     meta = json.loads((out / "model.json").read_text())
     assert meta["steps"] == 1 and len(meta["norm_std"]) == 140
+    from pgt2m_engine.sampling.schedule import DEFAULT_SCHEDULE
+
+    assert meta["schedule"] == DEFAULT_SCHEDULE.as_record()  # the folder says how it must be sampled
     rng = np.random.default_rng(0)
     s = cfg.guide_slots
     poses = rng.normal(size=(3, s, 132)).astype(np.float32)

@@ -125,3 +125,31 @@ def test_a_posture_is_held_from_its_guide_frame_to_the_end_of_its_span_clear_of_
     assert frames[0] == 30 + HOLD_EVERY and frames[-1] >= 50 - HOLD_EVERY and all(f < 50 for f in frames)
     assert all(abs(f - 40) >= 4 for f in frames)
     assert held_frames([None], [(0, 50)], [True], [], 4) == []
+
+
+def test_a_schedule_record_round_trips_and_none_is_the_default():
+    from pgt2m_engine.sampling.schedule import DEFAULT_SCHEDULE, Schedule
+
+    assert Schedule.from_record(None) is DEFAULT_SCHEDULE
+    assert Schedule.from_record(DEFAULT_SCHEDULE.as_record()) == DEFAULT_SCHEDULE
+    np.testing.assert_array_equal(DEFAULT_SCHEDULE.alphas_cumprod(), cosine_alphas_cumprod())
+    short = Schedule(200)
+    s = SAMPLERS["ddim"](short)
+    s.set_timesteps(4)
+    assert s.timesteps[0] == 199 and len(s.alphas_cumprod) == 200
+
+
+@pytest.mark.parametrize("record, problem", [
+    ({"kind": "linear", "train_timesteps": 1000, "offset": 0.008}, "kind"),
+    ([1, 2], "kind"),
+    ({"kind": "cosine", "train_timesteps": 0, "offset": 0.008}, "train_timesteps"),
+    ({"kind": "cosine", "train_timesteps": True, "offset": 0.008}, "train_timesteps"),
+    ({"kind": "cosine", "train_timesteps": 1000, "offset": "x"}, "offset"),
+    ({"kind": "cosine", "train_timesteps": 1000}, "offset"),
+])
+def test_bad_schedule_records_are_one_line_errors(record, problem):
+    from pgt2m_engine.sampling.schedule import Schedule, ScheduleError
+
+    with pytest.raises(ScheduleError, match=problem) as err:
+        Schedule.from_record(record)
+    assert "\n" not in str(err.value)

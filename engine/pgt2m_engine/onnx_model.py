@@ -11,6 +11,7 @@ import numpy as np
 from .assets import MODEL_DIR, assets_dir, verify_file
 from .errors import needs_extra
 from .features import ROTATION_FEATURES
+from .sampling.schedule import Schedule, ScheduleError
 from .settings import GenerationError
 
 
@@ -50,6 +51,10 @@ class MotionModel:
         mc = self.meta["config"]["model"]
         self.d_model, self.slots, self.use_pose = mc["d_model"], mc["guide_slots"], mc["use_pose"]
         self.max_frames = mc["max_frames"]  # the longest window the denoiser takes
+        try:
+            self.schedule = Schedule.from_record(self.meta.get("schedule"))  # absent: the default it was trained with
+        except ScheduleError as exc:
+            raise GenerationError(f"{paths['model.json']}: {exc}") from None
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1

@@ -30,6 +30,7 @@ from ..memory.action_stats import STATS_ASSET, load_action_stats
 from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM
 from ..memory.store import load_memory
+from ..sampling.schedule import DEFAULT_SCHEDULE
 from .network import ModelConfig, PoseGuidedT2M
 
 OPSET = 17
@@ -111,6 +112,7 @@ def export(checkpoint: str | Path, out: Path | None = None, memory: Path | None 
         "norm_mean": np.asarray(state["norm_mean"]).tolist(),
         "norm_std": np.asarray(state["norm_std"]).tolist(),
         "fps": GENERATED_FPS,
+        "schedule": DEFAULT_SCHEDULE.as_record(),  # training's (model/train.py): how the model must be sampled
         "data": trained_on(state),
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")

@@ -33,7 +33,7 @@ from ..errors import Pgt2mError
 from ..memory.default import MEMORY_ASSET
 from ..memory.retrieve import Retriever
 from ..memory.store import load_memory
-from ..sampling.schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
+from ..sampling.schedule import DEFAULT_SCHEDULE
 from ..text.encoder import TextEncoder
 from .data import Batch, TrainSet, has_split, make_batch, prepare
 from .device import Amp, Group, choose_amp, has_amx, start_group  # noqa: F401 (has_amx: bench train)
@@ -278,7 +278,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
     net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None) \
         if group.world > 1 else model
     torch.manual_seed(tc.seed + 1000 * group.rank + step)  # dropout masks: each rank (and each resume) its own
-    abar = torch.tensor(cosine_alphas_cumprod(TRAIN_TIMESTEPS), dtype=torch.float32, device=device)
+    abar = torch.tensor(DEFAULT_SCHEDULE.alphas_cumprod(), dtype=torch.float32, device=device)  # export records it
     n_params = sum(p.numel() for p in model.parameters())
     per_step = tc.batch * tc.accumulate * group.world
     say(f"model: {n_params / 1e6:.2f} M parameters ({amp.describe()}) on {device}"
@@ -303,7 +303,7 @@ def train(config: RunConfig, resume: bool = False, init: Path | None = None, log
         with torch.no_grad():
             for _ in range(tc.val_batches):
                 b = batch_of(val_set, r.integers(0, len(val_set.features), tc.batch), r)
-                t = torch.randint(0, TRAIN_TIMESTEPS, (tc.batch,), generator=g).to(device)
+                t = torch.randint(0, DEFAULT_SCHEDULE.train_timesteps, (tc.batch,), generator=g).to(device)
                 noise = torch.randn(b.x0.shape, generator=g).to(device)
                 total += float(diffusion_loss(probe, b, t, noise, torch.ones(tc.batch, device=device), abar, tc.velocity_weight, amp))
         model.train()

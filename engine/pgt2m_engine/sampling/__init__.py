@@ -8,8 +8,8 @@ the next, less noisy sample.
 
 from .ddim import DDIMSampler
 from .ddpm import DDPMSampler
-from .schedule import TRAIN_TIMESTEPS, cosine_alphas_cumprod
+from .schedule import DEFAULT_SCHEDULE, TRAIN_TIMESTEPS, Schedule, cosine_alphas_cumprod
 
 SAMPLERS = {"ddim": DDIMSampler, "ddpm": DDPMSampler}
 
-__all__ = ["DDIMSampler", "DDPMSampler", "SAMPLERS", "TRAIN_TIMESTEPS", "cosine_alphas_cumprod"]
+__all__ = ["DDIMSampler", "DDPMSampler", "DEFAULT_SCHEDULE", "SAMPLERS", "Schedule", "TRAIN_TIMESTEPS", "cosine_alphas_cumprod"]

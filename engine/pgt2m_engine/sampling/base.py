@@ -5,20 +5,20 @@ from __future__ import annotations
 import numpy as np
 
 from .. import defaults
-from .schedule import TRAIN_TIMESTEPS, add_noise, cosine_alphas_cumprod, previous_timestep, strided_timesteps
+from .schedule import DEFAULT_SCHEDULE, Schedule, add_noise, previous_timestep, strided_timesteps
 
 
 class Sampler:
-    """A sampler over the cosine schedule of ``train_timesteps``; subclasses define ``step``.
+    """A sampler over a model's noise ``schedule`` (its ``model.json``'s); subclasses define ``step``.
 
     ``set_timesteps(n)`` picks the ``n`` timesteps sampling visits (``timesteps``, descending),
     ``step(x0_pred, t, x_t, rng)`` turns the model's x0 prediction at ``t`` into the next, less
     noisy sample, and ``add_noise(x0, noise, t)`` is the forward process ``q(x_t | x_0)``.
     """
 
-    def __init__(self, train_timesteps: int = TRAIN_TIMESTEPS):
-        self.alphas_cumprod = cosine_alphas_cumprod(train_timesteps)
-        self.train_timesteps = train_timesteps
+    def __init__(self, schedule: Schedule = DEFAULT_SCHEDULE):
+        self.alphas_cumprod = schedule.alphas_cumprod()
+        self.train_timesteps = schedule.train_timesteps
         self.set_timesteps(defaults.STEPS)  # the generation default, until the caller sets its own
 
     def set_timesteps(self, n: int) -> None:

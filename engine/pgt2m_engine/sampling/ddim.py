@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Sampler
-from .schedule import TRAIN_TIMESTEPS
+from .schedule import DEFAULT_SCHEDULE, Schedule
 
 
 class DDIMSampler(Sampler):
@@ -14,9 +14,9 @@ class DDIMSampler(Sampler):
     with ``eps`` the noise implied by ``x0_pred`` and ``sigma`` from eq. 16 scaled by ``eta``
     (``eta = 0``: deterministic)."""
 
-    def __init__(self, train_timesteps: int = TRAIN_TIMESTEPS, eta: float = 0.0):
+    def __init__(self, schedule: Schedule = DEFAULT_SCHEDULE, eta: float = 0.0):
         self.eta = eta
-        super().__init__(train_timesteps)
+        super().__init__(schedule)
 
     def step(self, x0_pred: np.ndarray, t: int, x_t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         a = self.alphas(t)
