@@ -98,6 +98,7 @@ def test_bad_paths_are_refused_with_one_line(points, times, problem):
     ({"sub_actions": [{"text": "   ", "start": 0, "end": 4}]}, "empty"),
     ({"seconds": 500, "sub_actions": [{"text": "a person walks", "start": 0, "end": 500}]}, "out of range"),
     ([1, 2], "sub_actions"),
+    ({"prompt": 7, "sub_actions": [{"text": "a person walks", "start": 0, "end": 4}]}, "\"prompt\" must be text"),
 ])
 def test_bad_timelines_are_one_line_naming_the_problem(tmp_path, doc, problem):
     path = tmp_path / "t.json"
@@ -336,6 +337,21 @@ def test_generate_a_timeline_file_and_continue_it_from_the_command_line(tmp_path
                  "--out", str(tmp_path / "b.npz")]) == 0
     a, b = load_clip(tmp_path / "a.npz"), load_clip(tmp_path / "b.npz")
     assert np.linalg.norm(b.positions()[0] - a.positions()[-1], axis=-1).mean() < 0.02
+
+
+def test_a_prompts_json_timeline_fed_back_gives_the_same_motion(tmp_path, capsys):
+    """``generate --json`` reports the timeline "ready to edit and feed back": unedited, with the
+    same seed, it must give the same clip (it carries the prompt, read as the prompt's run read it)."""
+    prompt = "a person walks forward, then waves with the left hand"
+    assert main(["generate", prompt, "--seconds", "4", "--seed", "5", "--steps", "2", "--out", str(tmp_path / "a.npz"),
+                 "--json"]) == 0
+    timeline = json.loads(capsys.readouterr().out)["timeline"]
+    assert timeline["prompt"] == prompt
+    (tmp_path / "t.json").write_text(json.dumps(timeline))
+    assert main(["generate", "--timeline", str(tmp_path / "t.json"), "--seed", "5", "--steps", "2",
+                 "--out", str(tmp_path / "b.npz")]) == 0
+    a, b = load_clip(tmp_path / "a.npz"), load_clip(tmp_path / "b.npz")
+    assert np.abs(a.positions() - b.positions()).max() == 0.0
 
 
 def test_export_glb_runs_blenders_exporter_in_the_bpy_venv(tmp_path, capsys):

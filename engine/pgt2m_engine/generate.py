@@ -147,7 +147,7 @@ class Generator:
         for i in settings.picks:
             if not 0 <= i < len(subs):
                 raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(subs)} sub-actions")
-        return Timeline(entries, seconds), emb, plans
+        return Timeline(entries, seconds, prompt), emb, plans
 
     def generate(self, prompt: str, settings: Settings = Settings(), constraints: Constraints | None = None,
                  on_step: OnStep | None = None) -> Result:
@@ -169,11 +169,14 @@ class Generator:
         settings.check()
         t0 = time.perf_counter()
         texts = [e.text for e in timeline.entries]
-        emb = self.embed(texts)
+        # a timeline made from a prompt reads the prompt too, as the prompt's own generation did
+        whole = [timeline.prompt] if timeline.prompt is not None else []
+        emb = self.embed(whole + texts)
+        prompt_emb, emb = (emb[0], emb[1:]) if whole else (None, emb)
         plans = self._plan_texts(texts, emb, [0 if e.simultaneous else None for e in timeline.entries])
         times = {"split_encode": time.perf_counter() - t0}
-        return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, None, None, turn_seed,
-                            on_step)
+        return self._sample(timeline, emb, plans, settings, constraints or Constraints(), times, timeline.prompt,
+                            prompt_emb, turn_seed, on_step)
 
     def regenerate(self, result: Result, index: int, settings: Settings, on_step: OnStep | None = None) -> Result:
         """``result`` with sub-action ``index``'s frames generated anew (``settings.seed``), every

@@ -8,12 +8,16 @@ walking"): a gap or an unmarked overlap is one clear error, so the layout is wha
 The file::
 
     {"seconds": 40,                      # optional: the end of the last sub-action
+     "prompt": "a person walks forward while waving, ...",   # optional: the whole prompt
      "sub_actions": [
         {"text": "a person walks forward", "start": 0, "end": 12, "pose": 1534},
         {"text": "a person waves", "start": 4, "end": 8, "simultaneous": true},
         ...]}
 
-``pose`` (optional) is a pose-memory id used as that sub-action's guide.
+``pose`` (optional) is a pose-memory id used as that sub-action's guide. ``prompt`` (optional) is
+the whole prompt the sub-actions came from: generation reads it as a prompt's generation does (the
+text of a window that holds every sub-action), so a prompt's timeline from ``pgt2m generate
+--json``, fed back unedited with the same seed, gives the same motion.
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ class TimelineEntry:
 class Timeline:
     entries: tuple[TimelineEntry, ...]
     seconds: float
+    prompt: str | None = None  # the whole prompt the entries were split from, where there was one
 
     def __post_init__(self) -> None:
         check(self)
@@ -122,8 +127,16 @@ def load_timeline(path: str | os.PathLike) -> Timeline:
             raise TimelineError(f"{where}: sub-action {i}: {exc}") from None
         entries.append(TimelineEntry(text, start, end, pose, simultaneous))
     seconds = _number(data.get("seconds", max((e.end for e in entries), default=0.0)), f"{where}: \"seconds\"")
+    prompt = data.get("prompt")
+    if prompt is not None:
+        if not isinstance(prompt, str):
+            raise TimelineError(f"{where}: \"prompt\" must be text, got {str(prompt)[:40]!r}")
+        try:
+            prompt = clean_prompt(prompt)[0].strip()
+        except Pgt2mError as exc:
+            raise TimelineError(f"{where}: \"prompt\": {exc}") from None
     try:
-        return Timeline(tuple(entries), seconds)
+        return Timeline(tuple(entries), seconds, prompt)
     except TimelineError as exc:
         raise TimelineError(f"{where}: {exc}") from None
 
@@ -148,4 +161,7 @@ def to_json(timeline: Timeline) -> dict:
         if e.simultaneous:
             item["simultaneous"] = True
         items.append(item)
-    return {"seconds": timeline.seconds, "sub_actions": items}
+    out = {"seconds": timeline.seconds, "sub_actions": items}
+    if timeline.prompt is not None:
+        out["prompt"] = timeline.prompt
+    return out
