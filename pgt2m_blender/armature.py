@@ -10,8 +10,8 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
-from pgt2m_engine.kinematics import children_of, rest_positions
-from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.kinematics import children_of, rest_positions
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 
 from . import smpl_model
 from .record import PROP_KEY

@@ -18,11 +18,11 @@ import numpy as np
 from mathutils import Quaternion
 
 from pgt2m_engine.auto_map import AutoMap, Skeleton, auto_map
-from pgt2m_engine.clip import MotionClip
-from pgt2m_engine.clip_ops import resample
+from pgt2m_engine.motion.clip import MotionClip
+from pgt2m_engine.motion.clip_ops import resample
 from pgt2m_engine.joint_map import JointMapError
-from pgt2m_engine.rotations import qcontinuous, quat_from_matrix
-from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.rotations import qcontinuous, quat_from_matrix
+from pgt2m_engine.motion.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 
 from . import actions, control_rig, retarget
 from .armature import bone_rest_quats, is_smpl_armature

@@ -27,10 +27,10 @@ import bpy
 
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Generator, Settings
-from pgt2m_engine.skeleton import JOINT_NAMES
+from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
 from . import armature, bake
-from pgt2m_engine.clip_ops import resample
+from pgt2m_engine.motion.clip_ops import resample
 
 from .bone_space import smpl_to_bone_space
 

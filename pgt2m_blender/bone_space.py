@@ -1,5 +1,5 @@
 """SMPL <-> bone-space rotation conversion (numpy, no bpy); clips reach the scene's rate
-through the engine's :func:`pgt2m_engine.clip_ops.resample`.
+through the engine's :func:`pgt2m_engine.motion.clip_ops.resample`.
 
 Kept free of ``bpy`` so the math is testable anywhere and the Blender-facing code stays thin.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgt2m_engine.rotations import qconj, qcontinuous, qmul, quat_from_matrix
+from pgt2m_engine.motion.rotations import qconj, qcontinuous, qmul, quat_from_matrix
 
 
 def smpl_to_bone_space(local: np.ndarray, bone_world_rest: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Quaternion, Vector
 
-from pgt2m_engine.skeleton import JOINT_NAMES
+from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
 FK_SWITCH = "IK_FK"  # Rigify limbs' custom property: 1.0 shows the FK chain
 ROOT_CONTROL = "torso"  # Rigify's body master: carries the root motion and the pelvis turn

@@ -19,7 +19,7 @@ from pathlib import Path
 import bpy
 
 from pgt2m_engine.atomic import atomic_path
-from pgt2m_engine.clip import MotionClip, load_clip
+from pgt2m_engine.motion.clip import MotionClip, load_clip
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.export_names import NAMINGS, ROOT_BONE
 

@@ -10,7 +10,7 @@ import bpy
 from bpy.props import IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from pgt2m_engine.clip import GENERATED_FPS, load_clip, save_clip
+from pgt2m_engine.motion.clip import GENERATED_FPS, load_clip, save_clip
 from pgt2m_engine import defaults
 from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError

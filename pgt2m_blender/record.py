@@ -8,7 +8,7 @@ from typing import Any
 
 import bpy
 
-from pgt2m_engine.clip import MotionClip
+from pgt2m_engine.motion.clip import MotionClip
 
 from .errors import BakeError
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from pgt2m_engine.joint_map import JointMapError, parse_entry
-from pgt2m_engine.kinematics import global_rotations, rest_positions
-from pgt2m_engine.rotations import qconj, qcontinuous, qmul, qrot, quat_between, quat_from_frames
-from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
+from pgt2m_engine.motion.kinematics import global_rotations, rest_positions
+from pgt2m_engine.motion.rotations import qconj, qcontinuous, qmul, qrot, quat_between, quat_from_frames
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
 
 # The joint each SMPL bone points at (the one continuing the chain where there are several).
 CHAIN_CHILD = {

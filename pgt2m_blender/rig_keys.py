@@ -13,11 +13,11 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from pgt2m_engine.clip import GENERATED_FPS
+from pgt2m_engine.motion.clip import GENERATED_FPS
 from pgt2m_engine.constraints import ConstraintError, GroundPath
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.keys import Key
-from pgt2m_engine.skeleton import JOINT_NAMES, REST_OFFSETS
+from pgt2m_engine.motion.skeleton import JOINT_NAMES, REST_OFFSETS
 
 from . import actions, bake, retarget
 

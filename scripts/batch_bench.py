@@ -36,7 +36,7 @@ def write_prompts(out: Path, lines: int, distinct: int, variations: int) -> None
 
 def check(folder: Path) -> None:
     """Seeds and motions of every clip in ``folder``, and the closest two clips of one prompt."""
-    from pgt2m_engine.clip import load_clip
+    from pgt2m_engine.motion.clip import load_clip
 
     clips = {p.stem: load_clip(p) for p in sorted(folder.glob("*.npz"))}
     motions = {hashlib.sha256(c.rotations.tobytes() + c.root_translation.tobytes()).hexdigest() for c in clips.values()}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgt2m_engine.clip_ops import close_cycle
+from pgt2m_engine.motion.clip_ops import close_cycle
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.corpus.build import Corpus
 from pgt2m_engine.evaluation.control import S_PATH, TIMELINE_40S

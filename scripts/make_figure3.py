@@ -11,7 +11,7 @@ from pgt2m_engine.render.text import draw_text
 from pgt2m_engine.render.png import write_png
 from pgt2m_engine.render.preview import make_contact_sheet
 from pgt2m_engine.render.raster import render_pose
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 PROMPT = "a person waves"
 gen = Generator()

@@ -1,6 +1,6 @@
 """Measure the canonical skeleton's bone lengths from the real skeletons in ../shared/data.
 
-Prints the values frozen in engine/pgt2m_engine/skeleton.py (see docs/skeleton.md):
+Prints the values frozen in engine/pgt2m_engine/motion/skeleton.py (see docs/skeleton.md):
 each source skeleton's bone lengths (median over frames of a few clips, metres) are
 normalised to unit total length and averaged, then scaled to the mean of the two totals.
 Chains whose joints the two rigs place differently (spine pelvis->neck, collar->shoulder)
@@ -18,7 +18,7 @@ from pgt2m_engine.bvh import read_bvh
 from pgt2m_engine.importers import choose_map
 from pgt2m_engine.joint_map import mapped_positions
 from pgt2m_engine.retarget import bone_lengths, to_z_up
-from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES
 
 SMPL_SPLITS = {  # SMPL neutral T-pose lengths (m) of the bones in each chain
     ("spine1", "spine2", "spine3", "neck"): (0.109, 0.135, 0.056, 0.213),

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pgt2m_engine.clip import MotionClip, save_clip
+from pgt2m_engine.motion.clip import MotionClip, save_clip
 from pgt2m_engine.limits import MAX_FRAMES, MAX_JOINT_FRAMES, MAX_JSON_BYTES, MAX_TEXT_BYTES
-from pgt2m_engine.rotations import qidentity
-from pgt2m_engine.skeleton import REST_OFFSETS
+from pgt2m_engine.motion.rotations import qidentity
+from pgt2m_engine.motion.skeleton import REST_OFFSETS
 
 RIG = Path(__file__).resolve().parents[1] / "tests" / "data" / "rigs" / "mixamo.bvh"  # 65 joints
 CLI = "import sys; from pgt2m_engine.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -109,8 +109,8 @@ def cases(d: Path, make: bool) -> list[tuple[str, list[str]]]:
         ("BVH, 40 KB declaring 1,024 joints x 216,000 frames", ["-c", CLI, "import", str(_m(make, declared_take, d / "decl.bvh", 1024, 216_000)), "--out", str(d / "o.npz")]),
         ("HumanML3D .npy, 72,000 frames (3,600 s)", ["-c", CLI, "import", str(_m(make, new_joints, d / "at.npy", 72_000)), "--out", str(d / "o.npz")]),
         ("HumanML3D .npy, 72,001 frames", ["-c", CLI, "import", str(_m(make, new_joints, d / "over.npy", 72_001)), "--out", str(d / "o.npz")]),
-        (f"clip .npz, {MAX_FRAMES:,} frames at 60 fps", ["-c", CALL, "pgt2m_engine.clip.load_clip", str(_m(make, clip_file, d / "at.npz", MAX_FRAMES))]),
-        (f"clip .npz, {MAX_FRAMES + 1:,} frames", ["-c", CALL, "pgt2m_engine.clip.load_clip", str(_m(make, clip_file, d / "over.npz", MAX_FRAMES + 1))]),
+        (f"clip .npz, {MAX_FRAMES:,} frames at 60 fps", ["-c", CALL, "pgt2m_engine.motion.clip.load_clip", str(_m(make, clip_file, d / "at.npz", MAX_FRAMES))]),
+        (f"clip .npz, {MAX_FRAMES + 1:,} frames", ["-c", CALL, "pgt2m_engine.motion.clip.load_clip", str(_m(make, clip_file, d / "over.npz", MAX_FRAMES + 1))]),
         ("keys .npz, 10,000 keys", ["-c", CALL, "pgt2m_engine.keys.load_keys", str(_m(make, keys_file, d / "keys.npz", 10_000))]),
         ("keys .npz, 1.3 MB holding 5 x 256 MiB", ["-c", CALL, "pgt2m_engine.keys.load_keys", str(_m(make, zip_bomb, d / "bomb.npz"))]),
         ("path .json, 100,000 points", ["-c", CALL, "pgt2m_engine.control.load_path", str(_m(make, padded, d / "path.json", path_json, len(path_json)))]),
@@ -160,7 +160,7 @@ def main() -> None:
         d = args.keep or Path(tmp)
         d.mkdir(parents=True, exist_ok=True)
         subprocess.run([sys.executable, __file__, "--make", str(d)], check=True)  # this process stays small
-        base = peak_rss(["-c", "import pgt2m_engine.clip, pgt2m_engine.bvh.reader"])[1]
+        base = peak_rss(["-c", "import pgt2m_engine.motion.clip, pgt2m_engine.bvh.reader"])[1]
         print(f"| input | peak RSS | outcome |\n|---|---|---|\n| (Python, numpy and the engine imported) | {base:.0f} MB | |")
         for what, argv in cases(d, make=False):
             code, mb, last = peak_rss(argv)

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip import GENERATED_FPS, MotionClip
-from pgt2m_engine.rotations import qnormalize, quat_from_axis_angle
-from pgt2m_engine.skeleton import NUM_JOINTS, REST_OFFSETS
+from pgt2m_engine.motion.clip import GENERATED_FPS, MotionClip
+from pgt2m_engine.motion.rotations import qnormalize, quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import NUM_JOINTS, REST_OFFSETS
 
 
 def require_bpy():

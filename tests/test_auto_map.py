@@ -16,7 +16,7 @@ from pgt2m_engine.importers import choose_map, import_motion
 from pgt2m_engine.joint_map import JointMapError, load_map, mapped_positions, shipped_maps
 from pgt2m_engine.retarget import retarget_bvh
 from pgt2m_engine.rig_names import parse_name
-from pgt2m_engine.skeleton import JOINT_NAMES
+from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
 RIGS = Path(__file__).parent / "data" / "rigs"
 FIXTURES = sorted(p.name.removesuffix(".bvh") for p in RIGS.glob("*.bvh"))

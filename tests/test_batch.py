@@ -9,7 +9,7 @@ import pytest
 from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.batch import parse_shard, read_jobs, shard
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import load_clip
+from pgt2m_engine.motion.clip import load_clip
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 

@@ -12,11 +12,11 @@ from blender_helpers import empty_scene, require_bpy, wavy_clip
 
 bpy = require_bpy()
 
-from pgt2m_engine.kinematics import forward_kinematics  # noqa: E402
-from pgt2m_engine.skeleton import JOINT_NAMES, PARENTS  # noqa: E402
+from pgt2m_engine.motion.kinematics import forward_kinematics  # noqa: E402
+from pgt2m_engine.motion.skeleton import JOINT_NAMES, PARENTS  # noqa: E402
 
 from pgt2m_blender import actions, armature, bake, errors, record  # noqa: E402
-from pgt2m_engine.clip_ops import resample, resampled_frame_count  # noqa: E402
+from pgt2m_engine.motion.clip_ops import resample, resampled_frame_count  # noqa: E402
 
 
 def _positions_at(obj, scene, frame: int) -> np.ndarray:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgt2m_engine.kinematics import global_rotations
-from pgt2m_engine.rotations import matrix_from_quat, qmul, qnormalize, quat_from_axis_angle
-from pgt2m_engine.skeleton import NUM_JOINTS, PARENTS
+from pgt2m_engine.motion.kinematics import global_rotations
+from pgt2m_engine.motion.rotations import matrix_from_quat, qmul, qnormalize, quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import NUM_JOINTS, PARENTS
 
 from pgt2m_blender.bone_space import smpl_from_pose_matrices, smpl_to_bone_space
 

@@ -12,7 +12,7 @@ bpy = require_bpy()
 
 from pgt2m_blender import actions, armature, bake, export_file, state  # noqa: E402
 from pgt2m_engine.export_names import NAMINGS  # noqa: E402
-from pgt2m_engine.skeleton import JOINT_NAMES  # noqa: E402
+from pgt2m_engine.motion.skeleton import JOINT_NAMES  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

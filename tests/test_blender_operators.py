@@ -18,7 +18,7 @@ from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip  #
 bpy = require_bpy()
 
 from pgt2m_blender import armature, bake, jobs, operators, state  # noqa: E402
-from pgt2m_engine.clip import load_clip, save_clip  # noqa: E402
+from pgt2m_engine.motion.clip import load_clip, save_clip  # noqa: E402
 from pgt2m_engine.generate import Settings  # noqa: E402
 
 PROMPT = "a person walks forward, then waves with the right hand"

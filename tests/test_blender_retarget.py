@@ -16,8 +16,8 @@ bpy = require_bpy()
 
 from mathutils import Vector  # noqa: E402
 
-from pgt2m_engine.kinematics import rest_positions  # noqa: E402
-from pgt2m_engine.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS  # noqa: E402
+from pgt2m_engine.motion.kinematics import rest_positions  # noqa: E402
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS  # noqa: E402
 
 from pgt2m_blender import bake, errors, retarget  # noqa: E402
 

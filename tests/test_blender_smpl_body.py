@@ -13,8 +13,8 @@ from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip, w
 
 bpy = require_bpy()
 
-from pgt2m_engine.clip import save_clip  # noqa: E402
-from pgt2m_engine.skeleton import JOINT_NAMES  # noqa: E402
+from pgt2m_engine.motion.clip import save_clip  # noqa: E402
+from pgt2m_engine.motion.skeleton import JOINT_NAMES  # noqa: E402
 
 from pgt2m_blender import armature, smpl_model  # noqa: E402
 

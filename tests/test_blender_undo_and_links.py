@@ -11,7 +11,7 @@ from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: 
 bpy = require_bpy()
 
 from pgt2m_blender import armature, missing, operators, state  # noqa: E402
-from pgt2m_engine.clip import save_clip  # noqa: E402
+from pgt2m_engine.motion.clip import save_clip  # noqa: E402
 
 PROMPT = "a person walks forward, then waves with the right hand"
 

@@ -3,7 +3,7 @@ import pytest
 
 from bvh_fixtures import write_chain_bvh
 from pgt2m_engine.bvh import BvhError, read_bvh
-from pgt2m_engine.rotations import qrot, quat_from_euler
+from pgt2m_engine.motion.rotations import qrot, quat_from_euler
 
 
 @pytest.mark.parametrize("order", ["ZXY", "XYZ", "YZX", "ZYX"])

@@ -17,10 +17,10 @@ from pgt2m_engine.cleanup import (
     foot_skate,
     penetration,
 )
-from pgt2m_engine.clip import MotionClip
-from pgt2m_engine.kinematics import rest_positions
-from pgt2m_engine.rotations import quat_from_axis_angle
-from pgt2m_engine.skeleton import FOOT_JOINTS, JOINT_INDEX, PARENTS, REST_OFFSETS, SOLE_HEIGHT
+from pgt2m_engine.motion.clip import MotionClip
+from pgt2m_engine.motion.kinematics import rest_positions
+from pgt2m_engine.motion.rotations import quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import FOOT_JOINTS, JOINT_INDEX, PARENTS, REST_OFFSETS, SOLE_HEIGHT
 
 FPS = 20.0
 LEG_JOINTS = [j for leg in LEGS for j in leg]

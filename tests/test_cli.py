@@ -5,7 +5,7 @@ import pytest
 
 from bvh_fixtures import write_chain_bvh
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import load_clip
+from pgt2m_engine.motion.clip import load_clip
 
 from test_clip import make_clip
 
@@ -33,7 +33,7 @@ def test_unknown_skeleton_without_map(tmp_path, capsys):
 
 
 def test_export_then_import_round_trip(tmp_path, capsys):
-    from pgt2m_engine.clip import save_clip
+    from pgt2m_engine.motion.clip import save_clip
 
     clip = make_clip(frames=12)
     save_clip(clip, tmp_path / "c.npz")
@@ -45,8 +45,8 @@ def test_export_then_import_round_trip(tmp_path, capsys):
     # the imported clip is re-grounded and re-faced; joint layout relative to the pelvis is kept
     a = clip.positions() - clip.positions()[:, :1]
     b = back.positions() - back.positions()[:, :1]
-    from pgt2m_engine.clip_ops import facing_angle
-    from pgt2m_engine.rotations import qrot, yaw_quat
+    from pgt2m_engine.motion.clip_ops import facing_angle
+    from pgt2m_engine.motion.rotations import qrot, yaw_quat
     turn = yaw_quat(facing_angle(back.positions()[:1])[0] - facing_angle(clip.positions()[:1])[0])
     np.testing.assert_allclose(qrot(turn, a), b, atol=2e-3)
 

@@ -58,7 +58,7 @@ def test_json_from_import_export_and_preview(tmp_path, capsys):
     from test_render import walking_clip
 
     from pgt2m_engine.bvh.writer import write_bvh
-    from pgt2m_engine.clip import save_clip
+    from pgt2m_engine.motion.clip import save_clip
 
     clip = save_clip(walking_clip(10), tmp_path / "w.npz")
     assert cli.main(["export", str(clip), "--bvh", str(tmp_path / "w.bvh"), "--json"]) == 0

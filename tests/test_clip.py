@@ -3,8 +3,8 @@ import json
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip import FORMAT_ID, ClipError, MotionClip, load_clip, save_clip
-from pgt2m_engine.rotations import quat_from_axis_angle
+from pgt2m_engine.motion.clip import FORMAT_ID, ClipError, MotionClip, load_clip, save_clip
+from pgt2m_engine.motion.rotations import quat_from_axis_angle
 
 
 def make_clip(frames=5):

@@ -8,14 +8,14 @@ import pytest
 
 from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import MotionClip, load_clip, save_clip
-from pgt2m_engine.clip_ops import carry_momentum
+from pgt2m_engine.motion.clip import MotionClip, load_clip, save_clip
+from pgt2m_engine.motion.clip_ops import carry_momentum
 from pgt2m_engine.constraints import ConstraintError, GroundPath, RootKey, fit_root, follow_path, trajectory
 from pgt2m_engine.control import Constraints
 from pgt2m_engine.evaluation.control import key_errors, loop_positions, path_distance, velocity_jumps
-from pgt2m_engine.features import FEATURE_DIM, decode
+from pgt2m_engine.motion.features import FEATURE_DIM, decode
 from pgt2m_engine.keys import Key, key_from_clip, load_keys, start_from, start_pose
-from pgt2m_engine.rotations import qconj, qmul, quat_from_axis_angle
+from pgt2m_engine.motion.rotations import qconj, qmul, quat_from_axis_angle
 from pgt2m_engine.sampling.windows import blend, plan_windows
 from pgt2m_engine.timeline import Timeline, TimelineEntry, TimelineError, load_timeline, to_json
 

@@ -11,8 +11,8 @@ from humanml3d_folder import SAMPLES, make_humanml3d_folder
 from pgt2m_engine.cli import main
 from pgt2m_engine.corpus.build import BuildConfig, Corpus, build_corpus, corpus_licence
 from pgt2m_engine.corpus.captions import chain_caption, mirror_text
-from pgt2m_engine.features import FEATURE_DIM, encode
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.features import FEATURE_DIM, encode
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import pytest
 
 from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import load_clip
+from pgt2m_engine.motion.clip import load_clip
 
 HAS_MODEL = (assets_dir() / "model" / "denoiser.onnx").is_file()
 needs_model = pytest.mark.skipif(not HAS_MODEL, reason="no shipped model in assets/model (run pgt2m export-model)")

@@ -26,16 +26,16 @@ import numpy as np
 import pytest
 
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import MotionClip, load_clip, save_clip
+from pgt2m_engine.motion.clip import MotionClip, load_clip, save_clip
 from pgt2m_engine.corpus.paths import shared_data_dir
 from pgt2m_engine.evaluation.hml_vectors import (
     FEATURE_GROUPS, HML263_DIM, HML263Error, TARGET_BONE_LENGTHS, gaussian_filter_nearest, hml263_from_clip,
     hml263_from_joints, preprocess_joints, to_humanml3d_frame)
 from pgt2m_engine.humanml3d import import_new_joints
-from pgt2m_engine.kinematics import forward_kinematics
+from pgt2m_engine.motion.kinematics import forward_kinematics
 from pgt2m_engine.retarget import to_z_up
-from pgt2m_engine.rotations import qconj, qmul, qrot, quat_from_axis_angle, yaw_quat
-from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.rotations import qconj, qmul, qrot, quat_from_axis_angle, yaw_quat
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 
 # found and skipped as in test_humanml3d.py
 H3D = shared_data_dir() / "humanml3d-format"

@@ -13,7 +13,7 @@ import pytest
 
 from pgt2m_engine.cli.memory_images import register_add_images
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.kinematics import rest_positions
+from pgt2m_engine.motion.kinematics import rest_positions
 from pgt2m_engine.memory.images import (
     LANDMARK_INDEX, NoPersonError, PoseDetector, add_images, pose_from_landmarks, to_world,
 )
@@ -21,7 +21,7 @@ from pgt2m_engine.memory.overlay import read_user_poses
 from pgt2m_engine.memory.pose import encode_pose, pose_positions
 from pgt2m_engine.render.png import write_png
 from pgt2m_engine.render.raster import LEFT_COLOR, RIGHT_COLOR, render_pose
-from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 
 J = JOINT_INDEX
 REST = rest_positions(REST_OFFSETS, PARENTS)

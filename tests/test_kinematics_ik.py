@@ -1,9 +1,9 @@
 import numpy as np
 
-from pgt2m_engine.ik import solve_rotations
-from pgt2m_engine.kinematics import forward_kinematics, rest_positions
-from pgt2m_engine.rotations import quat_from_axis_angle
-from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS, SOLE_HEIGHT, FOOT_JOINTS
+from pgt2m_engine.motion.ik import solve_rotations
+from pgt2m_engine.motion.kinematics import forward_kinematics, rest_positions
+from pgt2m_engine.motion.rotations import quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS, SOLE_HEIGHT, FOOT_JOINTS
 
 
 def test_rest_pose_is_the_conventions_t_pose():

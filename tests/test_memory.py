@@ -10,8 +10,8 @@ from pgt2m_engine.memory.overlay import add_user_pose, read_user_poses
 from pgt2m_engine.memory.pose import POSE_DIM, decode_pose, encode_pose, heading_of, pose_positions
 from pgt2m_engine.memory.retrieve import Retriever
 from pgt2m_engine.memory.store import PoseMemory, PoseMemoryError, load_memory, save_memory
-from pgt2m_engine.rotations import qmul, quat_from_axis_angle, yaw_quat
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.rotations import qmul, quat_from_axis_angle, yaw_quat
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 ENC = "test-encoder@000000000000"
 rng = np.random.default_rng(0)

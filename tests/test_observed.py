@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip import MotionClip
-from pgt2m_engine.clip_ops import mirror, on_ground
+from pgt2m_engine.motion.clip import MotionClip
+from pgt2m_engine.motion.clip_ops import mirror, on_ground
 from pgt2m_engine.corpus.captions import mirror_text
 from pgt2m_engine.corpus.observed import Observed, kicks, observed_phrases, punches, raised_hand
-from pgt2m_engine.rotations import quat_from_axis_angle
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.rotations import quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 FPS = 20.0
 

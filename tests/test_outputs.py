@@ -16,9 +16,9 @@ import pytest
 from pgt2m_engine.atomic import atomic_outputs, remove_stale_temporaries
 from pgt2m_engine.bvh.reader import read_bvh
 from pgt2m_engine.cli import main
-from pgt2m_engine.clip import MotionClip, save_clip
-from pgt2m_engine.rotations import qidentity
-from pgt2m_engine.skeleton import REST_OFFSETS
+from pgt2m_engine.motion.clip import MotionClip, save_clip
+from pgt2m_engine.motion.rotations import qidentity
+from pgt2m_engine.motion.skeleton import REST_OFFSETS
 
 RIGS = os.path.join(os.path.dirname(__file__), "data", "rigs")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from pgt2m_engine.evaluation.physics import frame0_feet, longest_float, physics_report, toe_skating
-from pgt2m_engine.kinematics import rest_positions
-from pgt2m_engine.skeleton import PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.kinematics import rest_positions
+from pgt2m_engine.motion.skeleton import PARENTS, REST_OFFSETS
 
 FPS = 20.0
 

@@ -22,7 +22,7 @@ from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.humanml3d import HumanML3DError, load_new_joints
 from pgt2m_engine.importers import import_motion
 from pgt2m_engine.keys import load_keys
-from pgt2m_engine.support import clearance
+from pgt2m_engine.motion.support import clearance
 from pgt2m_engine.timeline import load_timeline
 
 RIGS = Path(__file__).parent / "data" / "rigs"

@@ -10,13 +10,13 @@ import pytest
 from PIL import Image
 
 from pgt2m_engine import cli
-from pgt2m_engine.clip import MotionClip, save_clip
-from pgt2m_engine.kinematics import rest_positions
+from pgt2m_engine.motion.clip import MotionClip, save_clip
+from pgt2m_engine.motion.kinematics import rest_positions
 from pgt2m_engine.render.png import encode_gif, encode_png, gif_delays, write_png
 from pgt2m_engine.render.preview import BAND, GAP, frame_indices, make_animation, make_contact_sheet
 from pgt2m_engine.render.raster import BACKGROUND, VIEWS, make_camera, pose_bounds, render_pose
-from pgt2m_engine.rotations import qidentity
-from pgt2m_engine.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
+from pgt2m_engine.motion.rotations import qidentity
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 
 
 def rest_pose() -> np.ndarray:

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip_ops import resample, resampled_frame_count
-from pgt2m_engine.rotations import qnormalize, quat_from_axis_angle
-from pgt2m_engine.skeleton import NUM_JOINTS
+from pgt2m_engine.motion.clip_ops import resample, resampled_frame_count
+from pgt2m_engine.motion.rotations import qnormalize, quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import NUM_JOINTS
 
 
 @pytest.mark.parametrize("frames,dst,expected", [(61, 20, 61), (61, 24, 73), (61, 30, 91), (120, 30, 179), (1, 60, 1),

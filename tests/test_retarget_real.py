@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip_ops import facing_angle, ground_height
+from pgt2m_engine.motion.clip_ops import facing_angle, ground_height
 from pgt2m_engine.importers import import_motion
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 BANDAI_WALK = "dataset/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh"
 BANDAI_WAVE = "dataset/Bandai-Namco-Research-Motiondataset-2/data/dataset-2_wave-left-hand_normal_001.bvh"
@@ -68,7 +68,7 @@ def test_untuned_cmu_motionbuilder_naming():
 def test_one_capture_on_two_skeletons_gives_one_motion(raw_bvh):
     # CMU 01_01 exists both on the iClone rig (shared data) and in cgspeed's naming: two unrelated
     # skeletons and maps must land on the same canonical motion
-    from pgt2m_engine.rotations import qrot, yaw_quat
+    from pgt2m_engine.motion.rotations import qrot, yaw_quat
 
     def body_frame(pos):
         return qrot(yaw_quat(-np.pi / 2 - facing_angle(pos))[:, None], pos - pos[:, :1])

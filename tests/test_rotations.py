@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pgt2m_engine import rotations as R
+from pgt2m_engine.motion import rotations as R
 
 rng = np.random.default_rng(0)
 Q = R.qnormalize(rng.normal(size=(200, 4)))

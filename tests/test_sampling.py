@@ -62,7 +62,7 @@ def _smooth_motion(n: int = 60) -> np.ndarray:
 def test_imputation_hits_the_target_and_keeps_the_motions_velocity_around_it():
     """A displacement, not a pull: the guide's frame is its pose, and the frames around move by a
     smooth offset with the motion's own velocities, rather than stopping at the pose."""
-    from pgt2m_engine.features import ROTATION_FEATURES
+    from pgt2m_engine.motion.features import ROTATION_FEATURES
     from pgt2m_engine.sampling.guidance import FALLOFF_FRAMES, REACH, PoseTarget, impute
 
     x0 = _smooth_motion()

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pgt2m_engine.clip import MotionClip
-from pgt2m_engine.kinematics import velocity_changes
-from pgt2m_engine.rotations import quat_from_axis_angle
-from pgt2m_engine.skeleton import JOINT_INDEX, REST_OFFSETS
-from pgt2m_engine.support import EDGE_TOUCH, PELVIS_ABOVE_SEAT, TOUCH, clearance, seatedness, supported, unsupported
+from pgt2m_engine.motion.clip import MotionClip
+from pgt2m_engine.motion.kinematics import velocity_changes
+from pgt2m_engine.motion.rotations import quat_from_axis_angle
+from pgt2m_engine.motion.skeleton import JOINT_INDEX, REST_OFFSETS
+from pgt2m_engine.motion.support import EDGE_TOUCH, PELVIS_ABOVE_SEAT, TOUCH, clearance, seatedness, supported, unsupported
 
 FPS = 20.0
 STAND = -REST_OFFSETS[JOINT_INDEX["left_hip"], 2] - REST_OFFSETS[JOINT_INDEX["left_knee"], 2] - REST_OFFSETS[JOINT_INDEX["left_ankle"], 2] + 0.08

@@ -10,8 +10,8 @@ from pgt2m_engine.memory.pose import pose_positions
 from pgt2m_engine.render import preview
 from pgt2m_engine.render.text import ELLIPSIS, LINE_HEIGHT, draw_text, ellipsize, text_height, text_width, wrap_text
 from pgt2m_engine.render.sheet import CAPTION_GAP, CELL_GAP, PAD, PAPER, ROW_GAP, TITLE_GAP, make_pose_sheet
-from pgt2m_engine.rotations import quat_from_axis_angle, qidentity, sixd_from_quat
-from pgt2m_engine.skeleton import JOINT_INDEX
+from pgt2m_engine.motion.rotations import quat_from_axis_angle, qidentity, sixd_from_quat
+from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 INK = (0, 0, 0, 255)
 
@@ -103,8 +103,8 @@ def test_wrap_splits_long_words_and_ellipsizes():
 
 
 def test_preview_labels_its_frames():
-    from pgt2m_engine.clip import MotionClip
-    from pgt2m_engine.skeleton import REST_OFFSETS
+    from pgt2m_engine.motion.clip import MotionClip
+    from pgt2m_engine.motion.skeleton import REST_OFFSETS
     trans = np.tile(REST_OFFSETS[0], (4, 1))
     clip = MotionClip(rotations=qidentity((4, 22)), root_translation=trans, fps=20.0)
     with_labels = preview.make_animation(clip, size=(80, 80), labels=True)
@@ -116,8 +116,8 @@ def test_preview_labels_its_frames():
 
 
 def test_contact_sheet_has_a_title_sub_action_strips_and_guide_frames():
-    from pgt2m_engine.clip import MotionClip
-    from pgt2m_engine.skeleton import REST_OFFSETS
+    from pgt2m_engine.motion.clip import MotionClip
+    from pgt2m_engine.motion.skeleton import REST_OFFSETS
     trans = np.tile(REST_OFFSETS[0], (40, 1))
     guides = [{"frames": [0, 20], "guide_frame": 5}, {"frames": [20, 40], "guide_frame": 30}]
     clip = MotionClip(rotations=qidentity((40, 22)), root_translation=trans, fps=20.0, text="a person walks, then sits",

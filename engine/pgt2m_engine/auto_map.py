@@ -21,10 +21,10 @@ import numpy as np
 
 from .bvh.reader import BvhMotion
 from .joint_map import JointMap, JointMapError, parse_map
-from .kinematics import rest_positions
+from .motion.kinematics import rest_positions
 from .rig_names import NameInfo, parse_name
-from .rotations import qrot
-from .skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
+from .motion.rotations import qrot
+from .motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 
 LEG = ("hip", "knee", "ankle", "foot")
 ARM = ("collar", "shoulder", "elbow", "wrist")

@@ -9,13 +9,13 @@ on for seconds while the body shuffles round) is split into several pins, and th
 from one to the next instead of sliding or being held metres behind the body. A foot under the
 ground is lifted out of it as a whole (ankle and toe together, keeping its pitch: the data's
 planted ankles sit a few centimetres above the rest pose's sole height, so forcing each joint
-down to :data:`~pgt2m_engine.skeleton.SOLE_HEIGHT` would tip the foot). Only
+down to :data:`~pgt2m_engine.motion.skeleton.SOLE_HEIGHT` would tip the foot). Only
 leg rotations change (and the root height where the body itself sits below the floor or a planted
 foot is out of reach); the upper body and the pelvis orientation are left exactly as they were.
 
 :func:`foot_skate` and :func:`penetration` measure the two artefacts (tests and quality probes).
 
-Foot joints and contact arrays follow :data:`~pgt2m_engine.skeleton.FOOT_JOINTS`: columns are
+Foot joints and contact arrays follow :data:`~pgt2m_engine.motion.skeleton.FOOT_JOINTS`: columns are
 left ankle, right ankle, left toe, right toe; the ground is z = 0 (docs/clip-format.md).
 """
 
@@ -25,11 +25,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .clip import GENERATED_FPS, MotionClip
-from .features import CONTACT_HEIGHT, CONTACT_SPEED
-from .kinematics import forward_kinematics, velocity_changes
-from .rotations import qconj, qmul, qrot, quat_between
-from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
+from .motion.clip import GENERATED_FPS, MotionClip
+from .motion.features import CONTACT_HEIGHT, CONTACT_SPEED
+from .motion.kinematics import forward_kinematics, velocity_changes
+from .motion.rotations import qconj, qmul, qrot, quat_between
+from .motion.skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
 from .spans import runs
 
 # The model's contact channel is trusted up to this sole height: generated feet often hover a
@@ -93,7 +93,7 @@ def detect_contacts(
     """Contact flags ``(F, 4)`` (bool) of the foot joints of ``positions (F, 22, 3)``.
 
     A joint is in contact where its sole is near the ground and it moves slowly (the rule the
-    training labels used, :func:`pgt2m_engine.features.foot_contacts`, in m/s so any ``fps``
+    training labels used, :func:`pgt2m_engine.motion.features.foot_contacts`, in m/s so any ``fps``
     works), or, given the model's contact channel ``predicted (F, 4)`` (probabilities) and so
     generated motion, where the model says so (> 0.5) and the sole is within
     :data:`PREDICTED_CONTACT_HEIGHT` of the ground, or the sole is near the ground and slower than

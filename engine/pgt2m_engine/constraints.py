@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import Pgt2mError
-from .features import CONTACT_FEATURES
-from .rotations import wrap_angle
+from .motion.features import CONTACT_FEATURES
+from .motion.rotations import wrap_angle
 
 START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (docs/clip-format.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)
@@ -33,7 +33,7 @@ class ConstraintError(Pgt2mError, ValueError):
 @dataclass(frozen=True)
 class RootKey:
     """Where the root is at ``frame``: ``xy (2,)`` world ground position and/or ``heading``
-    (radians, as :func:`~pgt2m_engine.clip_ops.facing_angle`); None leaves it free."""
+    (radians, as :func:`~pgt2m_engine.motion.clip_ops.facing_angle`); None leaves it free."""
 
     frame: int
     xy: np.ndarray | None = None

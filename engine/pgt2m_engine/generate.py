@@ -18,9 +18,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .assets import check_encoder_id, read_manifest, sha256_file, verify_file
-from .clip import GENERATED_FPS, MotionClip
+from .motion.clip import GENERATED_FPS, MotionClip
 from .control import Constraints
-from .features import HEIGHT_AND_ROTATIONS
+from .motion.features import HEIGHT_AND_ROTATIONS
 from .keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import Backing, nearest_known

@@ -29,8 +29,8 @@ import numpy as np
 from .bvh.reader import BvhMotion
 from .errors import Pgt2mError
 from .limits import read_json
-from .rotations import qrot
-from .skeleton import JOINT_NAMES
+from .motion.rotations import qrot
+from .motion.skeleton import JOINT_NAMES
 
 
 class JointMapError(Pgt2mError, ValueError):

@@ -10,7 +10,7 @@ import numpy as np
 
 from .assets import MODEL_DIR, assets_dir, verify_file
 from .errors import needs_extra
-from .features import ROTATION_FEATURES
+from .motion.features import ROTATION_FEATURES
 from .sampling.schedule import Schedule, ScheduleError
 from .settings import GenerationError
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import defaults
-from .clip import GENERATED_FPS
+from .motion.clip import GENERATED_FPS
 from .errors import Pgt2mError
 from .sampling import SAMPLERS
 

@@ -9,11 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cleanup import detect_contacts, fix_feet, fix_feet_cyclic
-from .clip import GENERATED_FPS, MotionClip
-from .clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
+from .motion.clip import GENERATED_FPS, MotionClip
+from .motion.clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
 from .constraints import START_HEADING, Placement, TurnTarget, steer_turns
 from .control import Constraints
-from .features import CONTACT_FEATURES, FEATURE_DIM, decode
+from .motion.features import CONTACT_FEATURES, FEATURE_DIM, decode
 from .memory.retrieve import Guide
 from .onnx_model import MotionModel
 from .progress import OnStep, report_step
@@ -21,7 +21,7 @@ from .sampling import SAMPLERS
 from .sampling.guidance import PoseTarget, impute, key_weights
 from .sampling.windows import Window, blend
 from .settings import Settings
-from .support import supported
+from .motion.support import supported
 from .timeline import Timeline
 
 PATH_OVERSHOOT_WARNING = 0.05  # m past a path's end worth a warning

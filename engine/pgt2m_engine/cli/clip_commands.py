@@ -8,8 +8,8 @@ from pathlib import Path
 
 from ..atomic import atomic_outputs, write_text
 from ..bvh.writer import DEFAULT_UNIT, UNIT_SCALE, write_bvh
-from ..clip import load_clip, save_clip
-from ..clip_ops import at_fps
+from ..motion.clip import load_clip, save_clip
+from ..motion.clip_ops import at_fps
 from ..errors import Pgt2mError
 from ..export_names import NAMINGS
 from ..importers import import_motion

@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..bvh.writer import write_bvh
-    from ..clip import save_clip
-    from ..clip_ops import at_fps
+    from ..motion.clip import save_clip
+    from ..motion.clip_ops import at_fps
     from ..defaults import DEMO_BVH_FPS
     from ..generate import Generator, Settings
     from ..render.preview import write_preview

@@ -163,7 +163,7 @@ def _hml263(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..atomic import atomic_path
-    from ..clip import load_clip
+    from ..motion.clip import load_clip
     from ..errors import Pgt2mError
     from ..evaluation.hml_vectors import hml263_from_clip
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .. import defaults
 from ..atomic import atomic_outputs
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control import Constraints, load_path
 from ..generate import Settings
@@ -129,7 +129,7 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
 def _write_outputs(result, paths: dict[str, Path]) -> None:
     """The clip and, where named, its BVH and contact sheet."""
     from ..bvh.writer import write_bvh
-    from ..clip import save_clip
+    from ..motion.clip import save_clip
     from ..render.preview import write_preview
 
     save_clip(result.clip, paths["clip"])

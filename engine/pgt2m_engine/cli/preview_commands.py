@@ -7,7 +7,7 @@ import json
 import re
 from pathlib import Path
 
-from ..clip import load_clip
+from ..motion.clip import load_clip
 from ..errors import Pgt2mError
 from ..limits import MAX_PREVIEW_FRAMES, MAX_PREVIEW_PIXELS
 from ..render.preview import PREVIEW_SUFFIXES, SHEET_FRAMES, write_preview

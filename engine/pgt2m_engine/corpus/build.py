@@ -40,16 +40,16 @@ import numpy as np
 
 from ..atomic import atomic_path, write_text
 from ..bvh.reader import read_bvh
-from ..clip import GENERATED_FPS, MotionClip
-from ..clip_ops import chain, mirror
+from ..motion.clip import GENERATED_FPS, MotionClip
+from ..motion.clip_ops import chain, mirror
 from ..errors import Pgt2mError
-from ..features import FEATURE_DIM, encode
+from ..motion.features import FEATURE_DIM, encode
 from ..humanml3d import import_new_joints, read_split
 from ..importers import choose_map
 from tqdm import tqdm
 from ..retarget import retarget_bvh
-from .. import support
-from ..support import supported
+from ..motion import support
+from ..motion.support import supported
 from .observed import observed_phrases
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
 from .library import list_library_sources

@@ -21,7 +21,7 @@ import io
 import math
 from pathlib import Path
 
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..limits import MAX_SECONDS, MAX_TEXT_BYTES, read_json, read_text, shown
 from .source import Source

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..clip import GENERATED_FPS
-from ..features import foot_contacts
-from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
+from ..motion.clip import GENERATED_FPS
+from ..motion.features import foot_contacts
+from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
 
 _J = JOINT_INDEX
 SIDES = ("left", "right")

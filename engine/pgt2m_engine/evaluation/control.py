@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clip import MotionClip
-from ..clip_ops import facing_angle
+from ..motion.clip import MotionClip
+from ..motion.clip_ops import facing_angle
 from ..constraints import GroundPath
 from ..corpus.build import Corpus
-from ..kinematics import forward_kinematics, velocity_changes
+from ..motion.kinematics import forward_kinematics, velocity_changes
 from ..keys import Key
 from ..sampling.windows import plan_windows
-from ..skeleton import PARENTS
+from ..motion.skeleton import PARENTS
 
 SEAM_REACH = 3  # frames either side of a seam whose jumps count as the seam's
 

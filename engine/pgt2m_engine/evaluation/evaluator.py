@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from ..assets import assets_dir, sha256_file, verify_file
-from ..clip import MotionClip
+from ..motion.clip import MotionClip
 from ..errors import Pgt2mError, needs_extra
-from ..features import encode
+from ..motion.features import encode
 from ..model.data import normalise
 
 EVALUATOR_DIR = "evaluator"  # under assets/

@@ -40,13 +40,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clip import GENERATED_FPS, MotionClip
-from ..clip_ops import resample
+from ..motion.clip import GENERATED_FPS, MotionClip
+from ..motion.clip_ops import resample
 from ..errors import Pgt2mError
-from ..kinematics import forward_kinematics
+from ..motion.kinematics import forward_kinematics
 from ..retarget import to_z_up
-from ..rotations import qconj, qmul, qrot, quat_between, sixd_from_quat
-from ..skeleton import NUM_JOINTS, PARENTS
+from ..motion.rotations import qconj, qmul, qrot, quat_between, sixd_from_quat
+from ..motion.skeleton import NUM_JOINTS, PARENTS
 
 HML263_DIM = 263
 

@@ -18,10 +18,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..kinematics import velocity_changes
-from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
+from ..motion.kinematics import velocity_changes
+from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
 from ..spans import runs
-from ..support import clearance
+from ..motion.support import clearance
 
 TOES = np.array([JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]])
 CONTACT_HEIGHT = 0.05  # m

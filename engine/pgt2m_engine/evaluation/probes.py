@@ -19,12 +19,12 @@ from typing import Callable
 
 import numpy as np
 
-from ..clip import GENERATED_FPS, MotionClip
-from ..clip_ops import face_and_ground, facing_angle
+from ..motion.clip import GENERATED_FPS, MotionClip
+from ..motion.clip_ops import face_and_ground, facing_angle
 from ..control import Constraints
-from ..features import CONTACT_HEIGHT
+from ..motion.features import CONTACT_HEIGHT
 from ..generate import Generator, Settings
-from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
+from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
 
 J = JOINT_INDEX
 SKATE_SPEED = 0.25  # m/s

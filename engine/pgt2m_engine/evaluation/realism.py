@@ -27,13 +27,13 @@ from typing import Callable
 import numpy as np
 
 from .. import defaults
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..corpus.build import Corpus
 from ..corpus.observed import SIDES, ankle_rise, kicks, steps, wrist_reach
 from ..generate import Generator, Settings
 from ..memory.pose import pose_positions
-from ..skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
-from ..support import PELVIS_ABOVE_SEAT
+from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
+from ..motion.support import PELVIS_ABOVE_SEAT
 from .physics import PhysicsReport, physics_report
 
 _J = JOINT_INDEX

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..assets import assets_dir, sha256_file
 from ..corpus.paths import cache_dir
 from ..errors import Pgt2mError
@@ -93,7 +93,7 @@ class TestSet:
 
 def load_test_set(limit: int | None = None) -> TestSet:
     from ..corpus.build import Corpus
-    from ..features import encode
+    from ..motion.features import encode
     from tqdm import tqdm
     from ..text.encoder import get_encoder
 

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..assets import check_encoder_id
 from ..atomic import atomic_path
-from ..clip_ops import facing_angle
+from ..motion.clip_ops import facing_angle
 from ..errors import Pgt2mError
 from .coverage import LIFTED, UNKNOWN_BELOW, Backing
 

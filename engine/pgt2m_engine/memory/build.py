@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..corpus.build import Corpus
 from tqdm import tqdm
 from ..text.encoder import TextEncoder

@@ -35,9 +35,9 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import Pgt2mError
-from ..ik import solve_rotations
+from ..motion.ik import solve_rotations
 from ..limits import MAX_TEXT_BYTES, read_text
-from ..skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
+from ..motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 from .pose import encode_pose, pose_positions
 from ..text.stated_turns import without_circles
 

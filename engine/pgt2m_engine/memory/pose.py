@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import forward_kinematics
-from ..rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
-from ..skeleton import FOOT_JOINTS, NUM_JOINTS, PARENTS, REST_OFFSETS, SOLE_HEIGHT
+from ..motion.kinematics import forward_kinematics
+from ..motion.rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
+from ..motion.skeleton import FOOT_JOINTS, NUM_JOINTS, PARENTS, REST_OFFSETS, SOLE_HEIGHT
 
 POSE_DIM = NUM_JOINTS * 6
 

@@ -14,10 +14,10 @@ from typing import Protocol
 
 import numpy as np
 
-from ..clip_ops import mirror
+from ..motion.clip_ops import mirror
 from ..corpus.build import Corpus
-from ..kinematics import forward_kinematics
-from ..skeleton import PARENTS, REST_OFFSETS
+from ..motion.kinematics import forward_kinematics
+from ..motion.skeleton import PARENTS, REST_OFFSETS
 from .pose import encode_pose, face_forward
 
 

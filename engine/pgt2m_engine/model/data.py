@@ -20,7 +20,7 @@ import numpy as np
 from ..atomic import atomic_path
 from ..corpus.build import Corpus
 from ..errors import Pgt2mError
-from ..features import ROTATION_FEATURES, encode
+from ..motion.features import ROTATION_FEATURES, encode
 from ..memory.retrieve import Retriever
 from tqdm import tqdm
 from ..text.encoder import TextEncoder

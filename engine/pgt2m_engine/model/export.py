@@ -22,10 +22,10 @@ import torch
 
 from ..assets import MODEL_DIR, assets_dir, read_manifest, sha256_file, update_manifest, verify_file
 from ..atomic import atomic_path, write_text
-from ..clip import GENERATED_FPS
+from ..motion.clip import GENERATED_FPS
 from ..corpus.build import CORPUS_VERSION, SHARED_DATA
 from ..errors import Pgt2mError
-from ..features import FEATURE_DIM
+from ..motion.features import FEATURE_DIM
 from ..memory.action_stats import STATS_ASSET, load_action_stats
 from ..memory.default import MEMORY_ASSET
 from ..memory.pose import POSE_DIM

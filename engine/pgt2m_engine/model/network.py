@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from ..features import FEATURE_DIM
+from ..motion.features import FEATURE_DIM
 from ..memory.pose import POSE_DIM
 
 

@@ -12,9 +12,9 @@ import numpy as np
 
 from pathlib import Path
 
-from ..clip import MotionClip
+from ..motion.clip import MotionClip
 from .png import MAX_FPS, write_gif, write_png
-from ..skeleton import JOINT_INDEX
+from ..motion.skeleton import JOINT_INDEX
 from .text import LINE_HEIGHT, draw_text, text_height, text_width, wrap_text
 from .raster import (BACKGROUND, DEFAULT_VIEW, RGBA, TRANSPARENT, head_centres, make_camera, pose_bounds,
                      render_backdrop, render_pose)

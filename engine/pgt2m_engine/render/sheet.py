@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..skeleton import JOINT_INDEX, NUM_JOINTS
+from ..motion.skeleton import JOINT_INDEX, NUM_JOINTS
 from .text import LINE_HEIGHT, draw_text, text_height, text_width, wrap_text
 from .raster import (BACKGROUND, DEFAULT_VIEW, RGBA, head_centres, make_camera, pose_bounds, render_backdrop,
                      render_pose)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..features import ROTATION_FEATURES
+from ..motion.features import ROTATION_FEATURES
 
 FALLOFF_FRAMES = 3.0  # Gaussian sigma (frames) of the pull on the neighbouring frames
 REACH = 4.0  # beyond this many sigmas the pull is left out (below 0.04 %)

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
-from .errors import Pgt2mError
+from ..atomic import atomic_path
+from ..errors import Pgt2mError
 from .kinematics import forward_kinematics
-from .limits import MAX_FRAMES, LimitError, check_frames, npz_arrays, npz_members, real_dtype, shown
+from ..limits import MAX_FRAMES, LimitError, check_frames, npz_arrays, npz_members, real_dtype, shown
 from .rotations import qnormalize
 from .skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, REST_OFFSETS
 
