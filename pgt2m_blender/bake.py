@@ -17,10 +17,10 @@ import bpy
 import numpy as np
 from mathutils import Quaternion
 
-from pgt2m_engine.auto_map import AutoMap, Skeleton, auto_map
+from pgt2m_engine.rig.auto_map import AutoMap, Skeleton, auto_map
 from pgt2m_engine.motion.clip import MotionClip
 from pgt2m_engine.motion.clip_ops import resample
-from pgt2m_engine.joint_map import JointMapError
+from pgt2m_engine.rig.joint_map import JointMapError
 from pgt2m_engine.motion.rotations import qcontinuous, quat_from_matrix
 from pgt2m_engine.motion.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 

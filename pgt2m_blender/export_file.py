@@ -2,7 +2,7 @@
 runs in a Python with bpy).
 
 The clip is baked onto a fresh SMPL-22 armature with its mannequin body in an empty scene, the
-bones are renamed to the chosen rig's names (``pgt2m_engine.export_names``), and the scene is
+bones are renamed to the chosen rig's names (``pgt2m_engine.rig.export_names``), and the scene is
 exported. For Unreal's naming the pelvis hangs from a ``root`` bone on the ground, which carries
 the clip's root motion when the clip was made in place.
 
@@ -21,7 +21,7 @@ import bpy
 from pgt2m_engine.atomic import atomic_path
 from pgt2m_engine.motion.clip import MotionClip, load_clip
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.export_names import NAMINGS, ROOT_BONE
+from pgt2m_engine.rig.export_names import NAMINGS, ROOT_BONE
 
 from . import armature, bake
 

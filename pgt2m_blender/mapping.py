@@ -18,7 +18,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from pgt2m_engine.atomic import write_text
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.limits import read_json
-from pgt2m_engine.rig_names import mirror_name
+from pgt2m_engine.rig.rig_names import mirror_name
 from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
 from . import bake, errors, retarget, rigs

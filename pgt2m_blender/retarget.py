@@ -1,5 +1,5 @@
 """Retargeting SMPL-22 motion onto other rigs through a bone map (found by the engine's
-:mod:`~pgt2m_engine.auto_map` or edited by the user), with the rest-pose alignment that lets an
+:mod:`~pgt2m_engine.rig.auto_map` or edited by the user), with the rest-pose alignment that lets an
 A-pose rig receive T-pose motion. Pure numpy.
 
 Each mapped bone gets the world rotation of its SMPL joint, after a fixed per-bone correction
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgt2m_engine.joint_map import JointMapError, parse_entry
+from pgt2m_engine.rig.joint_map import JointMapError, parse_entry
 from pgt2m_engine.motion.kinematics import global_rotations, rest_positions
 from pgt2m_engine.motion.rotations import qconj, qcontinuous, qmul, qrot, quat_between, quat_from_frames
 from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pgt2m_engine.auto_map import auto_map_bvh
-from pgt2m_engine.bvh.reader import read_bvh
+from pgt2m_engine.rig.auto_map import auto_map_bvh
+from pgt2m_engine.rig.bvh.reader import read_bvh
 from pgt2m_engine.corpus.paths import cache_dir
-from pgt2m_engine.joint_map import load_map, shipped_maps
-from pgt2m_engine.retarget import retarget_bvh
+from pgt2m_engine.rig.joint_map import load_map, shipped_maps
+from pgt2m_engine.rig.to_smpl import retarget_bvh
 
 RIGS = Path(__file__).resolve().parents[1] / "tests" / "data" / "rigs"
 REAL = [  # (naming, source, file under the cache folder, shipped map)

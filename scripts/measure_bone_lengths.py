@@ -14,10 +14,10 @@ import sys
 
 import numpy as np
 
-from pgt2m_engine.bvh import read_bvh
-from pgt2m_engine.importers import choose_map
-from pgt2m_engine.joint_map import mapped_positions
-from pgt2m_engine.retarget import bone_lengths, to_z_up
+from pgt2m_engine.rig.bvh import read_bvh
+from pgt2m_engine.rig.importers import choose_map
+from pgt2m_engine.rig.joint_map import mapped_positions
+from pgt2m_engine.rig.to_smpl import bone_lengths, to_z_up
 from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES
 
 SMPL_SPLITS = {  # SMPL neutral T-pose lengths (m) of the bones in each chain

@@ -104,7 +104,7 @@ def cases(d: Path, make: bool) -> list[tuple[str, list[str]]]:
     cap = "walk.bvh,a person walks forward\n"
     return [
         (f"BVH, 65 joints x {at:,} frames (the joint-frame limit)", ["-c", CLI, "import", str(_m(make, long_take, d / "at.bvh", at)), "--out", str(d / "o.npz")]),
-        ("the same file, read_bvh alone", ["-c", CALL, "pgt2m_engine.bvh.reader.read_bvh", str(d / "at.bvh")]),
+        ("the same file, read_bvh alone", ["-c", CALL, "pgt2m_engine.rig.bvh.reader.read_bvh", str(d / "at.bvh")]),
         (f"BVH, 65 joints x {at + 1:,} frames", ["-c", CLI, "import", str(_m(make, long_take, d / "over.bvh", at + 1)), "--out", str(d / "o.npz")]),
         ("BVH, 40 KB declaring 1,024 joints x 216,000 frames", ["-c", CLI, "import", str(_m(make, declared_take, d / "decl.bvh", 1024, 216_000)), "--out", str(d / "o.npz")]),
         ("HumanML3D .npy, 72,000 frames (3,600 s)", ["-c", CLI, "import", str(_m(make, new_joints, d / "at.npy", 72_000)), "--out", str(d / "o.npz")]),
@@ -160,7 +160,7 @@ def main() -> None:
         d = args.keep or Path(tmp)
         d.mkdir(parents=True, exist_ok=True)
         subprocess.run([sys.executable, __file__, "--make", str(d)], check=True)  # this process stays small
-        base = peak_rss(["-c", "import pgt2m_engine.motion.clip, pgt2m_engine.bvh.reader"])[1]
+        base = peak_rss(["-c", "import pgt2m_engine.motion.clip, pgt2m_engine.rig.bvh.reader"])[1]
         print(f"| input | peak RSS | outcome |\n|---|---|---|\n| (Python, numpy and the engine imported) | {base:.0f} MB | |")
         for what, argv in cases(d, make=False):
             code, mb, last = peak_rss(argv)

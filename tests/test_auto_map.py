@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pgt2m_engine.auto_map import auto_map_bvh
-from pgt2m_engine.bvh.reader import read_bvh
-from pgt2m_engine.importers import choose_map, import_motion
-from pgt2m_engine.joint_map import JointMapError, load_map, mapped_positions, shipped_maps
-from pgt2m_engine.retarget import retarget_bvh
-from pgt2m_engine.rig_names import parse_name
+from pgt2m_engine.rig.auto_map import auto_map_bvh
+from pgt2m_engine.rig.bvh.reader import read_bvh
+from pgt2m_engine.rig.importers import choose_map, import_motion
+from pgt2m_engine.rig.joint_map import JointMapError, load_map, mapped_positions, shipped_maps
+from pgt2m_engine.rig.to_smpl import retarget_bvh
+from pgt2m_engine.rig.rig_names import parse_name
 from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
 RIGS = Path(__file__).parent / "data" / "rigs"
@@ -182,7 +182,7 @@ def test_a_rig_without_a_head_joint_in_centimetres(tmp_path):
 
 
 def test_mirror_names_both_ways():
-    from pgt2m_engine.rig_names import mirror_name
+    from pgt2m_engine.rig.rig_names import mirror_name
 
     for a, b in (("thigh.L", "thigh.R"), ("upperarm_l", "upperarm_r"), ("Bip01 L Thigh", "Bip01 R Thigh"),
                  ("lShin", "rShin"), ("mixamorig:LeftArm", "mixamorig:RightArm"), ("J_Bip_L_Hand", "J_Bip_R_Hand")):

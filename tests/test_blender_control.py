@@ -11,7 +11,7 @@ from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: 
 bpy = require_bpy()
 
 from pgt2m_blender import actions, armature, bake, export_file, state  # noqa: E402
-from pgt2m_engine.export_names import NAMINGS  # noqa: E402
+from pgt2m_engine.rig.export_names import NAMINGS  # noqa: E402
 from pgt2m_engine.motion.skeleton import JOINT_NAMES  # noqa: E402
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from bvh_fixtures import write_chain_bvh
-from pgt2m_engine.bvh import BvhError, read_bvh
+from pgt2m_engine.rig.bvh import BvhError, read_bvh
 from pgt2m_engine.motion.rotations import qrot, quat_from_euler
 
 

@@ -57,7 +57,7 @@ def test_an_internal_error_is_one_line_with_exit_1(monkeypatch, capsys, tmp_path
 def test_json_from_import_export_and_preview(tmp_path, capsys):
     from test_render import walking_clip
 
-    from pgt2m_engine.bvh.writer import write_bvh
+    from pgt2m_engine.rig.bvh.writer import write_bvh
     from pgt2m_engine.motion.clip import save_clip
 
     clip = save_clip(walking_clip(10), tmp_path / "w.npz")

@@ -31,9 +31,9 @@ from pgt2m_engine.corpus.paths import shared_data_dir
 from pgt2m_engine.evaluation.hml_vectors import (
     FEATURE_GROUPS, HML263_DIM, HML263Error, TARGET_BONE_LENGTHS, gaussian_filter_nearest, hml263_from_clip,
     hml263_from_joints, preprocess_joints, to_humanml3d_frame)
-from pgt2m_engine.humanml3d import import_new_joints
+from pgt2m_engine.rig.humanml3d import import_new_joints
 from pgt2m_engine.motion.kinematics import forward_kinematics
-from pgt2m_engine.retarget import to_z_up
+from pgt2m_engine.rig.to_smpl import to_z_up
 from pgt2m_engine.motion.rotations import qconj, qmul, qrot, quat_from_axis_angle, yaw_quat
 from pgt2m_engine.motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pgt2m_engine.corpus.paths import shared_data_dir
-from pgt2m_engine.humanml3d import HumanML3DError, import_new_joints, read_index, read_split
+from pgt2m_engine.rig.humanml3d import HumanML3DError, import_new_joints, read_index, read_split
 
 H3D = shared_data_dir() / "humanml3d-format"
 SAMPLES = sorted((H3D / "new_joints").glob("*.npy")) if H3D.is_dir() else []

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pgt2m_engine.atomic import atomic_outputs, remove_stale_temporaries
-from pgt2m_engine.bvh.reader import read_bvh
+from pgt2m_engine.rig.bvh.reader import read_bvh
 from pgt2m_engine.cli import main
 from pgt2m_engine.motion.clip import MotionClip, save_clip
 from pgt2m_engine.motion.rotations import qidentity

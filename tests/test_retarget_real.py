@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pgt2m_engine.motion.clip_ops import facing_angle, ground_height
-from pgt2m_engine.importers import import_motion
+from pgt2m_engine.rig.importers import import_motion
 from pgt2m_engine.motion.skeleton import JOINT_INDEX
 
 BANDAI_WALK = "dataset/Bandai-Namco-Research-Motiondataset-1/data/dataset-1_walk_normal_001.bvh"

@@ -113,9 +113,9 @@ def _synthetic_memory(d: int):
 
 
 def _bench_map(args: argparse.Namespace) -> int:
-    from ..auto_map import auto_map_bvh
-    from ..bvh.reader import read_bvh
-    from ..rig_names import parse_name
+    from ..rig.auto_map import auto_map_bvh
+    from ..rig.bvh.reader import read_bvh
+    from ..rig.rig_names import parse_name
 
     rigs = sorted((REPO / "tests" / "data" / "rigs").glob("*.bvh"))
     if not rigs:

@@ -7,12 +7,12 @@ import json
 from pathlib import Path
 
 from ..atomic import atomic_outputs, write_text
-from ..bvh.writer import DEFAULT_UNIT, UNIT_SCALE, write_bvh
+from ..rig.bvh.writer import DEFAULT_UNIT, UNIT_SCALE, write_bvh
 from ..motion.clip import load_clip, save_clip
 from ..motion.clip_ops import at_fps
 from ..errors import Pgt2mError
-from ..export_names import NAMINGS
-from ..importers import import_motion
+from ..rig.export_names import NAMINGS
+from ..rig.importers import import_motion
 from ..limits import MAX_FPS, MAX_SECONDS, MIN_FPS
 
 

@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bvh.writer import write_bvh
+    from ..rig.bvh.writer import write_bvh
     from ..motion.clip import save_clip
     from ..motion.clip_ops import at_fps
     from ..defaults import DEMO_BVH_FPS

@@ -128,7 +128,7 @@ def _report(result, paths: dict[str, Path], as_json: bool) -> None:
 
 def _write_outputs(result, paths: dict[str, Path]) -> None:
     """The clip and, where named, its BVH and contact sheet."""
-    from ..bvh.writer import write_bvh
+    from ..rig.bvh.writer import write_bvh
     from ..motion.clip import save_clip
     from ..render.preview import write_preview
 

@@ -39,15 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path, write_text
-from ..bvh.reader import read_bvh
+from ..rig.bvh.reader import read_bvh
 from ..motion.clip import GENERATED_FPS, MotionClip
 from ..motion.clip_ops import chain, mirror
 from ..errors import Pgt2mError
 from ..motion.features import FEATURE_DIM, encode
-from ..humanml3d import import_new_joints, read_split
-from ..importers import choose_map
+from ..rig.humanml3d import import_new_joints, read_split
+from ..rig.importers import choose_map
 from tqdm import tqdm
-from ..retarget import retarget_bvh
+from ..rig.to_smpl import retarget_bvh
 from ..motion import support
 from ..motion.support import supported
 from .observed import observed_phrases

@@ -44,7 +44,7 @@ from ..motion.clip import GENERATED_FPS, MotionClip
 from ..motion.clip_ops import resample
 from ..errors import Pgt2mError
 from ..motion.kinematics import forward_kinematics
-from ..retarget import to_z_up
+from ..rig.to_smpl import to_z_up
 from ..motion.rotations import qconj, qmul, qrot, quat_between, sixd_from_quat
 from ..motion.skeleton import NUM_JOINTS, PARENTS
 

@@ -4,7 +4,7 @@ retargeters without a mapping step. The hierarchy stays SMPL-22's."""
 
 from __future__ import annotations
 
-from .motion.skeleton import JOINT_NAMES
+from ..motion.skeleton import JOINT_NAMES
 
 _SIDED = {  # SMPL part -> (Mixamo, Unreal with {s} = l/r)
     "hip": ("UpLeg", "thigh_{s}"), "knee": ("Leg", "calf_{s}"), "ankle": ("Foot", "foot_{s}"), "foot": ("ToeBase", "ball_{s}"),

@@ -14,10 +14,10 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..errors import Pgt2mError
-from ..motion.kinematics import global_rotations
-from ..limits import LONGER_TAKE, MAX_CHANNELS, MAX_JOINT_FRAMES, MAX_JOINTS, LimitError, check_frames, regular_file, shown
-from ..motion.rotations import qrot, quat_from_euler
+from ...errors import Pgt2mError
+from ...motion.kinematics import global_rotations
+from ...limits import LONGER_TAKE, MAX_CHANNELS, MAX_JOINT_FRAMES, MAX_JOINTS, LimitError, check_frames, regular_file, shown
+from ...motion.rotations import qrot, quat_from_euler
 
 _POSITION = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import write_text
-from ..motion.clip import MotionClip
-from ..motion.kinematics import children_of
-from ..motion.rotations import euler_from_quat
-from ..motion.skeleton import JOINT_NAMES, PARENTS
+from ...atomic import write_text
+from ...motion.clip import MotionClip
+from ...motion.kinematics import children_of
+from ...motion.rotations import euler_from_quat
+from ...motion.skeleton import JOINT_NAMES, PARENTS
 
 ROTATION_ORDER = "ZXY"
 UNIT_SCALE = {"m": 1.0, "cm": 100.0}

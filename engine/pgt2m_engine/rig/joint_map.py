@@ -13,7 +13,7 @@ In a list, a joint with a zero OFFSET (it sits on its parent) is passed over for
 candidate, so one map serves rigs that do and do not put their neck and collar joints on the
 chest joint.
 
-Shipped maps live in ``pgt2m_engine/maps/``; a user passes their own file for another rig.
+Shipped maps live in ``pgt2m_engine/rig/maps/``; a user passes their own file for another rig.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from .bvh.reader import BvhMotion
-from .errors import Pgt2mError
-from .limits import read_json
-from .motion.rotations import qrot
-from .motion.skeleton import JOINT_NAMES
+from ..errors import Pgt2mError
+from ..limits import read_json
+from ..motion.rotations import qrot
+from ..motion.skeleton import JOINT_NAMES
 
 
 class JointMapError(Pgt2mError, ValueError):
@@ -172,5 +172,5 @@ def load_map(path: str | os.PathLike) -> JointMap:
 
 def shipped_maps() -> list[JointMap]:
     """The maps that come with the engine."""
-    folder = resources.files("pgt2m_engine") / "maps"
+    folder = resources.files("pgt2m_engine") / "rig" / "maps"
     return [parse_map(json.loads(f.read_text(encoding="utf-8")), f"maps/{f.name}") for f in sorted(folder.iterdir(), key=lambda f: f.name) if f.name.endswith(".json")]

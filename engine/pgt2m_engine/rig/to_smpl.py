@@ -13,14 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bvh.reader import BvhMotion
-from .motion.clip import GENERATED_FPS, MotionClip
-from .motion.clip_ops import face_and_ground, resample
-from .motion.ik import MULTI_CHILD, solve_rotations
-from .motion.kinematics import children_of
-from .motion.rotations import frame_basis
+from ..motion.clip import GENERATED_FPS, MotionClip
+from ..motion.clip_ops import face_and_ground, resample
+from ..motion.ik import MULTI_CHILD, solve_rotations
+from ..motion.kinematics import children_of
+from ..motion.rotations import frame_basis
 from .joint_map import JointMap, mapped_positions
-from .motion.kinematics import forward_kinematics
-from .motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
+from ..motion.kinematics import forward_kinematics
+from ..motion.skeleton import JOINT_INDEX, PARENTS, REST_OFFSETS
 
 # (name, metres per unit) tried when reporting a file's unit
 _UNITS = (("m", 1.0), ("dm", 0.1), ("cm", 0.01), ("mm", 0.001), ("inch", 0.0254), ("foot", 0.3048))

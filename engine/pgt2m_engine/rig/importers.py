@@ -8,13 +8,13 @@ from pathlib import Path
 
 from .auto_map import AutoMap, auto_map_bvh
 from .bvh.reader import BvhMotion, read_bvh
-from .motion.clip_ops import on_ground
-from .errors import Pgt2mError
+from ..motion.clip_ops import on_ground
+from ..errors import Pgt2mError
 from .humanml3d import import_new_joints
 from .joint_map import JointMap, JointMapError, load_map, shipped_maps
-from .limits import shown
-from .retarget import RetargetResult, retarget_bvh
-from .motion.support import grounded_start
+from ..limits import shown
+from .to_smpl import RetargetResult, retarget_bvh
+from ..motion.support import grounded_start
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ the chain each joint sits compared with the SMPL body (arc length over height, w
 T-poses share). SMPL joints a sparse rig lacks become ``between`` points on their neighbours'
 segment, or an ``end_site`` past the last joint, as in the shipped maps.
 
-The result is an ordinary :class:`~pgt2m_engine.joint_map.JointMap` (``--write-map`` saves it for
+The result is an ordinary :class:`~pgt2m_engine.rig.joint_map.JointMap` (``--write-map`` saves it for
 editing) with a confidence and the list of guesses made.
 """
 
@@ -21,10 +21,10 @@ import numpy as np
 
 from .bvh.reader import BvhMotion
 from .joint_map import JointMap, JointMapError, parse_map
-from .motion.kinematics import rest_positions
+from ..motion.kinematics import rest_positions
 from .rig_names import NameInfo, parse_name
-from .motion.rotations import qrot
-from .motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
+from ..motion.rotations import qrot
+from ..motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS
 
 LEG = ("hip", "knee", "ankle", "foot")
 ARM = ("collar", "shoulder", "elbow", "wrist")

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .motion.clip import GENERATED_FPS  # HumanML3D's rate: the model generates at it
-from .errors import Pgt2mError
-from .limits import LONGER_TAKE, MAX_TEXT_BYTES, LimitError, check_frames, npy_header, read_text, real_dtype, shown
-from .retarget import RetargetResult, measured_rest_offsets, retarget_positions, to_z_up
-from .motion.skeleton import NUM_JOINTS
+from ..motion.clip import GENERATED_FPS  # HumanML3D's rate: the model generates at it
+from ..errors import Pgt2mError
+from ..limits import LONGER_TAKE, MAX_TEXT_BYTES, LimitError, check_frames, npy_header, read_text, real_dtype, shown
+from .to_smpl import RetargetResult, measured_rest_offsets, retarget_positions, to_z_up
+from ..motion.skeleton import NUM_JOINTS
 
 
 class HumanML3DError(Pgt2mError, ValueError):
