@@ -16,9 +16,9 @@ from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import Settings
 from pgt2m_engine.wording import describe_turn
-from pgt2m_engine.spans import layout_spans
+from pgt2m_engine.control.spans import layout_spans
 from pgt2m_engine.text.split import clean_prompt
-from pgt2m_engine.timeline import Timeline, TimelineEntry
+from pgt2m_engine.control.timeline import Timeline, TimelineEntry
 
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
 from .jobs import JobOperator, StatusReports

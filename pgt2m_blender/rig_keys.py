@@ -1,5 +1,5 @@
 """What the animator's scene gives a generation besides the prompt, read on the main thread into
-the engine's :class:`~pgt2m_engine.control.Constraints`: the rig's pose at the start frame (a
+the engine's :class:`~pgt2m_engine.control.constraints.Constraints`: the rig's pose at the start frame (a
 clip that continues the previous one), the poses the animator keyed (in-betweening), a curve
 the root walks along.
 
@@ -14,9 +14,9 @@ import bpy
 import numpy as np
 
 from pgt2m_engine.motion.clip import GENERATED_FPS
-from pgt2m_engine.constraints import ConstraintError, GroundPath
-from pgt2m_engine.control import Constraints
-from pgt2m_engine.keys import Key
+from pgt2m_engine.control.trajectory import ConstraintError, GroundPath
+from pgt2m_engine.control.constraints import Constraints
+from pgt2m_engine.control.keys import Key
 from pgt2m_engine.motion.skeleton import JOINT_NAMES, REST_OFFSETS
 
 from . import actions, bake, retarget

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pgt2m_engine.control import Constraints
+from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.generate import GenerationCancelled, Generator, MotionModel, Result, Settings, SubActionPlan
 from pgt2m_engine.memory.default import open_retriever
@@ -23,7 +23,7 @@ from pgt2m_engine.memory.pose import encode_pose
 from pgt2m_engine.memory.retrieve import Guide
 from pgt2m_engine.text.encoder import TextEncoder
 from pgt2m_engine.text.split import split_prompt
-from pgt2m_engine.timeline import Timeline
+from pgt2m_engine.control.timeline import Timeline
 
 from .thumbnails import thumbnail_pixels
 

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pgt2m_engine.constraints import GroundPath
-from pgt2m_engine.control import Constraints
+from pgt2m_engine.control.trajectory import GroundPath
+from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.generate import Generator, Result, Settings
-from pgt2m_engine.keys import Key, key_from_clip, start_from
-from pgt2m_engine.timeline import load_timeline
+from pgt2m_engine.control.keys import Key, key_from_clip, start_from
+from pgt2m_engine.control.timeline import load_timeline
 
 TOLERANCE = 1e-6
 TIMELINE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "timeline-40s.json"

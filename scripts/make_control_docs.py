@@ -17,15 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from pgt2m_engine.motion.clip_ops import close_cycle
-from pgt2m_engine.control import Constraints
+from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.corpus.build import Corpus
 from pgt2m_engine.evaluation.control import S_PATH, TIMELINE_40S
 from pgt2m_engine.generate import Generator, Settings
-from pgt2m_engine.keys import key_from_clip
+from pgt2m_engine.control.keys import key_from_clip
 from pgt2m_engine.render.png import write_png
 from pgt2m_engine.render.preview import make_contact_sheet
 from pgt2m_engine.render.sheet import make_pose_sheet
-from pgt2m_engine.timeline import Timeline, TimelineEntry
+from pgt2m_engine.control.timeline import Timeline, TimelineEntry
 
 
 def main(out: Path) -> None:

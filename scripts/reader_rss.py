@@ -111,15 +111,15 @@ def cases(d: Path, make: bool) -> list[tuple[str, list[str]]]:
         ("HumanML3D .npy, 72,001 frames", ["-c", CLI, "import", str(_m(make, new_joints, d / "over.npy", 72_001)), "--out", str(d / "o.npz")]),
         (f"clip .npz, {MAX_FRAMES:,} frames at 60 fps", ["-c", CALL, "pgt2m_engine.motion.clip.load_clip", str(_m(make, clip_file, d / "at.npz", MAX_FRAMES))]),
         (f"clip .npz, {MAX_FRAMES + 1:,} frames", ["-c", CALL, "pgt2m_engine.motion.clip.load_clip", str(_m(make, clip_file, d / "over.npz", MAX_FRAMES + 1))]),
-        ("keys .npz, 10,000 keys", ["-c", CALL, "pgt2m_engine.keys.load_keys", str(_m(make, keys_file, d / "keys.npz", 10_000))]),
-        ("keys .npz, 1.3 MB holding 5 x 256 MiB", ["-c", CALL, "pgt2m_engine.keys.load_keys", str(_m(make, zip_bomb, d / "bomb.npz"))]),
-        ("path .json, 100,000 points", ["-c", CALL, "pgt2m_engine.control.load_path", str(_m(make, padded, d / "path.json", path_json, len(path_json)))]),
-        ("path .json, 4 MiB + 1 byte", ["-c", CALL, "pgt2m_engine.control.load_path", str(_m(make, padded, d / "big.json", '{"points": [[0, 0], [1, 0]]}', MAX_JSON_BYTES + 1))]),
+        ("keys .npz, 10,000 keys", ["-c", CALL, "pgt2m_engine.control.keys.load_keys", str(_m(make, keys_file, d / "keys.npz", 10_000))]),
+        ("keys .npz, 1.3 MB holding 5 x 256 MiB", ["-c", CALL, "pgt2m_engine.control.keys.load_keys", str(_m(make, zip_bomb, d / "bomb.npz"))]),
+        ("path .json, 100,000 points", ["-c", CALL, "pgt2m_engine.control.constraints.load_path", str(_m(make, padded, d / "path.json", path_json, len(path_json)))]),
+        ("path .json, 4 MiB + 1 byte", ["-c", CALL, "pgt2m_engine.control.constraints.load_path", str(_m(make, padded, d / "big.json", '{"points": [[0, 0], [1, 0]]}', MAX_JSON_BYTES + 1))]),
         ("prompts file, 4 MiB", ["-c", CALL, "pgt2m_engine.cli.split_commands.read_prompt_file", str(_m(make, text_lines, d / "p.txt", line, MAX_TEXT_BYTES))]),
         ("prompts file, 4 MiB + 1 byte", ["-c", CALL, "pgt2m_engine.cli.split_commands.read_prompt_file", str(_m(make, text_lines, d / "p2.txt", line, MAX_TEXT_BYTES + 1))]),
         ("captions CSV, 4 MiB", ["-c", CALL, "pgt2m_engine.corpus.library.read_captions", str(_m(make, text_lines, d / "c.csv", cap, MAX_TEXT_BYTES, "file,caption\n"))]),
         ("captions CSV, 4 MiB + 1 byte", ["-c", CALL, "pgt2m_engine.corpus.library.read_captions", str(_m(make, text_lines, d / "c2.csv", cap, MAX_TEXT_BYTES + 1, "file,caption\n"))]),
-        ("timeline /dev/zero", ["-c", CALL, "pgt2m_engine.timeline.load_timeline", "/dev/zero"]),
+        ("timeline /dev/zero", ["-c", CALL, "pgt2m_engine.control.timeline.load_timeline", "/dev/zero"]),
     ]
 
 

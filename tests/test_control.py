@@ -10,14 +10,14 @@ from pgt2m_engine.assets import assets_dir
 from pgt2m_engine.cli import main
 from pgt2m_engine.motion.clip import MotionClip, load_clip, save_clip
 from pgt2m_engine.motion.clip_ops import carry_momentum
-from pgt2m_engine.constraints import ConstraintError, GroundPath, RootKey, fit_root, follow_path, trajectory
-from pgt2m_engine.control import Constraints
+from pgt2m_engine.control.trajectory import ConstraintError, GroundPath, RootKey, fit_root, follow_path, trajectory
+from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.evaluation.control import key_errors, loop_positions, path_distance, velocity_jumps
 from pgt2m_engine.motion.features import FEATURE_DIM, decode
-from pgt2m_engine.keys import Key, key_from_clip, load_keys, start_from, start_pose
+from pgt2m_engine.control.keys import Key, key_from_clip, load_keys, start_from, start_pose
 from pgt2m_engine.motion.rotations import qconj, qmul, quat_from_axis_angle
 from pgt2m_engine.sampling.windows import blend, plan_windows
-from pgt2m_engine.timeline import Timeline, TimelineEntry, TimelineError, load_timeline, to_json
+from pgt2m_engine.control.timeline import Timeline, TimelineEntry, TimelineError, load_timeline, to_json
 
 HAS_MODEL = (assets_dir() / "model" / "denoiser.onnx").is_file()
 needs_model = pytest.mark.skipif(not HAS_MODEL, reason="no shipped model in assets/model (run pgt2m export-model)")
@@ -374,7 +374,7 @@ def test_a_path_that_starts_away_from_the_start_pose_is_warned_about():
 
 
 def test_a_standing_loop_does_not_drift_and_a_walking_loop_keeps_its_travel():
-    from pgt2m_engine.constraints import close_loop
+    from pgt2m_engine.control.trajectory import close_loop
 
     standing = _walk_features(speed=0.01, turn=0.02)
     standing[:, 136:140] = 1.0  # both feet down all along

@@ -30,14 +30,14 @@ from bvh_fixtures import write_chain_bvh  # noqa: E402
 from pgt2m_engine import limits  # noqa: E402
 from pgt2m_engine.rig.bvh.reader import read_bvh  # noqa: E402
 from pgt2m_engine.motion.clip import MotionClip, load_clip, save_clip  # noqa: E402
-from pgt2m_engine.control import load_path  # noqa: E402
+from pgt2m_engine.control.constraints import load_path  # noqa: E402
 from pgt2m_engine.corpus.library import read_captions  # noqa: E402
 from pgt2m_engine.errors import Pgt2mError  # noqa: E402
 from pgt2m_engine.rig.humanml3d import load_new_joints  # noqa: E402
 from pgt2m_engine.rig.joint_map import load_map  # noqa: E402
-from pgt2m_engine.keys import KEY_ARRAYS, load_keys  # noqa: E402
+from pgt2m_engine.control.keys import KEY_ARRAYS, load_keys  # noqa: E402
 from pgt2m_engine.limits import MAX_EXTENT_M, MAX_FRAMES  # noqa: E402
-from pgt2m_engine.timeline import load_timeline  # noqa: E402
+from pgt2m_engine.control.timeline import load_timeline  # noqa: E402
 from pgt2m_engine.motion.rotations import qidentity  # noqa: E402
 from pgt2m_engine.motion.skeleton import JOINT_NAMES, REST_OFFSETS  # noqa: E402
 

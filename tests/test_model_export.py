@@ -11,7 +11,7 @@ ort = pytest.importorskip("onnxruntime")
 from pgt2m_engine.assets import current_encoder_id, sha256_file, verify_file  # noqa: E402
 from pgt2m_engine.memory.default import MEMORY_ASSET  # noqa: E402
 from pgt2m_engine.model.network import ModelConfig, PoseGuidedT2M  # noqa: E402
-from pgt2m_engine.spans import frame_weights  # noqa: E402
+from pgt2m_engine.control.spans import frame_weights  # noqa: E402
 
 
 @pytest.mark.parametrize("temporal", [True, False])

@@ -16,14 +16,14 @@ from bvh_fixtures import write_chain_bvh
 from pgt2m_engine import limits
 from pgt2m_engine.rig.bvh import reader as bvh_reader
 from pgt2m_engine.rig.bvh.reader import BvhError, read_bvh
-from pgt2m_engine.control import load_path
+from pgt2m_engine.control.constraints import load_path
 from pgt2m_engine.corpus.library import read_captions
 from pgt2m_engine.errors import Pgt2mError
 from pgt2m_engine.rig.humanml3d import HumanML3DError, load_new_joints
 from pgt2m_engine.rig.importers import import_motion
-from pgt2m_engine.keys import load_keys
+from pgt2m_engine.control.keys import load_keys
 from pgt2m_engine.motion.support import clearance
-from pgt2m_engine.timeline import load_timeline
+from pgt2m_engine.control.timeline import load_timeline
 
 RIGS = Path(__file__).parent / "data" / "rigs"
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pgt2m_engine.spans import SpanError, frame_weights, layout_spans
+from pgt2m_engine.control.spans import SpanError, frame_weights, layout_spans
 
 
 def test_sequential_sub_actions_share_the_frames_by_duration():

@@ -6,7 +6,7 @@ import pytest
 
 from pgt2m_engine.assets import assets_dir, current_encoder_id, verify_file
 from pgt2m_engine.motion.clip_ops import facing_angle
-from pgt2m_engine.constraints import TurnTarget, steer_turns, trajectory
+from pgt2m_engine.control.trajectory import TurnTarget, steer_turns, trajectory
 from pgt2m_engine.motion.features import FEATURE_DIM
 from pgt2m_engine.memory.action_stats import (STATS_ASSET, ActionStats, ActionStatsError, agreed_turn, load_action_stats,
                                               performances, save_action_stats)

@@ -19,9 +19,9 @@ import numpy as np
 
 from .assets import check_encoder_id, read_manifest, sha256_file, verify_file
 from .motion.clip import GENERATED_FPS, MotionClip
-from .control import Constraints
+from .control.constraints import Constraints
 from .motion.features import HEIGHT_AND_ROTATIONS
-from .keys import keys_outside
+from .control.keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import Backing, nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
@@ -32,13 +32,13 @@ from .progress import GenerationCancelled, OnStep
 from .sampling.guidance import GUIDE_GAP, PoseTarget, held_frames, spread_frames
 from .sampling.windows import Window, plan_windows
 from .settings import GenerationError, Settings
-from .spans import SpanError, frame_weights, layout_spans
+from .control.spans import SpanError, frame_weights, layout_spans
 from .stages import PATH_OVERSHOOT_WARNING, Conditioning, clean_up, decode_motion, deliver, denoise, label
 from .text.encoder import TextEncoder, get_encoder
 from .text.postures import holds_posture
 from .text.split import SubAction, split_prompt
 from .text.stated_turns import stated_turn, without_circles
-from .timeline import Timeline, TimelineEntry
+from .control.timeline import Timeline, TimelineEntry
 
 # what callers of generation import from here
 __all__ = ["GenerationCancelled", "GenerationError", "Generator", "MotionModel", "OnStep", "Result", "SAMPLING_REVISION",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import TurnTarget
+from .control.trajectory import TurnTarget
 
 
 @dataclass(frozen=True)

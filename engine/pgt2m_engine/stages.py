@@ -11,8 +11,8 @@ import numpy as np
 from .cleanup import detect_contacts, fix_feet, fix_feet_cyclic
 from .motion.clip import GENERATED_FPS, MotionClip
 from .motion.clip_ops import at_fps, blend_towards, close_cycle, in_place, on_ground
-from .constraints import START_HEADING, Placement, TurnTarget, steer_turns
-from .control import Constraints
+from .control.trajectory import START_HEADING, Placement, TurnTarget, steer_turns
+from .control.constraints import Constraints
 from .motion.features import CONTACT_FEATURES, FEATURE_DIM, decode
 from .memory.retrieve import Guide
 from .onnx_model import MotionModel
@@ -22,7 +22,7 @@ from .sampling.guidance import PoseTarget, impute, key_weights
 from .sampling.windows import Window, blend
 from .settings import Settings
 from .motion.support import supported
-from .timeline import Timeline
+from .control.timeline import Timeline
 
 PATH_OVERSHOOT_WARNING = 0.05  # m past a path's end worth a warning
 

@@ -96,9 +96,9 @@ def _probes(args: argparse.Namespace) -> int:
     from ..atomic import write_text
     from ..evaluation.probes import format_table, measure_data, run_probes
     from .. import defaults
-    from ..control import Constraints
+    from ..control.constraints import Constraints
     from ..generate import Generator, Settings
-    from ..keys import start_pose
+    from ..control.keys import start_pose
 
     base = Settings(sampler=args.sampler or defaults.SAMPLER, steps=args.steps or defaults.STEPS)
     constraints = None

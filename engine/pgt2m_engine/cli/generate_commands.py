@@ -12,14 +12,14 @@ from .. import defaults
 from ..atomic import atomic_outputs
 from ..motion.clip import GENERATED_FPS
 from ..errors import Pgt2mError
-from ..control import Constraints, load_path
+from ..control.constraints import Constraints, load_path
 from ..generate import Settings
 from ..wording import describe_turn
-from ..keys import load_keys, start_pose
+from ..control.keys import load_keys, start_pose
 from ..limits import MAX_SECONDS, shown
 from ..render.preview import PREVIEW_SUFFIXES
 from ..sampling import SAMPLERS
-from ..timeline import load_timeline, to_json
+from ..control.timeline import load_timeline, to_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -13,10 +13,10 @@ import numpy as np
 
 from ..motion.clip import MotionClip
 from ..motion.clip_ops import facing_angle
-from ..constraints import GroundPath
+from ..control.trajectory import GroundPath
 from ..corpus.build import Corpus
 from ..motion.kinematics import forward_kinematics, velocity_changes
-from ..keys import Key
+from ..control.keys import Key
 from ..sampling.windows import plan_windows
 from ..motion.skeleton import PARENTS
 
@@ -111,10 +111,10 @@ TIMELINE_40S_STRAIGHT = TIMELINE_40S[:2] + (("a person jogs forward", 16, 26),) 
 def run_control(gen, seeds: tuple[int, ...] = (0, 1, 2), corpus: Corpus | None = None) -> list[dict]:
     """Every measure of ``docs/timeline.md`` over ``seeds``: one row each, with the worst value
     over the seeds, its target and whether it is met. ``gen``: a :class:`~pgt2m_engine.generate.Generator`."""
-    from ..control import Constraints
+    from ..control.constraints import Constraints
     from ..generate import Settings
-    from ..keys import key_from_clip, start_from
-    from ..timeline import Timeline, TimelineEntry
+    from ..control.keys import key_from_clip, start_from
+    from ..control.timeline import Timeline, TimelineEntry
 
     corpus = corpus or Corpus()
     p99 = corpus_jump_percentile(corpus)

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..motion.clip import GENERATED_FPS, MotionClip
 from ..motion.clip_ops import face_and_ground, facing_angle
-from ..control import Constraints
+from ..control.constraints import Constraints
 from ..motion.features import CONTACT_HEIGHT
 from ..generate import Generator, Settings
 from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT

@@ -10,7 +10,7 @@ best cosine, the phrasings of one action), pooling the spans they were said over
   least :data:`AGREE` of the pooled spans end within 45 degrees of one heading change, that is
   the sub-action's turn; if they disagree ("walks" is said of straight walks and of walks that
   turn) or are too few, the turn is left to the model. Sampling then steers each such
-  sub-action's net heading change to it (``constraints.steer_turns``).
+  sub-action's net heading change to it (``control.trajectory.steer_turns``).
 - **Durations** (the duration model that lays a prompt's sub-actions out in time): the median
   length of one *performance* over the pooled spans. A kick clip kicks three times in 12 s and
   a turning clip turns round and back, so a span's length says little about one kick or one

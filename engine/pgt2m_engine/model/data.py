@@ -25,7 +25,7 @@ from ..memory.retrieve import Retriever
 from tqdm import tqdm
 from ..text.encoder import TextEncoder
 from ..text.split import split_prompts
-from ..spans import frame_weights, layout_spans
+from ..control.spans import frame_weights, layout_spans
 
 
 CLIP_SIGMA = 12.0

@@ -15,15 +15,15 @@ from functools import cached_property
 
 import numpy as np
 
-from .motion.clip import GENERATED_FPS, MotionClip
-from .motion.clip_ops import carry_momentum
-from .constraints import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
-from .motion.features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
+from ..motion.clip import GENERATED_FPS, MotionClip
+from ..motion.clip_ops import carry_momentum
+from .trajectory import START_HEADING, ConstraintError, GroundPath, Placement, RootKey, close_loop, fit_root, follow_path
+from ..motion.features import HEIGHT_AND_ROTATIONS, ROTATION_FEATURES
 from .keys import MAX_ROOT_SPEED, Key, check_keys, key_features, key_warnings, root_keys
-from .limits import MAX_EXTENT_M, MAX_SECONDS, read_json, shown
-from .motion.rotations import axis_angle_from_quat, qconj, qmul
-from .sampling.guidance import PoseTarget
-from .motion.skeleton import NUM_JOINTS
+from ..limits import MAX_EXTENT_M, MAX_SECONDS, read_json, shown
+from ..motion.rotations import axis_angle_from_quat, qconj, qmul
+from ..sampling.guidance import PoseTarget
+from ..motion.skeleton import NUM_JOINTS
 
 HEIGHT = np.array([0])
 MAX_PATH_POINTS = 100_000

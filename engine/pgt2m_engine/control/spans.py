@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import Pgt2mError
+from ..errors import Pgt2mError
 
 
 class SpanError(Pgt2mError, ValueError):

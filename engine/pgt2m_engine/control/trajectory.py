@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import Pgt2mError
-from .motion.features import CONTACT_FEATURES
-from .motion.rotations import wrap_angle
+from ..errors import Pgt2mError
+from ..motion.features import CONTACT_FEATURES
+from ..motion.rotations import wrap_angle
 
 START_HEADING = -np.pi / 2  # decode's frame 0 faces -Y (docs/clip-format.md)
 TANGENT_SPAN = 0.25  # m: a path's direction is taken over +-this much arc length (ignores sway)

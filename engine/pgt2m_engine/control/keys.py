@@ -16,15 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motion.clip import GENERATED_FPS, MotionClip, load_clip
-from .motion.clip_ops import facing_angle
-from .constraints import ConstraintError, RootKey
-from .motion.features import encode
-from .motion.kinematics import forward_kinematics
-from .errors import Pgt2mError
-from .limits import MAX_EXTENT_M, MAX_SECONDS, npz_arrays, npz_members, real_dtype, shown
-from .motion.rotations import qnormalize, qslerp
-from .motion.skeleton import NUM_JOINTS, PARENTS, REST_OFFSETS
+from ..motion.clip import GENERATED_FPS, MotionClip, load_clip
+from ..motion.clip_ops import facing_angle
+from .trajectory import ConstraintError, RootKey
+from ..motion.features import encode
+from ..motion.kinematics import forward_kinematics
+from ..errors import Pgt2mError
+from ..limits import MAX_EXTENT_M, MAX_SECONDS, npz_arrays, npz_members, real_dtype, shown
+from ..motion.rotations import qnormalize, qslerp
+from ..motion.skeleton import NUM_JOINTS, PARENTS, REST_OFFSETS
 
 MAX_KEYS = 10_000
 # Beyond these a pair of keys asks for the impossible (a sprint is ~10 m/s; a fast punch's

@@ -26,10 +26,10 @@ import math
 import os
 from dataclasses import dataclass
 
-from . import defaults
-from .errors import Pgt2mError
-from .limits import read_json, shown
-from .text.split import clean_prompt
+from .. import defaults
+from ..errors import Pgt2mError
+from ..limits import read_json, shown
+from ..text.split import clean_prompt
 
 MAX_SUB_ACTIONS = 64
 _KEYS = {"text", "start", "end", "pose", "simultaneous"}
