@@ -1,5 +1,5 @@
 """Baking a :class:`MotionClip` onto the SMPL-22 armature, or onto another rig through a bone map
-(``retarget``), as a new Action; and reading a rig's pose back.
+(``onto_rig``), as a new Action; and reading a rig's pose back.
 
 Plain functions on bpy data (the operators stay thin, Rigify style). Rotations are converted into
 each bone's rest frame (``bone_space.smpl_to_bone_space``), so the joint positions equal the clip's
@@ -24,7 +24,7 @@ from pgt2m_engine.rig.joint_map import JointMapError
 from pgt2m_engine.motion.rotations import qcontinuous, quat_from_matrix
 from pgt2m_engine.motion.skeleton import JOINT_NAMES, PARENTS, REST_OFFSETS
 
-from . import actions, control_rig, retarget
+from . import actions, control_rig, onto_rig
 from .armature import bone_rest_quats, is_smpl_armature
 from .bone_space import smpl_from_pose_matrices, smpl_to_bone_space
 from .errors import BakeError
@@ -124,7 +124,7 @@ def rig_bone_map(obj: bpy.types.Object | None) -> dict | None:
             bone_map = json.loads(stored)
         except (TypeError, json.JSONDecodeError):
             raise BakeError(f"armature '{obj.name}': its {PROP_KEY}.bone_map is not valid JSON") from None
-        problem = retarget.check_bone_map(bone_map, names) if isinstance(bone_map, dict) else "it is not a JSON object"
+        problem = onto_rig.check_bone_map(bone_map, names) if isinstance(bone_map, dict) else "it is not a JSON object"
         if problem:
             raise BakeError(f"armature '{obj.name}': {problem}")
         return bone_map
@@ -144,17 +144,17 @@ def joint_points(obj, bone_map) -> np.ndarray:
     """The SMPL joints' rest positions ``(22, 3)`` on ``obj`` (armature space) through its map."""
     heads = {b.name: np.array(tuple(b.head_local)) for b in obj.data.bones}
     tails = {b.name: np.array(tuple(b.tail_local)) for b in obj.data.bones}
-    return retarget.joint_points(bone_map, heads, tails)
+    return onto_rig.joint_points(bone_map, heads, tails)
 
 
 def _retarget_channels(obj, bone_map, rot, trans, rest_offsets, scale_root):
-    """The same for another rig, through its bone map (see ``retarget``)."""
+    """The same for another rig, through its bone map (see ``onto_rig``)."""
     bones = sorted(obj.data.bones, key=lambda b: len(b.parent_recursive))  # parents first
     index = {b.name: i for i, b in enumerate(bones)}
     parents = np.array([index[b.parent.name] if b.parent else -1 for b in bones])
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
     joint_bone = {j: index[b] for j, b in bone_map.items() if isinstance(b, str)}
-    basis, loc, keyed = retarget.retarget(rot, trans, rest_offsets, parents, rest, joint_points(obj, bone_map),
+    basis, loc, keyed = onto_rig.retarget(rot, trans, rest_offsets, parents, rest, joint_points(obj, bone_map),
                                           joint_bone, scale_root)
     keep = np.flatnonzero(keyed)
     root = index[bone_map["pelvis"]]
@@ -170,9 +170,9 @@ def _control_channels(obj, rig, bone_map, rot, trans, rest_offsets, scale_root):
     rest = np.array([tuple(b.matrix_local.to_quaternion()) for b in bones])
     points = joint_points(obj, bone_map)
     joint_bone = {j: index[d] for level in rig.levels for j, _, d in level}
-    by_bone = retarget.target_rotations(rot, rest_offsets, rest, points, joint_bone)
+    by_bone = onto_rig.target_rotations(rot, rest_offsets, rest, points, joint_bone)
     targets = {j: by_bone[b] for j, b in joint_bone.items()}
-    heads = np.array(tuple(bones[joint_bone["pelvis"]].head_local)) + retarget.root_offset(trans, rest_offsets, points,
+    heads = np.array(tuple(bones[joint_bone["pelvis"]].head_local)) + onto_rig.root_offset(trans, rest_offsets, points,
                                                                                            scale_root)
     names, values, loc = control_rig.solve(obj, rig, targets, heads)
     return names, qcontinuous(values, axis=0), loc
@@ -349,7 +349,7 @@ def read_pose(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph | None = Non
     rest = np.array([np.array(obj.data.bones[n].matrix_local.to_3x3()) for n in names])
     if bone_map is None:
         return smpl_from_pose_matrices(pose, rest, PARENTS)
-    return retarget.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), joint_points(obj, bone_map),
+    return onto_rig.smpl_from_rig_pose(quat_from_matrix(pose), quat_from_matrix(rest), joint_points(obj, bone_map),
                                        {n: j for j, n in enumerate(JOINT_NAMES)}, REST_OFFSETS)
 
 

@@ -21,7 +21,7 @@ from pgt2m_engine.limits import read_json
 from pgt2m_engine.rig.rig_names import mirror_name
 from pgt2m_engine.motion.skeleton import JOINT_NAMES
 
-from . import bake, errors, retarget, rigs
+from . import bake, errors, onto_rig, rigs
 from .armature import is_smpl_armature
 from .record import PROP_KEY
 
@@ -197,7 +197,7 @@ class PGT2M_OT_map_load(bpy.types.Operator, ImportHelper):
             return {"CANCELLED"}
         names = [b.name for b in obj.data.bones]
         entries = {j: b for j, b in joints.items() if j in JOINT_NAMES}
-        problem = retarget.check_bone_map(entries, names)
+        problem = onto_rig.check_bone_map(entries, names)
         if problem and "lacks:" in problem:
             self.report({"ERROR"}, f"'{obj.name}': {problem}: this preset is for another rig")
             return {"CANCELLED"}

@@ -19,7 +19,7 @@ from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.control.keys import Key
 from pgt2m_engine.motion.skeleton import JOINT_NAMES, REST_OFFSETS
 
-from . import actions, bake, retarget
+from . import actions, bake, onto_rig
 
 
 def _to_clip(obj: bpy.types.Object, points: np.ndarray, scale_root: bool) -> np.ndarray:
@@ -29,7 +29,7 @@ def _to_clip(obj: bpy.types.Object, points: np.ndarray, scale_root: bool) -> np.
         return points
     rest_head = np.array(tuple(obj.data.bones[bone_map["pelvis"]].head_local))
     pts = bake.joint_points(obj, bone_map)
-    return np.array([retarget.clip_root(p - rest_head, REST_OFFSETS, pts, scale_root) for p in points])
+    return np.array([onto_rig.clip_root(p - rest_head, REST_OFFSETS, pts, scale_root) for p in points])
 
 
 def pose_key(obj: bpy.types.Object, depsgraph: bpy.types.Depsgraph, frame: int, scale_root: bool) -> Key:

@@ -19,7 +19,7 @@ from mathutils import Vector  # noqa: E402
 from pgt2m_engine.motion.kinematics import rest_positions  # noqa: E402
 from pgt2m_engine.motion.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS, REST_OFFSETS  # noqa: E402
 
-from pgt2m_blender import bake, errors, retarget  # noqa: E402
+from pgt2m_blender import bake, errors, onto_rig  # noqa: E402
 
 SCALE = 1.15
 A_POSE = np.radians(40)
@@ -59,7 +59,7 @@ def _build(name: str, bone_map: dict[str, str], split: dict[str, str], extra_roo
         root.head, root.tail = (0, 0, 0), (0, 0.3, 0)
     last = {}  # joint -> the bone its children attach to
     for j, joint in enumerate(JOINT_NAMES):
-        child = retarget.CHAIN_CHILD.get(joint)
+        child = onto_rig.CHAIN_CHILD.get(joint)
         head = pos[j]
         tail = pos[JOINT_INDEX[child]] if child else head + np.array([0.0, -0.08, 0.05])
         parent = last.get(JOINT_NAMES[PARENTS[j]]) if PARENTS[j] >= 0 else (eb[extra_root] if extra_root else None)
@@ -330,13 +330,13 @@ def test_a_generated_rigify_rig_gets_the_motion_on_its_fk_controls():
 
     expected = clip.positions()
     points = bake.joint_points(rig, bone_map)
-    scale = retarget.leg_scale(points, rest_positions(clip.rest_offsets, PARENTS))
+    scale = onto_rig.leg_scale(points, rest_positions(clip.rest_offsets, PARENTS))
     pelvis = []
     for i in (0, 5, 10):
         scene.frame_set(1 + i)
         ev = rig.evaluated_get(bpy.context.evaluated_depsgraph_get())
         assert ev.pose.bones["upper_arm_parent.L"]["IK_FK"] == 1.0
-        for a, b in retarget.CHAIN_CHILD.items():
+        for a, b in onto_rig.CHAIN_CHILD.items():
             got = np.array(ev.pose.bones[bone_map[b]].head) - np.array(ev.pose.bones[bone_map[a]].head)
             want = expected[i, JOINT_INDEX[b]] - expected[i, JOINT_INDEX[a]]
             cos = got @ want / np.linalg.norm(got) / np.linalg.norm(want)
