@@ -12,15 +12,13 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from pgt2m_engine.motion.clip import GENERATED_FPS, load_clip, save_clip
 from pgt2m_engine import defaults
-from pgt2m_engine.defaults import FPS_CHOICES
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import Settings
 from pgt2m_engine.wording import describe_turn
 from pgt2m_engine.control.spans import layout_spans
 from pgt2m_engine.text.split import clean_prompt
-from pgt2m_engine.control.timeline import Timeline, TimelineEntry
 
 from . import armature, bake, errors, preferences, previews, record, restore, rig_keys, rigs, state
+from .engine_settings import generation_settings, sub_action_timeline
 from .jobs import JobOperator, StatusReports
 
 
@@ -94,13 +92,6 @@ def _laid_out(plans, seconds: float) -> list[tuple[int, int]]:
     """The plans' frames when their typical durations fill ``seconds`` (as Generate lays them out)."""
     n = max(len(plans), round(max(seconds, defaults.MIN_SECONDS) * GENERATED_FPS))
     return layout_spans([p.seconds for p in plans], [p.simultaneous_with for p in plans], n)
-
-
-def _timeline(settings) -> Timeline:
-    """The sub-action rows as a timeline (their starts and durations, picks when used)."""
-    entries = tuple(TimelineEntry(s.text, s.start, s.start + s.seconds, s.pick if settings.use_picks and s.pick >= 0 else None,
-                                  s.simultaneous) for s in settings.sub_actions)
-    return Timeline(entries, max(e.end for e in entries))
 
 
 def _has_sub_actions(context) -> bool:
@@ -252,25 +243,6 @@ class PGT2M_OT_use_current_pose(_SubActionOperator, StatusReports, bpy.types.Ope
         return {"FINISHED"}
 
 
-def _generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
-    """Engine settings from the scene's, with the picks that still apply, and notes for the user.
-    A loop is made at the scene's frame rate (when the engine writes it), so its closing frame
-    lands on a scene frame and the Cycles modifier repeats it exactly."""
-    notes = []
-    picks = {i: s.pick for i, s in enumerate(settings.sub_actions) if s.pick >= 0} if settings.use_picks else {}
-    if picks and settings.split_prompt.strip() != settings.prompt.strip():
-        notes.append("the prompt changed since Split: picked poses are not used (press Split again)")
-        picks = {}
-    split_current = settings.split_prompt.strip() == settings.prompt.strip()
-    durations = [s.seconds for s in settings.sub_actions] if split_current and len(settings.sub_actions) else None
-    fps = GENERATED_FPS
-    if settings.loop and scene is not None and bake.scene_fps(scene) in FPS_CHOICES:
-        fps = bake.scene_fps(scene)
-    return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
-                    pose_strength=settings.pose_strength, turn_strength=settings.turn_strength,
-                    seat_height=settings.seat_height, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
-
-
 def scene_result(scene):
     """(result, settings to record) of the generation this scene shows, or None. Undoing a
     Generate brings the scene's earlier ``result_id`` back, and with it the earlier motion."""
@@ -325,13 +297,13 @@ class PGT2M_OT_generate(_JobOperator, bpy.types.Operator):
         settings = _settings(context)
         try:
             clean_prompt(settings.prompt)
-            engine_settings, notes = _generation_settings(settings, context.scene)
+            engine_settings, notes = generation_settings(settings, context.scene)
             engine_settings.check()
             timeline = None
             if settings.use_times:
                 if not len(settings.sub_actions) or settings.split_prompt.strip() != settings.prompt.strip():
                     raise Pgt2mError("'Use these times' needs the sub-actions of this prompt: press Split")
-                timeline = _timeline(settings)
+                timeline = sub_action_timeline(settings)
             constraints, more = rig_keys.scene_constraints(context, settings, rigs.active_rig(context))
         except (Pgt2mError, errors.BakeError) as exc:
             return self.fail(_one_line(exc))
@@ -362,7 +334,7 @@ class PGT2M_OT_regenerate_sub_action(_SubActionOperator, _JobOperator, bpy.types
         if kept is None or not 0 <= self.sub_action < len(kept[0].spans):
             return self.fail("no generated motion with that sub-action: press Generate first")
         settings.seed = random.randint(0, defaults.MAX_SEED)
-        engine_settings, _ = _generation_settings(settings)
+        engine_settings, _ = generation_settings(settings)
         job = state.GenerationJob(state.SESSION, settings.prompt, engine_settings, context.scene.name,
                                   regenerate=(kept[0], self.sub_action))
         return self.run_job(context, job)
