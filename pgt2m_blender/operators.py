@@ -144,42 +144,45 @@ class _SubActionOperator:
         return self.run_job(context, job)
 
 
-class PGT2M_OT_another_pose(_SubActionOperator, _JobOperator, bpy.types.Operator):
+class _NewCandidates(_SubActionOperator, _JobOperator):
+    """Offer this sub-action other candidate poses: a subclass says how (``next_candidates``)."""
+
+    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
+
+    @classmethod
+    def poll(cls, context):
+        return _idle() and _has_sub_actions(context)
+
+    def next_candidates(self, sub) -> None:
+        """Change the sub-action's draw or cluster so that refilling fetches other poses."""
+        raise NotImplementedError
+
+    def execute(self, context):
+        sub = _sub_action(self, context)
+        if sub is None:
+            return {"CANCELLED"}
+        self.next_candidates(sub)
+        return self.refill(context)
+
+
+class PGT2M_OT_another_pose(_NewCandidates, bpy.types.Operator):
     """Offer other guide poses from the same cluster"""
 
     bl_idname = "pgt2m.another_pose"
     bl_label = "Another Pose"
-    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
-    @classmethod
-    def poll(cls, context):
-        return _idle() and _has_sub_actions(context)
-
-    def execute(self, context):
-        sub = _sub_action(self, context)
-        if sub is None:
-            return {"CANCELLED"}
+    def next_candidates(self, sub) -> None:
         sub.draw += 1
-        return self.refill(context)
 
 
-class PGT2M_OT_other_clusters(_SubActionOperator, _JobOperator, bpy.types.Operator):
+class PGT2M_OT_other_clusters(_NewCandidates, bpy.types.Operator):
     """Offer guide poses from the next-nearest cluster of the pose memory"""
 
     bl_idname = "pgt2m.other_clusters"
     bl_label = "Other Clusters"
-    bl_options = {"UNDO"}  # no redo panel: a click is the whole choice
 
-    @classmethod
-    def poll(cls, context):
-        return _idle() and _has_sub_actions(context)
-
-    def execute(self, context):
-        sub = _sub_action(self, context)
-        if sub is None:
-            return {"CANCELLED"}
+    def next_candidates(self, sub) -> None:
         sub.cluster = (sub.cluster + 1) % state.CLUSTER_CHOICES
-        return self.refill(context)
 
 
 class PGT2M_OT_pick_pose(_SubActionOperator, StatusReports, bpy.types.Operator):
