@@ -30,7 +30,7 @@ from .motion.features import CONTACT_HEIGHT, CONTACT_SPEED
 from .motion.kinematics import forward_kinematics, velocity_changes
 from .motion.rotations import qconj, qmul, qrot, quat_between
 from .motion.skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
-from .control.spans import runs
+from .motion.frames import runs
 
 # The model's contact channel is trusted up to this sole height: generated feet often hover a
 # little while they slide, and such a foot is still planted (pinned where it hovers).

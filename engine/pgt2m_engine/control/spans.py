@@ -57,9 +57,3 @@ def frame_weights(spans: Sequence[tuple[int, int]], n_frames: int, slots: int) -
         w[max(a, 0) : max(min(b, n_frames), 0), k] = 1.0
     total = w.sum(axis=1, keepdims=True)
     return np.divide(w, total, out=np.zeros_like(w), where=total > 0)
-
-
-def runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and stops (exclusive) of the runs of True in ``flags (F,)``."""
-    d = np.diff(np.concatenate([[0], np.asarray(flags).astype(np.int8), [0]]))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)

@@ -48,7 +48,7 @@ from ..rig.humanml3d import import_new_joints, read_split
 from ..rig.importers import choose_map
 from tqdm import tqdm
 from ..rig.to_smpl import retarget_bvh
-from ..motion import support
+from ..motion import frames, support
 from ..motion.support import supported
 from .observed import observed_phrases
 from .captions import CMU_PHRASES, bandai_phrases, captions_for, chain_caption, mirror_text
@@ -102,6 +102,11 @@ def _listing_digest(root: Path, patterns: list[str]) -> str:
         st = path.stat()
         h.update(f"{path.relative_to(root)} {st.st_size} {st.st_mtime_ns}\n".encode())
     return h.hexdigest()[:12]
+
+
+def _support_digest() -> str:
+    """The floor and seat pass applied at import (support.py and the frame runs it reads)."""
+    return _digest(Path(support.__file__), Path(frames.__file__))
 
 
 def _captions_digest() -> str:
@@ -245,7 +250,7 @@ def build_corpus(out: Path | None = None, data_dir: Path | None = None, config: 
         "config": asdict(config),
         "archives": inputs,
         "captions": _captions_digest(),
-        "support": _digest(Path(support.__file__)),
+        "support": _support_digest(),
         "library_captions": hashlib.sha1(Path(library[1]).read_bytes()).hexdigest() if library is not None else None,
         # HumanML3D's captions and splits change the samples, not the imported motions
         "humanml3d_texts": _listing_digest(Path(humanml3d), ["texts/*.txt", "*.txt"]) if humanml3d is not None else None,
@@ -404,7 +409,7 @@ def _imported_motions(out: Path, sources: list[Source], archives: dict, workers:
     archives by the same corpus version (the slow step: minutes)."""
     meta_path = out / "motions.json"
     # the import lowers held-up frames onto the floor: a change there is a new import
-    key = {"version": CORPUS_VERSION, "archives": archives, "support": _digest(Path(support.__file__))}
+    key = {"version": CORPUS_VERSION, "archives": archives, "support": _support_digest()}
     if meta_path.is_file() and (out / "motions.npz").is_file():
         meta = json.loads(meta_path.read_text())
         if meta["key"] == key:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..motion.kinematics import velocity_changes
 from ..motion.skeleton import FOOT_JOINTS, JOINT_INDEX, SOLE_HEIGHT
-from ..control.spans import runs
+from ..motion.frames import runs
 from ..motion.support import clearance
 
 TOES = np.array([JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]])

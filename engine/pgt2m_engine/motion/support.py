@@ -23,8 +23,8 @@ import numpy as np
 
 from .. import defaults
 from .clip import MotionClip
+from .frames import runs
 from .skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, SOLE_HEIGHT
-from ..control.spans import runs
 
 MAX_AIRBORNE_SECONDS = 0.6  # a 0.44 m rise of the body's centre: a high jump from standing
 TOUCH = 0.03  # m: a lowest point this close to the floor is on it
