@@ -88,7 +88,7 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         if s.use_times:
             row.prop(sub, "start")
         else:
-            start = _start_seconds(s, i)
+            start = _start_seconds(context.scene, i)
             if start is not None:
                 row.label(text=f"Starts {start:.1f} s")
         row.prop(sub, "seconds", text="Duration")
@@ -114,12 +114,12 @@ class PGT2M_PT_guides(_SidebarPanel, bpy.types.Panel):
         layout.operator(ops.PGT2M_OT_regenerate_sub_action.bl_idname, icon="FILE_REFRESH").sub_action = i
 
 
-def _start_seconds(s, index: int) -> float | None:
-    """When sub-action ``index`` started in the last generation (durations scaled to fill the
-    clip), while the list is the one it used; else None."""
-    kept = state.SESSION.result(s.result_id)
+def _start_seconds(scene, index: int) -> float | None:
+    """When sub-action ``index`` started in the generation the scene shows (durations scaled to
+    fill the clip), while the list is the one it used; else None."""
+    kept = ops.scene_result(scene)
     last = kept[0] if kept is not None else None
-    if last is not None and [e.text for e in last.timeline.entries] == [sub.text for sub in s.sub_actions]:
+    if last is not None and [e.text for e in last.timeline.entries] == [sub.text for sub in scene.pgt2m.sub_actions]:
         return last.timeline.entries[index].start
     return None
 

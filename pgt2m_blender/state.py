@@ -92,19 +92,15 @@ class Session:
         """
         with self._lock:
             if self._generator is None:
-                stages = iter(LOAD_STAGES)
-
-                def next_stage() -> None:
-                    if on_stage is not None:
-                        on_stage(*next(stages))
-
-                next_stage()
+                report = on_stage or (lambda name, share_done: None)
+                model_stage, encoder_stage, parser_stage, memory_stage = LOAD_STAGES
+                report(*model_stage)
                 model = MotionModel(threads=self.threads)
-                next_stage()
+                report(*encoder_stage)
                 encoder = TextEncoder()
-                next_stage()
+                report(*parser_stage)
                 split_prompt("a person stands")  # spaCy, the longest stage
-                next_stage()
+                report(*memory_stage)
                 self._generator = Generator(model=model, encoder=encoder)
             return self._generator
 
