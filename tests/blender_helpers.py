@@ -24,6 +24,19 @@ def require_bpy():
     return bpy
 
 
+def prompt_scene(bpy, monkeypatch, user_poses, fps: int = 20, **settings) -> "bpy.types.Scene":
+    """A fresh scene whose panel holds ``settings`` (prompt, seconds, seed, ...), with no kept
+    generation and the user's poses at ``user_poses`` (a test's own file)."""
+    from pgt2m_blender import state
+
+    monkeypatch.setenv("PGT2M_USER_POSES", str(user_poses))
+    state.SESSION.forget()
+    scene = empty_scene(bpy, fps=fps)
+    for name, value in settings.items():
+        setattr(scene.pgt2m, name, value)
+    return scene
+
+
 def empty_scene(bpy, fps: int = 20) -> "bpy.types.Scene":
     """Reset to an empty file (add-ons stay enabled, unlike read_factory_settings) at ``fps``."""
     bpy.ops.wm.read_homefile(use_empty=True)

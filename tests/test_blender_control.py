@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, prompt_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -17,12 +17,8 @@ from pgt2m_engine.motion.skeleton import JOINT_NAMES  # noqa: E402
 
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
-    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.forget()
-    sc = empty_scene(bpy, fps=24)
-    s = sc.pgt2m
-    s.prompt, s.seconds, s.seed, s.steps = "a person walks forward", 3.0, 1, 3
-    return sc
+    return prompt_scene(bpy, monkeypatch, tmp_path / "user_poses.npz", fps=24, prompt="a person walks forward",
+                        seconds=3.0, seed=1, steps=3)
 
 
 def _joints(obj, frame, names=JOINT_NAMES):

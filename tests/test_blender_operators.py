@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from blender_helpers import addon, empty_scene, prefs, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, prompt_scene, prefs, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -26,12 +26,8 @@ PROMPT = "a person walks forward, then waves with the right hand"
 
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
-    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.forget()
-    sc = empty_scene(bpy, fps=20)
-    s = sc.pgt2m
-    s.prompt, s.seconds, s.seed, s.steps, s.guidance = PROMPT, 2.0, 3, 3, 2.5
-    return sc
+    return prompt_scene(bpy, monkeypatch, tmp_path / "user_poses.npz", prompt=PROMPT, seconds=2.0, seed=3, steps=3,
+                        guidance=2.5)
 
 
 def _report_of(call) -> str:

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from blender_helpers import addon, FakeLayout, empty_scene, require_bpy  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, FakeLayout, prompt_scene, require_bpy  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
@@ -22,12 +22,8 @@ def draw(panel_cls) -> FakeLayout:
 
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
-    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.forget()
     state.current_job = None
-    sc = empty_scene(bpy)
-    sc.pgt2m.prompt = "a person jumps, then sits down"
-    return sc
+    return prompt_scene(bpy, monkeypatch, tmp_path / "user_poses.npz", prompt="a person jumps, then sits down")
 
 
 def test_main_panel_settings_and_generate():

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import pytest
 
-from blender_helpers import addon, empty_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
+from blender_helpers import addon, empty_scene, prompt_scene, require_bpy, wavy_clip  # noqa: F401 (addon: autouse fixture)
 
 bpy = require_bpy()
 
-from pgt2m_blender import armature, missing, operators, state  # noqa: E402
+from pgt2m_blender import armature, missing, operators  # noqa: E402
 from pgt2m_engine.motion.clip import save_clip  # noqa: E402
 
 PROMPT = "a person walks forward, then waves with the right hand"
@@ -18,12 +18,7 @@ PROMPT = "a person walks forward, then waves with the right hand"
 
 @pytest.fixture(autouse=True)
 def scene(tmp_path, monkeypatch):
-    monkeypatch.setenv("PGT2M_USER_POSES", str(tmp_path / "user_poses.npz"))
-    state.SESSION.forget()
-    sc = empty_scene(bpy, fps=20)
-    s = sc.pgt2m
-    s.prompt, s.seconds, s.seed, s.steps = PROMPT, 2.0, 3, 3
-    return sc
+    return prompt_scene(bpy, monkeypatch, tmp_path / "user_poses.npz", prompt=PROMPT, seconds=2.0, seed=3, steps=3)
 
 
 def _pressed(op, **props) -> set[str]:
