@@ -18,6 +18,22 @@ class GenerationError(Pgt2mError, ValueError):
     """Bad generation settings or missing model files."""
 
 
+# the base models (docs/masked.md) and what each samples with by default: the diffusion model's
+# DDIM steps and guidance (defaults.py), the masked model's unmasking iterations (MoMask's 10) and
+# guidance on its logits
+BASES = ("diffusion", "masked")
+DEFAULT_BASE = "diffusion"  # the better of the two on this corpus (docs/masked.md)
+BASE_STEPS = {"diffusion": defaults.STEPS, "masked": 10}
+BASE_GUIDANCE = {"diffusion": defaults.GUIDANCE, "masked": 2.0}
+
+
+def check_base(base: str) -> str:
+    """``base`` if it names a base model, else a one-line error."""
+    if base not in BASES:
+        raise GenerationError(f"unknown base model {base!r}; use one of {', '.join(BASES)}")
+    return base
+
+
 @dataclass
 class Settings:
     seconds: float = defaults.SECONDS

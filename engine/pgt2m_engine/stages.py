@@ -46,6 +46,8 @@ def denoise(model: MotionModel, c: Conditioning, settings: Settings, constraints
     """The sampling loop: standardised features ``(1, n, 140)``, where the root was placed, and how
     far the motion overshoots its path (m). Each step's x0 estimate has the pose targets imputed,
     the turns steered and the keys, path or loop projected before the sampler steps."""
+    if getattr(model, "base", "diffusion") == "masked":  # no diffusion loop: masked/sample.py
+        return model.denoise(c, settings, constraints, n, rng, on_step)
     sampler = SAMPLERS[settings.sampler](model.schedule)
     sampler.set_timesteps(settings.steps)
     x = rng.standard_normal((1, n, FEATURE_DIM)).astype(np.float32)

@@ -48,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=5, help="timed generations (default 5; the median is reported)")
     p.add_argument("--seconds", type=float, default=SECONDS, help=f"motion length (default {SECONDS:g}; past 10 s "
                    "in overlapping windows, a 5-sub-action prompt)")
+    p.add_argument("--base", default="diffusion", help="base model: diffusion (default) or masked (docs/masked.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench_generate)
     p = bsub.add_parser("bake", help="Blender bake: bulk F-curve writes vs keyframe_insert (needs a Python with bpy)",
@@ -225,12 +226,15 @@ def _bench_generate(args: argparse.Namespace) -> int:
     import resource
 
     from ..generate import Generator, Settings
+    from ..onnx_model import open_model
+    from ..settings import BASE_GUIDANCE, BASE_STEPS, check_base
 
+    base = check_base(args.base)
     t = time.perf_counter()
-    gen = Generator()
+    gen = Generator(open_model(base))
     seconds = args.seconds
     prompt = GENERATE_PROMPT if seconds <= SECONDS else LONG_PROMPT
-    settings = Settings(seconds=seconds)
+    settings = Settings(seconds=seconds, steps=BASE_STEPS[base], guidance=BASE_GUIDANCE[base])
     gen.generate(prompt, settings)
     cold = time.perf_counter() - t
     runs = [gen.generate(prompt, settings) for _ in range(args.repeats)]
@@ -239,20 +243,26 @@ def _bench_generate(args: argparse.Namespace) -> int:
     frames, windows = int(round(seconds * 20)), best.clip.generation["windows"]
     cfg = gen.model.meta["config"]["model"]
     window = min(frames, cfg["max_frames"])
-    flops = denoiser_flops(cfg, window) * STEPS * windows
+    diffusion = base == "diffusion"  # the FLOP count and the torch comparison are the denoiser's
+    flops = denoiser_flops(cfg, window) * STEPS * windows if diffusion else None
     gemm = sgemm_gflops()
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # before torch is imported below
-    eager = _torch_eager_seconds(cfg, STEPS, frames) if windows == 1 else None
+    eager = _torch_eager_seconds(cfg, STEPS, frames) if windows == 1 and diffusion else None
     result = {
-        "prompt": prompt, "model": gen.model.id, "motion_s": seconds, "steps": STEPS, "windows": windows,
+        "prompt": prompt, "base": base, "model": gen.model.id, "motion_s": seconds, "steps": settings.steps, "windows": windows,
         "end_to_end_s": float(np.median(total)), "breakdown_s": best.timings, "denoise_s": best.timings["denoise"],
-        "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9,
-        "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm,
+        "sgemm_gflops": gemm, "denoiser_gflops": flops / best.timings["denoise"] / 1e9 if flops else None,
+        "denoiser_fraction_of_sgemm": flops / best.timings["denoise"] / 1e9 / gemm if flops else None,
         "rss_mb": rss_mb, "cold_start_s": cold,
         "torch_eager_s": eager, "onnx_speedup_over_torch": eager / best.timings["denoise"] if eager else None,
     }
     if args.json:
         print(json.dumps(result, indent=2))
+        return 0
+    if not diffusion:
+        print(f"{seconds:g} s of motion, masked base, {settings.steps} iterations: end to end {result['end_to_end_s']:.3f} s "
+              f"(median of {args.repeats}); cold start {cold:.2f} s; peak RSS {result['rss_mb']:.0f} MB")
+        print("  " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in best.timings.items()))
         return 0
     print(f"{seconds:g} s of motion ({windows} window{'s' if windows > 1 else ''}), {STEPS} steps: end to end {result['end_to_end_s']:.3f} s (median of {args.repeats}); "
           f"cold start {cold:.2f} s; peak RSS {result['rss_mb']:.0f} MB")

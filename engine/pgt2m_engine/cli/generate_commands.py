@@ -14,6 +14,7 @@ from ..motion.clip import GENERATED_FPS
 from ..errors import Pgt2mError
 from ..control.constraints import Constraints, load_path
 from ..generate import Settings
+from ..settings import BASE_GUIDANCE, BASE_STEPS, BASES, DEFAULT_BASE, check_base
 from ..wording import describe_turn
 from ..control.keys import load_keys, start_pose
 from ..limits import MAX_SECONDS, shown
@@ -53,8 +54,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=float, default=GENERATED_FPS, help="frame rate of the written clip and BVH: "
                    f"{', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)} (default {GENERATED_FPS:g})")
     p.add_argument("--seed", type=int, default=0, help="random seed: the same seed and settings give the same motion (default 0)")
-    p.add_argument("--steps", type=int, default=defaults.STEPS, help=f"sampling steps (default {defaults.STEPS})")
-    p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help=f"classifier-free guidance scale (default {defaults.GUIDANCE:g})")
+    p.add_argument("--base", default=DEFAULT_BASE, help=f"base model: {' or '.join(BASES)} (default {DEFAULT_BASE}; "
+                   "docs/masked.md)")
+    p.add_argument("--steps", type=int, help=f"sampling steps (diffusion, default {BASE_STEPS['diffusion']}) or unmasking "
+                   f"iterations (masked, default {BASE_STEPS['masked']})")
+    p.add_argument("--guidance", type=float, help="classifier-free guidance scale (default "
+                   f"{BASE_GUIDANCE['diffusion']:g} diffusion, {BASE_GUIDANCE['masked']:g} masked)")
     p.add_argument("--sampler", default=defaults.SAMPLER, help=f"{', '.join(SAMPLERS)} (default {defaults.SAMPLER})")
     p.add_argument("--durations", metavar="S1,S2,...", help="seconds of each sub-action, in order (scaled to fill --seconds); "
                    "default: how long one performance of each action lasts in the training data")
@@ -173,7 +178,10 @@ def model_folder(folder: Path | None) -> contextlib.AbstractContextManager:
 
 def run(args: argparse.Namespace) -> int:
     seconds = defaults.SECONDS if args.seconds is None else args.seconds
-    settings = Settings(seconds=seconds, seed=args.seed, steps=args.steps, guidance=args.guidance,
+    base = check_base(args.base)
+    steps = BASE_STEPS[base] if args.steps is None else args.steps
+    guidance = BASE_GUIDANCE[base] if args.guidance is None else args.guidance
+    settings = Settings(seconds=seconds, seed=args.seed, steps=steps, guidance=guidance,
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength,
                         turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps,
@@ -234,11 +242,12 @@ def _generate(args: argparse.Namespace, settings: Settings) -> int:
 
 def _generator(args: argparse.Namespace):
     """The generator, its model on ``--threads`` ONNX Runtime threads."""
-    from ..generate import Generator, MotionModel
+    from ..generate import Generator
+    from ..onnx_model import open_model
 
     if args.threads < 1:
         raise Pgt2mError(f"--threads must be 1 or more, got {args.threads}")
-    return Generator(MotionModel(threads=args.threads))
+    return Generator(open_model(args.base, threads=args.threads))
 
 
 def _batch(args: argparse.Namespace, settings: Settings, constraints: Constraints) -> int:

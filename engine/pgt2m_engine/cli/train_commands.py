@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import os
 
+from ..errors import Pgt2mError
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train the pose-guided motion diffusion model",
@@ -35,6 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-split", action="store_true", help="retrieve with the whole text instead of sub-actions")
     p.add_argument("--no-temporal-encoder", action="store_true", help="guide poses concatenated + linear")
     p.add_argument("--no-random-selection", action="store_true", help="a fixed pose per cluster")
+    p.add_argument("--base", default="diffusion", help="diffusion (default) or masked: the MoMask-style token model "
+                   "(docs/masked.md; its config: configs/masked.toml)")
+    p.add_argument("--stage", default="all", help="masked only: vq (the residual VQ-VAE), tokens (the transformers, "
+                   "on the VQ-VAE at [train] vq_out) or all (default)")
     p.set_defaults(func=run)
     register_export(sub)
 
@@ -42,6 +48,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
     from pathlib import Path
+
+    if args.base == "masked":
+        return _run_masked(args)
+    if args.base != "diffusion":
+        raise Pgt2mError(f"--base {args.base!r}: use diffusion or masked")
 
     from ..model.train import RunConfig, load_config, train, with_ablation
 
@@ -60,6 +71,35 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_masked(args: argparse.Namespace) -> int:
+    """``--base masked``: the stages of :mod:`pgt2m_engine.masked.train`."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from ..masked.config import MaskedRunConfig, load_masked_config
+    from ..masked.train import train_tokens, train_vq
+
+    if args.stage not in ("vq", "tokens", "all"):
+        raise Pgt2mError(f"--stage {args.stage!r}: use vq, tokens or all")
+    unsupported = [flag for flag, value in (("--init", args.init), ("--device", args.device), ("--accumulate", args.accumulate),
+                                            ("--workers", args.workers), ("--precision", args.precision)) if value is not None]
+    if unsupported:
+        raise Pgt2mError(f"{', '.join(unsupported)}: not for --base masked (one CPU process, float32)")
+    config = load_masked_config(args.config)
+    overrides = {k: str(Path(getattr(args, k)).resolve()) for k in ("out", "corpus", "memory") if getattr(args, k) is not None}
+    overrides.update({k: v for k, v in (("steps", args.steps), ("max_minutes", args.max_minutes), ("threads", args.threads),
+                                        ("batch", args.batch), ("lr", args.lr)) if v is not None})
+    overrides.update({k: False for k, flag in (("split_text", args.no_split), ("random_selection", args.no_random_selection)) if flag})
+    model = replace(config.model, **{k: False for k, flag in (("use_pose", args.no_pose),
+                                                             ("temporal_encoder", args.no_temporal_encoder)) if flag})
+    config = MaskedRunConfig(config.vq, model, replace(config.train, **overrides))
+    if args.stage in ("vq", "all"):
+        print(f"checkpoint: {train_vq(config, resume=args.resume and args.stage == 'vq')}")
+    if args.stage in ("tokens", "all"):
+        print(f"checkpoint: {train_tokens(config, resume=args.resume)}")
+    return 0
+
+
 def register_export(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export-model", help="export a training checkpoint to ONNX (assets/model, or a model folder)",
                        description="Write denoiser.onnx, pose_encoder.onnx and model.json with manifest entries into "
@@ -68,6 +108,8 @@ def register_export(sub: argparse._SubParsersAction) -> None:
     p.add_argument("checkpoint", help="checkpoint.pt of a training run")
     p.add_argument("--out", help="model folder to write (default: the shipped assets/)")
     p.add_argument("--memory", help="with --out: the pose memory to put in it (default the shipped one)")
+    p.add_argument("--base", default="diffusion", help="diffusion (default) or masked: a checkpoint of pgt2m train --base "
+                   "masked, written to assets/masked (or OUT/masked)")
     p.add_argument("--action-stats", help="with --out: the action statistics to put in it (pgt2m memory action-stats --corpus DIR "
                    "--out FILE; "
                    "default the shipped one)")
@@ -79,6 +121,13 @@ def _export(args: argparse.Namespace) -> int:
 
     from ..model.export import export
 
+    if args.base == "masked":
+        from ..masked.export import export_masked
+
+        if args.memory or args.action_stats:
+            raise Pgt2mError("--memory and --action-stats are for the diffusion model's folders")
+        print(f"exported to {export_masked(args.checkpoint, Path(args.out) if args.out else None)}")
+        return 0
     out = export(args.checkpoint, Path(args.out) if args.out else None, Path(args.memory) if args.memory else None,
                  stats=Path(args.action_stats) if args.action_stats else None)
     if args.out:
