@@ -61,9 +61,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="also write the Markdown tables here")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.set_defaults(func=_realism)
+    p = esub.add_parser("train-style", help="fit the style head that eval table's style accuracy uses",
+                        description="Fit a logistic-regression head over the 15 Bandai-Namco styles on the evaluator's "
+                        "motion embeddings of the corpus's real train clips (L2 strength chosen on val) and report its "
+                        "accuracy on the real test clips (evaluation/style.py). Writing to the default folder updates "
+                        "assets/manifest.json.")
+    p.add_argument("--threads", type=int, default=1, help="evaluator threads (default 1)")
+    p.add_argument("--out", type=Path, help="output folder (default assets/evaluator)")
+    p.set_defaults(func=_train_style)
     from .metric_commands import register_metrics
 
     register_metrics(esub)
+
+
+def _train_style(args: argparse.Namespace) -> int:
+    import shlex
+    import sys
+
+    from ..assets import assets_dir, sha256_file, update_manifest
+    from ..evaluation.evaluator import EVALUATOR_DIR, Evaluator
+    from ..evaluation.style import HEAD_FILES, train_style_head
+    from ..model.export import LICENCE
+
+    head = train_style_head(Evaluator(threads=args.threads))
+    default = assets_dir() / EVALUATOR_DIR
+    out = args.out or default
+    head.save(out)
+    if out.resolve() == default.resolve():
+        command = "pgt2m " + shlex.join(sys.argv[1:])
+        for name in HEAD_FILES:
+            f = out / name
+            update_manifest("files", f"{EVALUATOR_DIR}/{name}", {
+                "sha256": sha256_file(f), "bytes": f.stat().st_size, "made_by": command,
+                "source": "logistic regression on the shipped evaluator's embeddings of the corpus's real Bandai-Namco "
+                          "train clips (L2 chosen on val; test only measured)", "licence": LICENCE})
+    print(json.dumps({"wrote": [str(out / n) for n in HEAD_FILES], "test": head.meta["test"],
+                      "test_content_only_accuracy": head.meta["test_content_only_accuracy"]}))
+    return 0
 
 
 def _realism(args: argparse.Namespace) -> int:
