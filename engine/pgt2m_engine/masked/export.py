@@ -6,8 +6,8 @@ Four graphs: ``pose_encoder.onnx`` (as the diffusion model's: poses ``(B, S, 132
 ``f_text (B, E)``, ``sub_text (B, S, E)``, ``f_pose``, ``token_sub (B, T, S)``, ``keep (B,)`` ->
 ``logits (B, T, K)``), ``residual.onnx`` (codes ``(B, T, Q)``, ``layer (B,)`` and the same
 condition -> the logits of layer ``layer``) and ``decoder.onnx`` (codes ``(B, T, Q)`` -> features
-``(B, 4T, 140)``). ``model.json`` holds the configs, normalisation, ids, sampling defaults and
-training facts; every file gets a manifest entry.
+``(B, 4T, 140)``). ``model.json`` holds the configs, normalisation, ids and training facts (its sampling defaults are :data:`~..settings.BASE_STEPS` and
+``BASE_GUIDANCE``); every file gets a manifest entry.
 """
 
 from __future__ import annotations
@@ -29,8 +29,6 @@ from .network import MaskedT2M, TokenConfig
 from .rvq import CodeDecoder, ResidualVQVAE, VQConfig
 from .runtime import MASKED_DIR
 
-DEFAULT_ITERATIONS = 10  # unmasking iterations (MoMask: 10)
-DEFAULT_GUIDANCE = 2.0  # classifier-free guidance on the logits
 
 
 def load_masked_checkpoint(path: str | Path) -> tuple[MaskedT2M, ResidualVQVAE, dict]:
@@ -43,8 +41,7 @@ def load_masked_checkpoint(path: str | Path) -> tuple[MaskedT2M, ResidualVQVAE, 
     return net.eval(), vq.eval(), state
 
 
-def export_masked(checkpoint: str | Path, root: Path | None = None, model_id: str = "pgt2m-masked",
-                  iterations: int = DEFAULT_ITERATIONS, guidance: float = DEFAULT_GUIDANCE) -> Path:
+def export_masked(checkpoint: str | Path, root: Path | None = None, model_id: str = "pgt2m-masked") -> Path:
     """Write the graphs and ``model.json`` to ``root/masked`` (default the shipped assets) and
     return that folder."""
     net, vq, state = load_masked_checkpoint(checkpoint)
@@ -88,7 +85,7 @@ def export_masked(checkpoint: str | Path, root: Path | None = None, model_id: st
         "train_minutes": history[-1]["minutes"] if history else None,
         "vq_train_minutes": vq_history[-1]["minutes"] if vq_history else None,
         "norm_mean": [float(x) for x in state["norm_mean"]], "norm_std": [float(x) for x in state["norm_std"]],
-        "fps": GENERATED_FPS, "codes": k, "code_layers": q, "iterations": iterations, "guidance": guidance, "data": data,
+        "fps": GENERATED_FPS, "codes": k, "code_layers": q, "data": data,
     }
     write_text(out / "model.json", json.dumps(meta) + "\n")
     command = "pgt2m " + shlex.join(sys.argv[1:])

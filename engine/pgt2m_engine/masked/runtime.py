@@ -34,7 +34,6 @@ class MaskedModel(ExportedModel):
         meta = json.loads(path("model.json").read_text())
         self._read(meta, session(path("pose_encoder.onnx"), threads) if meta["config"]["model"]["use_pose"] else None)
         self.codes, self.code_layers = meta["codes"], meta["code_layers"]
-        self.iterations, self.guidance = meta["iterations"], meta["guidance"]
         self.base_graph, self.residual_graph, self.decoder = (session(path(name), threads) for name in GRAPHS)
 
     def base_logits(self, codes: np.ndarray, cond: dict[str, np.ndarray], guidance: float) -> np.ndarray:
