@@ -25,7 +25,8 @@ def generation_settings(settings, scene=None) -> tuple[Settings, list[str]]:
         fps = bake.scene_fps(scene)
     return Settings(seconds=settings.seconds, seed=settings.seed, steps=settings.steps, guidance=settings.guidance,
                     pose_strength=settings.pose_strength, turn_strength=settings.turn_strength,
-                    seat_height=settings.seat_height, picks=picks, durations=durations, loop=settings.loop, fps=fps), notes
+                    seat_height=settings.seat_height, picks=picks, durations=durations, loop=settings.loop, fps=fps,
+                    base=settings.base), notes
 
 
 def sub_action_timeline(settings) -> Timeline:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import BoolProperty, CollectionProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from pgt2m_engine.defaults import GUIDANCE as DEFAULT_GUIDANCE, STEPS as DEFAULT_STEPS, MAX_SECONDS
 from pgt2m_engine.defaults import POSE_STRENGTH as DEFAULT_POSE_STRENGTH, TURN_STRENGTH as DEFAULT_TURN_STRENGTH
 from pgt2m_engine.defaults import MAX_SEAT_HEIGHT, MAX_SEED, SEAT_HEIGHT as DEFAULT_SEAT_HEIGHT
+from pgt2m_engine.settings import BASE_GUIDANCE, BASE_STEPS, DEFAULT_BASE
 
 from . import preferences
 
@@ -23,6 +24,11 @@ def _get_seconds(self) -> float:
 
 def _set_seconds(self, value: float) -> None:
     self[_SECONDS_KEY] = float(value)
+
+
+def _base_changed(self, context) -> None:
+    # each base samples with its own defaults (the engine's table); the user may change them after
+    self.steps, self.guidance = BASE_STEPS[self.base], BASE_GUIDANCE[self.base]
 
 
 class PGT2M_Candidate(bpy.types.PropertyGroup):
@@ -65,6 +71,11 @@ class PGT2M_Settings(bpy.types.PropertyGroup):
                            set=_set_seconds, unit="TIME_ABSOLUTE",
                            description="Length of the motion (until set: the Default duration preference)")
     seed: IntProperty(name="Seed", default=0, min=0, max=MAX_SEED, description="Same prompt, settings and seed give the same motion")
+    base: EnumProperty(name="Model", default=DEFAULT_BASE, update=_base_changed,
+                       items=[("diffusion", "Diffusion", "The pose-guided diffusion model (the default)"),
+                              ("masked", "Masked tokens", "The MoMask-style masked-token model (docs/masked.md): "
+                               "Steps are its unmasking iterations")],
+                       description="Which base model generates (both are pose-guided)")
     guidance: FloatProperty(name="Guidance", default=DEFAULT_GUIDANCE, min=0.0, soft_max=8.0,
                             description="How strongly the motion follows the text (classifier-free guidance)")
     steps: IntProperty(name="Steps", default=DEFAULT_STEPS, min=1, max=1000, soft_max=100,

@@ -16,7 +16,9 @@ import numpy as np
 
 from pgt2m_engine.control.constraints import Constraints
 from pgt2m_engine.errors import Pgt2mError
-from pgt2m_engine.generate import GenerationCancelled, Generator, MotionModel, Result, Settings, SubActionPlan
+from pgt2m_engine.generate import GenerationCancelled, Generator, Result, Settings, SubActionPlan
+from pgt2m_engine.onnx_model import open_model
+from pgt2m_engine.settings import DEFAULT_BASE
 from pgt2m_engine.memory.default import open_retriever
 from pgt2m_engine.memory.overlay import add_user_pose, user_poses_path
 from pgt2m_engine.memory.pose import encode_pose
@@ -48,6 +50,7 @@ class Session:
         self._lock = threading.Lock()
         self._generator: Generator | None = None
         self.threads = default_threads()
+        self.base = DEFAULT_BASE  # the base model the generator holds (use_base)
         # generations by id; a scene's ``pgt2m.result_id`` names its own, so undo brings the
         # previous one back (ids start at a random base: another file's id never matches)
         self._results: dict[int, tuple[Result, dict[str, Any]]] = {}
@@ -83,6 +86,12 @@ class Session:
             self.threads = threads or default_threads()
             self._generator = None
 
+    def use_base(self, base: str) -> None:
+        """Generate with base model ``base`` (Settings.base): the generator reloads when it changes."""
+        with self._lock:
+            if base != self.base:
+                self.base, self._generator = base, None
+
     def generator(self, on_stage: Callable[[str, float], None] | None = None) -> Generator:
         """The warm generator (model, encoder, pose memory with the user's overlay), loaded on
         first use with ``on_stage(name, share_done)`` called as each stage begins.
@@ -95,7 +104,7 @@ class Session:
                 report = on_stage or (lambda name, share_done: None)
                 model_stage, encoder_stage, parser_stage, memory_stage = LOAD_STAGES
                 report(*model_stage)
-                model = MotionModel(threads=self.threads)
+                model = open_model(self.base, threads=self.threads)
                 report(*encoder_stage)
                 encoder = TextEncoder()
                 report(*parser_stage)
@@ -246,6 +255,7 @@ class GenerationJob(Job):
         return not self.cancel_requested
 
     def work(self) -> Result:
+        self.session.use_base(self.settings.base)
         gen = self.generator()
         if self.regenerate is not None:
             return gen.regenerate(*self.regenerate, self.settings, on_step=self._on_step)

@@ -29,7 +29,7 @@ def scene(tmp_path, monkeypatch):
 def test_main_panel_settings_and_generate():
     layout = draw(panel.PGT2M_PT_main)
     props = [c[1][1] for c in layout.find("prop")]
-    assert props == ["prompt", "seconds", "seed", "guidance", "steps", "pose_strength", "turn_strength", "seat_height"]
+    assert props == ["prompt", "seconds", "seed", "base", "guidance", "steps", "pose_strength", "turn_strength", "seat_height"]
     ops = [name for name, _ in layout.operators()]
     assert ops == ["pgt2m.random_seed", "pgt2m.split", "pgt2m.generate"]
     assert not layout.find("progress")

@@ -54,6 +54,7 @@ class Settings:
     in_place: bool = False  # ground-plane root motion removed, kept as the clip's root_motion channel
     fps: float = GENERATED_FPS  # frame rate of the written clip (generated at 20 fps, then resampled)
     seat_height: float = defaults.SEAT_HEIGHT  # m: what a sitting body sits on (0.45: a chair, 0: the floor)
+    base: str = DEFAULT_BASE  # the base model the caller opens (open_model); steps are its iterations for "masked"
 
     def frames(self) -> int:
         """Frames generated at 20 fps; a loop's count is rounded up so its closing frame falls on a
@@ -94,5 +95,6 @@ class Settings:
             raise GenerationError(f"seat height must be 0..{defaults.MAX_SEAT_HEIGHT:g} m, got {self.seat_height}")
         if self.fps not in defaults.FPS_CHOICES:
             raise GenerationError(f"fps must be one of {', '.join(f'{f:g}' for f in defaults.FPS_CHOICES)}, got {self.fps:g}")
+        check_base(self.base)
         if self.durations is not None and not all(np.isfinite(d) and d > 0 for d in self.durations):
             raise GenerationError(f"durations must be positive seconds, got {', '.join(f'{d:g}' for d in self.durations)}")

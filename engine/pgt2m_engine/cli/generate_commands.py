@@ -185,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
                         sampler=args.sampler, cleanup=not args.no_cleanup, picks=_picks(args.pick),
                         durations=_durations(args.durations), pose_strength=args.pose_strength,
                         turn_strength=args.turn_strength, loop=args.loop, in_place=args.in_place, fps=args.fps,
-                        seat_height=args.seat_height)
+                        seat_height=args.seat_height, base=base)
     settings.check()
     with model_folder(args.model):
         return _generate(args, settings)

@@ -6,8 +6,9 @@ Four graphs: ``pose_encoder.onnx`` (as the diffusion model's: poses ``(B, S, 132
 ``f_text (B, E)``, ``sub_text (B, S, E)``, ``f_pose``, ``token_sub (B, T, S)``, ``keep (B,)`` ->
 ``logits (B, T, K)``), ``residual.onnx`` (codes ``(B, T, Q)``, ``layer (B,)`` and the same
 condition -> the logits of layer ``layer``) and ``decoder.onnx`` (codes ``(B, T, Q)`` -> features
-``(B, 4T, 140)``). ``model.json`` holds the configs, normalisation, ids and training facts (its sampling defaults are :data:`~..settings.BASE_STEPS` and
-``BASE_GUIDANCE``); every file gets a manifest entry.
+``(B, 4T, 140)``). ``model.json`` holds the configs, normalisation, ids and training facts
+(the sampling defaults are :data:`~..settings.BASE_STEPS` and ``BASE_GUIDANCE``); every file gets
+a manifest entry.
 """
 
 from __future__ import annotations
