@@ -54,6 +54,12 @@ def test_unmasking_decides_every_token_by_the_cosine_schedule():
     assert seen == [20, 18, 18, 16, 16, 14, 10, 8, 6, 2]  # masked positions seen by each iteration (2 rows)
     again = unmask(logits_of, 2, 10, 16, 10, np.random.default_rng(0))
     assert (codes == again).all()
+    # known tokens stay, and only the free ones are scheduled
+    known = (np.full((2, 10), 7), np.zeros((2, 10), bool))
+    known[1][0, :4] = True
+    seen.clear()
+    codes = unmask(logits_of, 2, 10, 16, 10, np.random.default_rng(0), known=known)
+    assert (codes[0, :4] == 7).all() and (codes[0, 4:] == 3).all() and seen[0] == 16
 
 
 def test_vq_codes_and_decoder_agree():
@@ -62,7 +68,8 @@ def test_vq_codes_and_decoder_agree():
     recon, codes, commit = vq(x, torch.ones(2, 3))
     assert recon.shape == (2, 12, 140) and codes.shape == (2, 3, 3) and float(commit.detach()) >= 0
     vq.eval()
-    assert torch.allclose(CodeDecoder(vq)(vq.encode(x, torch.ones(2, 3))), vq.decoder(vq.quantizer(vq.encoder(x), torch.ones(2, 3))[0]))
+    assert (vq.encode(x) == vq(x, torch.ones(2, 3))[1]).all()  # the inference codes are the training ones
+    assert torch.allclose(CodeDecoder(vq)(vq.encode(x)), vq.decoder(vq.quantizer(vq.encoder(x), torch.ones(2, 3))[0]))
 
 
 def _batch(b: int = 3, frames: int = 16) -> dict:
@@ -186,6 +193,14 @@ def test_masked_generation_runs_the_same_downstream(masked_assets, tmp_path):
                                                             atol=0.05)
         long = gen.generate("a person walks forward, then waves", Settings(seconds=12.0, steps=2))
         assert long.clip.num_frames == 240 and long.clip.generation["windows"] == 2
+        # a keyed pose: the tokens around it are sampled again, and the pose is the key's at its frame
+        from pgt2m_engine.control.constraints import Constraints
+        from pgt2m_engine.control.keys import Key
+
+        key = Key(30, long.clip.rotations[100])
+        keyed = gen.generate("a person walks forward", Settings(seconds=3.0, steps=3, cleanup=False), Constraints([key]))
+        got, want = keyed.clip.rotations[30, 1:], key.rotations[1:]
+        assert np.allclose(np.abs(np.sum(got * want, axis=-1)), 1.0, atol=1e-3)  # the same body pose (q or -q)
 
 
 @needs_model

@@ -1,14 +1,14 @@
 """``pgt2m export-model --base masked CHECKPOINT``: a token-stage checkpoint -> ONNX files in
 ``assets/masked/`` (or ``OUT/masked/`` for another assets folder).
 
-Four graphs: ``pose_encoder.onnx`` (as the diffusion model's: poses ``(B, S, 132)``, ``slot_mask
+Five graphs: ``pose_encoder.onnx`` (as the diffusion model's: poses ``(B, S, 132)``, ``slot_mask
 (B, S)`` -> ``f_pose (B, S, d)``), ``base.onnx`` (codes ``(B, T)`` with the mask id ``K``,
 ``f_text (B, E)``, ``sub_text (B, S, E)``, ``f_pose``, ``token_sub (B, T, S)``, ``keep (B,)`` ->
 ``logits (B, T, K)``), ``residual.onnx`` (codes ``(B, T, Q)``, ``layer (B,)`` and the same
-condition -> the logits of layer ``layer``) and ``decoder.onnx`` (codes ``(B, T, Q)`` -> features
-``(B, 4T, 140)``). ``model.json`` holds the configs, normalisation, ids and training facts
-(the sampling defaults are :data:`~..settings.BASE_STEPS` and ``BASE_GUIDANCE``); every file gets
-a manifest entry.
+condition -> the logits of layer ``layer``), ``decoder.onnx`` (codes ``(B, T, Q)`` -> features
+``(B, 4T, 140)``) and ``encoder.onnx`` (features -> codes: keyed poses are re-encoded).
+``model.json`` holds the configs, normalisation, ids and training facts (the sampling defaults
+are :data:`~..settings.BASE_STEPS` and ``BASE_GUIDANCE``); every file gets a manifest entry.
 """
 
 from __future__ import annotations
@@ -24,10 +24,11 @@ from ..assets import assets_dir, sha256_file, update_manifest
 from ..atomic import atomic_path, write_text
 from ..corpus.build import CORPUS_VERSION
 from ..memory.pose import POSE_DIM
+from ..motion.features import FEATURE_DIM
 from ..model.export import OPSET, read_checkpoint, trained_on
 from ..motion.clip import GENERATED_FPS
 from .network import MaskedT2M, TokenConfig
-from .rvq import CodeDecoder, ResidualVQVAE, VQConfig
+from .rvq import CodeDecoder, CodeEncoder, ResidualVQVAE, VQConfig
 from .runtime import MASKED_DIR
 
 
@@ -65,6 +66,8 @@ def export_masked(checkpoint: str | Path, root: Path | None = None, model_id: st
                           cond_axes | {"codes": {0: "batch", 1: "tokens"}, "layer": {0: "batch"}}),
         "decoder.onnx": (CodeDecoder(vq), (codes,), ["codes"], ["features"],
                          {"codes": {0: "batch", 1: "tokens"}, "features": {0: "batch", 1: "frames"}}),
+        "encoder.onnx": (CodeEncoder(vq), (torch.randn(b, 4 * t, FEATURE_DIM),), ["features"], ["codes"],
+                         {"features": {0: "batch", 1: "frames"}, "codes": {0: "batch", 1: "tokens"}}),
     }
     if net.pose_encoder is not None:
         slot_mask = torch.tensor([[1.0, 1.0] + [0.0] * (s - 2)] * b)

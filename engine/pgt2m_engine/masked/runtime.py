@@ -14,7 +14,7 @@ from ..onnx_model import ExportedModel, guided_run, session
 from ..settings import GenerationError
 
 MASKED_DIR = "masked"  # the masked model's folder under assets/
-GRAPHS = ("base.onnx", "residual.onnx", "decoder.onnx")
+GRAPHS = ("base.onnx", "residual.onnx", "decoder.onnx", "encoder.onnx")
 
 
 def masked_available() -> bool:
@@ -23,7 +23,7 @@ def masked_available() -> bool:
 
 
 class MaskedModel(ExportedModel):
-    """The base and residual transformers, the code decoder and the pose encoder."""
+    """The base and residual transformers, the code decoder and encoder, and the pose encoder."""
 
     base = "masked"
 
@@ -34,7 +34,7 @@ class MaskedModel(ExportedModel):
         meta = json.loads(path("model.json").read_text())
         self._read(meta, session(path("pose_encoder.onnx"), threads) if meta["config"]["model"]["use_pose"] else None)
         self.codes, self.code_layers = meta["codes"], meta["code_layers"]
-        self.base_graph, self.residual_graph, self.decoder = (session(path(name), threads) for name in GRAPHS)
+        self.base_graph, self.residual_graph, self.decoder, self.encoder = (session(path(name), threads) for name in GRAPHS)
 
     def base_logits(self, codes: np.ndarray, cond: dict[str, np.ndarray], guidance: float) -> np.ndarray:
         """Guided logits ``(K, T, codes)`` of the base layer for codes ``(K, T)`` (mask id where
@@ -51,6 +51,10 @@ class MaskedModel(ExportedModel):
     def decode(self, codes: np.ndarray) -> np.ndarray:
         """Codes ``(K, T, Q)`` -> standardised features ``(K, 4T, 140)``."""
         return self.decoder.run(None, {"codes": codes.astype(np.int64)})[0]
+
+    def encode(self, x: np.ndarray) -> np.ndarray:
+        """Standardised features ``(K, 4T, 140)`` -> codes ``(K, T, Q)``."""
+        return self.encoder.run(None, {"features": x.astype(np.float32)})[0]
 
     def denoise(self, c, settings, constraints, n, rng, on_step=None):
         """The generator's sampling stage for this model (:func:`..stages.denoise` hands over)."""

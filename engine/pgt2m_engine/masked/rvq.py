@@ -135,6 +135,14 @@ class ResidualQuantizer(nn.Module):
             self.sums[q][dead] = pick
             self.counts[q][dead] = 1.0
 
+    def codes_of(self, z: torch.Tensor) -> torch.Tensor:
+        """Codes ``(B, T, Q)`` of latents ``z (B, T, c)``, every layer (no training updates)."""
+        residual, codes = z, []
+        for q in range(self.cfg.layers):
+            idx = self.nearest(residual.reshape(-1, z.shape[-1]), q).reshape(z.shape[:2])
+            residual, codes = residual - self.codebooks[q][idx], codes + [idx]
+        return torch.stack(codes, -1)
+
     def lookup(self, codes: torch.Tensor) -> torch.Tensor:
         """Codes ``(B, T, Q)`` -> the summed code vectors ``(B, T, c)`` (the export's input side)."""
         return sum(self.codebooks[q][codes[..., q]] for q in range(self.cfg.layers))
@@ -157,13 +165,9 @@ class ResidualVQVAE(nn.Module):
         return self.decoder(z), codes, commit
 
     @torch.no_grad()
-    def encode(self, x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
         """Codes ``(B, N / 4, Q)`` of ``x (B, N, 140)`` with every layer (what the transformers learn)."""
-        was = self.training
-        self.eval()
-        codes = self.quantizer(self.encoder(x), valid)[1]
-        self.train(was)
-        return codes
+        return self.quantizer.codes_of(self.encoder(x))
 
 
 class CodeDecoder(nn.Module):
@@ -175,3 +179,15 @@ class CodeDecoder(nn.Module):
 
     def forward(self, codes: torch.Tensor) -> torch.Tensor:
         return self.decoder(self.quantizer.lookup(codes))
+
+
+class CodeEncoder(nn.Module):
+    """Features ``(B, 4T, 140)`` -> codes ``(B, T, Q)``: generation re-encodes a motion whose keyed
+    frames were imposed, to keep their tokens and sample the rest around them (:mod:`.sample`)."""
+
+    def __init__(self, vq: ResidualVQVAE):
+        super().__init__()
+        self.encoder, self.quantizer = vq.encoder, vq.quantizer
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.quantizer.codes_of(self.encoder(x))

@@ -117,7 +117,7 @@ def token_losses(net: MaskedT2M, vq: ResidualVQVAE, t: dict[str, torch.Tensor], 
                  g: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, float, float]:
     """Cross entropies of the base (masked positions) and residual (valid positions of a random
     layer ``1..Q-1``) predictions, and their accuracies."""
-    codes = vq.encode(t["x0"], t["valid"])  # (B, T, Q)
+    codes = vq.encode(t["x0"])  # (B, T, Q)
     k, q = net.codes, net.code_layers
     f_pose = net.pose_feature(t["poses"], t["slot_mask"])
     cond = (t["text"], t["sub_text"], f_pose, t["token_sub"], keep)
