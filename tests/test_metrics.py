@@ -102,7 +102,9 @@ def test_report_layout(tmp_path):
     ours = data["rows"][0]
     assert ours["name"] == "ours" and ours["r_precision"] == pytest.approx([0.5, 0.6, 0.7])
     assert ours["fid"] == pytest.approx(1.5) and ours["ci95"]["fid"] == pytest.approx(1.96 * 0.5 / np.sqrt(2))
-    assert set(ours["ci95"]) == {"r_precision", "fid", "mm_dist", "diversity", "multimodality"}
+    assert set(ours["ci95"]) == {"r_precision", "fid", "mm_dist", "diversity", "multimodality", "r_precision_all",
+                                 "style_accuracy", "skating", "pop_p999", "pop_max", "frame0_over_3cm", "floating_over_0_6s"}
+    assert ours["r_precision_all"] is None and ours["skating"] is None  # runs without them: shown as "–"
     md = (tmp_path / "results.md").read_text()
     assert "| Ours (`ours`) | 0.500 ± 0.000" in md and "honest words" in md and "multi-action" in md
     assert (tmp_path / "results-fid.png").stat().st_size > 500
@@ -116,16 +118,22 @@ def test_table_end_to_end_is_cached_and_paired(tmp_path, shared_data):
     build_corpus(data_dir=shared_data)
     rows = [Row("ground_truth", "GT", real=True), Row("ours", "ours, 2 steps", steps=2)]
     logs = []
-    first = build_table(rows, repeats=2, limit=64, mm=(2, 3), cache=tmp_path, log=logs.append)
+    first = build_table(rows, repeats=2, limit=64, mm=(2, 3), cache=tmp_path, log=logs.append, sentence_seeds=1)
     names = [r["name"] for r in first]
     assert names == ["ground_truth", "ground_truth_single", "ground_truth_multi", "ours", "ours_single", "ours_multi"]
     gt, ours = first[0], first[3]
     assert gt["fid"] == pytest.approx(0.0, abs=1e-6) and gt["multimodality"] is None
     assert gt["r_precision"][2] > 0.5  # real motion retrieves its own text well
     assert ours["multimodality"] > 0 and ours["repeats"] == 2 and ours["samples"] == 64
-    assert len(list(tmp_path.glob("ours-r*.npz"))) == 2
-    again = build_table(rows, repeats=2, limit=64, mm=(2, 3), cache=tmp_path, log=logs.append)
+    # against every distinct test caption it is harder than within batches of 32
+    assert gt["r_precision_all"][2] < gt["r_precision"][2] and 0 <= ours["r_precision_all"][0] <= ours["r_precision_all"][2]
+    assert gt["style_accuracy"] > 0.5 and gt["style_samples"] > 0 and 0 <= ours["style_accuracy"] <= 1
+    assert gt["frame0_over_3cm"] == 0 and 0 < gt["skating"] < 0.2 and ours["pop_max"] >= ours["pop_p999"] > 0
+    assert len(ours["real_sentences"]) == 41 and "real_sentences" not in gt
+    assert len(list(tmp_path.glob("ours-r*.npz"))) == 2 and (tmp_path / "ours-sentences-s1.npz").is_file()
+    again = build_table(rows, repeats=2, limit=64, mm=(2, 3), cache=tmp_path, log=logs.append, sentence_seeds=1)
     assert again[3]["fid"] == ours["fid"]  # read back from the cache, not regenerated
+    assert again[3]["pop_p999"] == ours["pop_p999"] and again[3]["real_sentences"] == ours["real_sentences"]
 
 
 def test_a_rows_model_folder_brings_the_memory_it_was_trained_with(tmp_path):

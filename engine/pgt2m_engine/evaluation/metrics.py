@@ -33,6 +33,21 @@ def r_precision(text: np.ndarray, motion: np.ndarray, rng: np.random.Generator, 
     return hits / max(n, 1)
 
 
+def r_precision_all(captions: np.ndarray, motion: np.ndarray, own: np.ndarray, top: int = 3) -> np.ndarray:
+    """Top-1..``top`` share of motions ``(N, E)`` whose own caption ``own (N,)`` (an index into
+    ``captions (C, E)``, one row per distinct caption string) ranks within the ``k`` nearest of
+    all ``C``. Ties count for the own caption: only captions strictly closer push it down. A
+    caption with the same words as the own one is the same row, so it is never a competitor;
+    another phrasing of the same action is one (this is what makes the measure hard)."""
+    hits = np.zeros(top)
+    for a in range(0, len(motion), 256):  # (256, C) distances at a time
+        d = _distances(motion[a : a + 256], captions)
+        mine = d[np.arange(len(d)), own[a : a + 256]]
+        rank = (d < mine[:, None]).sum(1)
+        hits += [(rank < k).sum() for k in range(1, top + 1)]
+    return hits / max(len(motion), 1)
+
+
 def mm_dist(text: np.ndarray, motion: np.ndarray) -> float:
     """Mean distance between each text and its motion."""
     return float(np.linalg.norm(text - motion, axis=1).mean())

@@ -154,6 +154,11 @@ def real_sentence_passes(check: str, value: str, p: Positions) -> bool:
     raise ValueError(f"unknown check {check!r}")
 
 
+def sentence_passed(item: dict) -> bool:
+    """A real sentence passes when it does what it asks on 2 of 3 seeds (``passed`` of ``of``)."""
+    return item["passed"] * 3 >= 2 * item["of"]
+
+
 @dataclass
 class RealismResult:
     physics: PhysicsReport
@@ -215,7 +220,7 @@ def format_realism(result: RealismResult) -> str:
         kinds.setdefault(f"{s['check']} {s['value']}".strip(), []).append(s)
     lines += ["", "| real sentences (KIT-ML) | sentences | passing on 2 of 3 seeds |", "|---|---|---|"]
     for kind, items in kinds.items():
-        lines.append(f"| {kind} | {len(items)} | {sum(i['passed'] * 3 >= 2 * i['of'] for i in items)} |")
-    total = sum(i["passed"] * 3 >= 2 * i["of"] for i in result.sentences)
+        lines.append(f"| {kind} | {len(items)} | {sum(sentence_passed(i) for i in items)} |")
+    total = sum(sentence_passed(i) for i in result.sentences)
     lines.append(f"| all | {len(result.sentences)} | {total} |")
     return "\n".join(lines)

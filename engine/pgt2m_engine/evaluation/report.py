@@ -31,6 +31,53 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _count(value, half) -> str:
+    """A count of clips, averaged over repeats."""
+    if value is None:
+        return "–"
+    text = f"{value:.0f}" if float(value).is_integer() else f"{value:.1f}"
+    return text if half is None or not math.isfinite(half) or half == 0 else f"{text} ± {half:.1f}"
+
+
+def beyond_table(rows: list[dict]) -> str:
+    """R-precision against all test captions, style accuracy, the physical measures and the
+    real sentences of each row."""
+    head = ("| row | R-precision, all captions: top-1 ↑ | top-3 ↑ | style accuracy ↑ | foot skating ↓ | pops p99.9 (m/s) ↓ | "
+            "largest pop (m/s) ↓ | frame-0 feet > 3 cm ↓ | floating > 0.6 s ↓ | real sentences ↑ |")
+    lines = [head, "|" + "---|" * 10]
+    for r in rows:
+        ci = r["ci95"]
+        rall = r.get("r_precision_all")
+        rp = ["–", "–"] if rall is None else [_cell(rall[k], None if ci.get("r_precision_all") is None else ci["r_precision_all"][k])
+                                             for k in (0, 2)]
+        sentences = r.get("real_sentences")
+        said = "–" if not sentences else f"{r['real_sentences_passed']} of {len(sentences)}"
+        style = _cell(r.get("style_accuracy"), ci.get("style_accuracy"))
+        if r.get("style_accuracy") is not None:
+            style += f" ({r['style_samples']:.0f})"
+        lines.append(f"| {r['label']} (`{r['name']}`) | {' | '.join(rp)} | {style} | {_cell(r.get('skating'), ci.get('skating'))} | "
+                     f"{_cell(r.get('pop_p999'), ci.get('pop_p999'))} | {_cell(r.get('pop_max'), ci.get('pop_max'))} | "
+                     f"{_count(r.get('frame0_over_3cm'), ci.get('frame0_over_3cm'))} of {r['samples']} | "
+                     f"{_count(r.get('floating_over_0_6s'), ci.get('floating_over_0_6s'))} of {r['samples']} | {said} |")
+    return "\n".join(lines)
+
+
+def sentence_table(rows: list[dict]) -> str:
+    """The real sentences by kind (a side, a count, a jump), passing on 2 of 3 seeds, per row."""
+    from .realism import sentence_passed
+
+    rows = [r for r in rows if r.get("real_sentences")]
+    kinds: dict[str, int] = {}
+    for s in rows[0]["real_sentences"]:
+        kinds[f"{s['check']} {s['value']}".strip()] = kinds.get(f"{s['check']} {s['value']}".strip(), 0) + 1
+    lines = ["| kind | sentences | " + " | ".join(f"`{r['name']}`" for r in rows) + " |", "|" + "---|" * (2 + len(rows))]
+    for kind, n in kinds.items():
+        cells = [sum(sentence_passed(s) for s in r["real_sentences"] if f"{s['check']} {s['value']}".strip() == kind) for r in rows]
+        lines.append(f"| {kind} | {n} | " + " | ".join(str(c) for c in cells) + " |")
+    lines.append(f"| all | {sum(kinds.values())} | " + " | ".join(str(r["real_sentences_passed"]) for r in rows) + " |")
+    return "\n".join(lines)
+
+
 def write_report(rows: list[dict], out: Path, command: str, repeats: int, minutes: float) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "results.json", json.dumps({"command": command, "repeats": repeats, "rows": rows}, indent=1) + "\n")
@@ -62,7 +109,8 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         "motion of the sample's length per caption (seed 100000·r + i). R-precision ranks each text against its batch",
         "of 32; FID is against all the test motions; Diversity uses 300 pairs; MultiModality generates 10 motions for",
         "each of 32 test captions and averages 10 pairs. Distances are between the evaluator's unit-length embeddings,",
-        "so MM-Dist and Diversity lie in [0, 2], not on the scale of Guo et al.'s numbers.",
+        "so MM-Dist and Diversity lie in [0, 2], not on the scale of Guo et al.'s numbers. A caption the splitter cuts",
+        "into more sub-actions than the model's 6 guide slots is never drawn (`table.drawable_captions`).",
         "",
         "## All rows",
         "",
@@ -73,9 +121,39 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         "![FID](results-fid.png)",
         "",
     ]
+    if any(r.get("r_precision_all") is not None for r in main):
+        text += [
+            "## What a batch of 32 cannot see: all captions, style, physics, real sentences",
+            "",
+            "The same motions (repeats and intervals as above), measured four more ways:",
+            "",
+            "- **R-precision against all captions**: the rank of each motion's own caption among every distinct test",
+            "  caption string (ties count for it); another phrasing of the same action (\"someone walks forward\" for",
+            "  \"a person walks forward\") is a competitor, so the measure asks the motion to show the style and order",
+            "  too. Chance is k / (number of distinct captions).",
+            "- **Style accuracy**: a style head on the evaluator's motion embedding (`evaluation/style.py`, shipped as",
+            "  `assets/evaluator/style_head.npz`, `pgt2m eval train-style`) names one of the 15 Bandai-Namco styles; scored",
+            "  on the single-action test samples of one Bandai clip whose drawn caption names the clip's style (how many in",
+            "  brackets). The ground-truth row is the head's accuracy on those real test clips.",
+            "- **Physical measures** (`evaluation/physics.py`, defined in `docs/realism.md`), pooled over the row's motions at",
+            "  20 fps: foot skating (share of toe-contact frames sliding faster than 0.25 m/s), the 99.9th percentile and the",
+            "  largest joint velocity change, clips with the lower sole more than 3 cm up at frame 0, clips floating",
+            "  (lowest point 0.3 m or more up) for more than 0.6 s. Real multi-action samples are chained clips, blends",
+            "  included.",
+            "- **Real sentences**: the 41 human-written KIT-ML sentences of `pgt2m eval realism`",
+            "  (`evaluation/real_sentences.json`), generated 5 s long with seeds 0-2 and the row's model and settings,",
+            "  checked by `realism.real_sentence_passes`; one passes on 2 of 3 seeds.",
+            "",
+            beyond_table(main),
+            "",
+        ]
+        if any(r.get("real_sentences") for r in main):
+            text += ["### Real sentences (KIT-ML) by kind", "", sentence_table(main), ""]
     if split:
         text += ["## Single-action versus multi-action test samples (as the paper's Tables 6-9)", "",
                  markdown_table(split), ""]
+        if any(r.get("r_precision_all") is not None for r in split):
+            text += [beyond_table(split), ""]
     if notes.is_file():
         text += [notes.read_text().strip(), ""]
     write_text(out / "results.md", "\n".join(text))

@@ -2,8 +2,12 @@
 
 Each repeat draws one caption per test sample (the same draw for every row, so rows are paired),
 generates a motion of the sample's length per caption, embeds texts and motions with the
-evaluator and computes the metrics. Generated embeddings are cached per (row, repeat, evaluator),
-so an interrupted table resumes and rows can be added later.
+evaluator and computes the metrics: Guo et al.'s (R-precision in batches of 32, FID, MM-Dist,
+Diversity, MultiModality) and what batches of 32 cannot see: R-precision against every distinct
+test caption, style accuracy (:mod:`.style`), the four physical measures (:mod:`.physics`) and
+the real KIT-ML sentences of :mod:`.realism`. Each row's generated embeddings and joint
+positions are cached per (row, repeat, evaluator), so an interrupted table resumes, rows can be
+added later and a change to the report or to a measure regenerates nothing.
 """
 
 from __future__ import annotations
@@ -26,9 +30,17 @@ from ..generate import SAMPLING_REVISION, Settings
 from ..onnx_model import model_files
 from . import metrics
 from .evaluator import Evaluator
+from .physics import physics_report
+from .style import STYLES, StyleHead, caption_names_style, sample_style
 
 MM_TEXTS, MM_REPEATS = 32, 10  # Guo et al.: 100 texts x 30 motions; fewer here for the CPU budget
 SPLIT_ROWS = ("ground_truth", "ours", "baseline_no_pose", "ours_1000")  # also scored on single- / multi-action samples
+# bumped when what a cache file holds or how the table draws captions changes (2: joint
+# positions kept for the physical measures; captions with more sub-actions than the model's
+# guide slots are not drawn)
+TABLE_REVISION = 2
+SENTENCE_SEEDS = 3  # as pgt2m eval realism
+PHYSICS_KEYS = ("skating", "pop_p999", "pop_max", "frame0_over_3cm", "floating_over_0_6s")
 
 
 @dataclass(frozen=True)
@@ -82,13 +94,31 @@ def default_rows() -> list[Row]:
 
 @dataclass
 class TestSet:
-    """The corpus test split: raw features ``(T_i, 140)``, caption ids, MiniLM caption embeddings."""
+    """The corpus test split: raw features ``(T_i, 140)``, caption ids, MiniLM caption embeddings,
+    joint positions ``(T_i, 22, 3)`` at 20 fps, style classes, and which captions can be drawn."""
 
     features: list[np.ndarray]
     captions: list[list[int]]
     texts: list[str]
     caption_emb: np.ndarray
     multi: np.ndarray  # (N,) bool: the sample chains several actions
+    positions: list[np.ndarray] | None = None
+    styles: list[str | None] | None = None  # the sample's style class (single-action Bandai samples), else None
+    drawable: np.ndarray | None = None  # (C,) bool: the caption splits into no more sub-actions than the model's slots
+
+
+def guide_slots() -> int:
+    """How many sub-actions the shipped model takes at once (its guide slots)."""
+    return int(_model_meta("")["config"]["model"]["guide_slots"])
+
+
+def drawable_captions(texts: list[str], slots: int) -> np.ndarray:
+    """``(C,)`` bool: ``texts`` the splitter cuts into at most ``slots`` sub-actions. A test sample
+    lasts at most one model window, so a caption cut into more cannot be generated (the generator
+    refuses it); the draw skips those, for every row alike."""
+    from ..text.split import split_prompt
+
+    return np.array([len(split_prompt(t)) <= slots for t in texts], bool)
 
 
 def load_test_set(limit: int | None = None) -> TestSet:
@@ -103,14 +133,24 @@ def load_test_set(limit: int | None = None) -> TestSet:
         samples = [samples[i] for i in np.random.default_rng(0).permutation(len(samples))[:limit]]
     texts = sorted({c for s in samples for c in s["captions"]})
     tid = {t: i for i, t in enumerate(texts)}
-    feats = [encode(corpus.materialize(s)) for s in tqdm(samples, total=len(samples), desc="test motions", disable=None)]
-    return TestSet(feats, [[tid[c] for c in s["captions"]] for s in samples], texts, get_encoder().encode(texts),
-                   np.array([len(s["sub_actions"]) > 1 for s in samples]))
+    clips = [corpus.materialize(s) for s in tqdm(samples, total=len(samples), desc="test motions", disable=None)]
+    return TestSet([encode(c) for c in clips], [[tid[c] for c in s["captions"]] for s in samples], texts,
+                   get_encoder().encode(texts), np.array([len(s["sub_actions"]) > 1 for s in samples]),
+                   [c.positions().astype(np.float32) for c in clips], [sample_style(s) for s in samples],
+                   drawable_captions(texts, guide_slots()))
 
 
 def _caption_draw(test: TestSet, repeat: int) -> np.ndarray:
+    """One caption id per sample, among its drawable ones (every caption when none is marked)."""
     rng = np.random.default_rng(1000 + repeat)
-    return np.array([c[int(rng.integers(len(c)))] for c in test.captions])
+    ok = test.drawable if test.drawable is not None else np.ones(len(test.texts), bool)
+    out = []
+    for i, c in enumerate(test.captions):
+        c = [k for k in c if ok[k]]
+        if not c:
+            raise Pgt2mError(f"test sample {i} has no caption the model can take (each splits into more than its guide slots)")
+        out.append(c[int(rng.integers(len(c)))])
+    return np.array(out)
 
 
 def _mm_samples(test: TestSet, repeat: int, texts: int) -> np.ndarray:
@@ -150,105 +190,206 @@ def _settings(row: Row, seconds: float, seed: int) -> Settings:
     return Settings(seconds=seconds, seed=seed, steps=row.steps, split_text=row.split_text, random_selection=row.random_selection)
 
 
-def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: int, cache: Path,
-                         mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS), log=print, threads: int = 2) -> dict:
-    """Motion embeddings ``(N, E)`` of one row and repeat, MultiModality groups ``(mm[0], mm[1], E)``
-    (``mm[1]`` motions for each of ``mm[0]`` captions), and the seconds it took."""
-    key = f"{row.name}-r{repeat}-n{len(test.features)}-mm{mm[0]}x{mm[1]}-{evaluator.sha[:10]}.npz"
-    path = cache / key
-    # the row, the model it names and every engine default it generates with: a newly exported
-    # model or a changed default must not reuse old motions
+def _row_key(row: Row) -> dict:
+    """What a row's generated motion depends on: the row, the model it names, its memory, the
+    action statistics, every engine default it generates with and the sampling and table
+    revisions; a newly exported model or a changed default must not reuse old motions."""
     from ..memory.action_stats import STATS_ASSET
     from ..memory.default import MEMORY_ASSET
 
     meta = _model_meta(row.model)
-    settings = asdict(replace(row, name="", label="")) | {
+    return asdict(replace(row, name="", label="")) | {
         "generation": _settings(row, defaults.SECONDS, 0).provenance(), "model_id": meta["id"], "model_steps": meta["steps"],
         "memory_sha256": sha256_file(memory) if (memory := _row_memory(row)) else _asset_sha(MEMORY_ASSET),
-        "action_stats_sha256": _asset_sha(STATS_ASSET), "sampling_revision": SAMPLING_REVISION}
-    if path.is_file():
-        with np.load(path) as z:
-            if json.loads(str(z["settings"])) == settings:
-                return {"motion": z["motion"], "mm": z["mm"], "seconds": float(z["seconds"])}
-    gen = _generator(row, threads)
-    caps = _caption_draw(test, repeat)
-    t0 = time.monotonic()
+        "action_stats_sha256": _asset_sha(STATS_ASSET), "sampling_revision": SAMPLING_REVISION,
+        "table_revision": TABLE_REVISION}
 
-    def run(i: int, seed: int):
-        return gen.generate(test.texts[caps[i]], _settings(row, _seconds(test.features[i]), seed)).clip
 
-    clips = []
-    for i in range(len(test.features)):
-        clips.append(run(i, 100_000 * repeat + i))
-        if (i + 1) % 100 == 0:
-            log(f"  {row.name} r{repeat}: {i + 1}/{len(test.features)} ({time.monotonic() - t0:.0f} s)")
-    motion = evaluator.embed_clips(clips)
-    groups = np.stack([evaluator.embed_clips([run(int(i), 7_000_000 + 1000 * repeat + k) for k in range(mm[1])])
-                       for i in _mm_samples(test, repeat, mm[0])])
-    seconds = time.monotonic() - t0
-    cache.mkdir(parents=True, exist_ok=True)
+def _digest(items: list) -> str:
+    import hashlib
+
+    return hashlib.sha1(json.dumps(items).encode()).hexdigest()
+
+
+def _pack(positions: list[np.ndarray]) -> dict[str, np.ndarray]:
+    """Joint positions of several motions as one float32 array and their frame counts."""
+    return {"joints": np.concatenate(positions).astype(np.float32), "frames": np.array([len(p) for p in positions])}
+
+
+def _unpack(joints: np.ndarray, frames: np.ndarray) -> list[np.ndarray]:
+    return np.split(joints, np.cumsum(frames)[:-1])
+
+
+def _read_cache(path: Path, key: dict) -> dict | None:
+    if not path.is_file():
+        return None
+    with np.load(path) as z:
+        if json.loads(str(z["settings"])) != key:
+            return None
+        return {k: z[k] for k in z.files if k != "settings"}
+
+
+def _write_cache(path: Path, key: dict, arrays: dict) -> None:
     from ..atomic import atomic_path
 
+    path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, motion=motion, mm=groups, seconds=seconds, settings=np.array(json.dumps(settings)))
-    return {"motion": motion, "mm": groups, "seconds": seconds}
+        np.savez(fh, settings=np.array(json.dumps(key)), **arrays)
 
 
-def score(text: np.ndarray, motion: np.ndarray, real: np.ndarray, mm: np.ndarray | None, repeat: int) -> dict:
-    """The metrics of one repeat; ``text, motion (N, E)`` paired, ``real (N, E)`` test motion."""
+def generated_embeddings(row: Row, test: TestSet, evaluator: Evaluator, repeat: int, cache: Path,
+                         mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS), log=print, threads: int = 2) -> dict:
+    """One row and repeat: motion embeddings ``(N, E)``, MultiModality groups ``(mm[0], mm[1], E)``
+    (``mm[1]`` motions for each of ``mm[0]`` captions), each motion's joint positions
+    ``[(F_i, 22, 3)]`` at 20 fps (``positions``) and the seconds it took. The cache file also
+    records every caption, length and seed it generated, so another test set or draw misses it."""
+    caps = _caption_draw(test, repeat)
+    mm_idx = _mm_samples(test, repeat, mm[0])
+    asked = [[test.texts[caps[i]], _seconds(test.features[i]), 100_000 * repeat + i] for i in range(len(caps))]
+    asked += [[test.texts[caps[i]], _seconds(test.features[i]), 7_000_000 + 1000 * repeat + k] for i in mm_idx for k in range(mm[1])]
+    key = _row_key(row) | {"asked_sha1": _digest(asked), "mm": list(mm)}
+    path = cache / f"{row.name}-r{repeat}-n{len(test.features)}-mm{mm[0]}x{mm[1]}-{evaluator.sha[:10]}.npz"
+    if (hit := _read_cache(path, key)) is not None:
+        return {"motion": hit["motion"], "mm": hit["mm"], "seconds": float(hit["seconds"]),
+                "positions": _unpack(hit["joints"], hit["frames"])}
+    gen = _generator(row, threads)
+    t0 = time.monotonic()
+
+    def run(text: str, seconds: float, seed: int):
+        clip = gen.generate(text, _settings(row, seconds, seed)).clip
+        assert clip.fps == GENERATED_FPS  # the physical measures read 20 fps
+        return clip
+
+    clips = []
+    for i, job in enumerate(asked[: len(caps)]):
+        clips.append(run(*job))
+        if (i + 1) % 100 == 0:
+            log(f"  {row.name} r{repeat}: {i + 1}/{len(caps)} ({time.monotonic() - t0:.0f} s)")
+    motion = evaluator.embed_clips(clips)
+    rest = asked[len(caps):]
+    groups = np.stack([evaluator.embed_clips([run(*job) for job in rest[g * mm[1] : (g + 1) * mm[1]]]) for g in range(len(mm_idx))])
+    seconds = time.monotonic() - t0
+    joints = _pack([c.positions() for c in clips])
+    _write_cache(path, key, {"motion": motion, "mm": groups, "seconds": np.array(seconds)} | joints)
+    return {"motion": motion, "mm": groups, "seconds": seconds, "positions": _unpack(joints["joints"], joints["frames"])}
+
+
+def sentence_motions(row: Row, cache: Path, seeds: int = SENTENCE_SEEDS, threads: int = 2) -> list[list[np.ndarray]]:
+    """Joint positions of every real KIT-ML sentence (:func:`realism.real_sentences`), generated
+    as ``pgt2m eval realism`` does (5 s, seeds ``0..seeds-1``) with the row's model and settings:
+    ``[sentence][seed] -> (F, 22, 3)``; cached like :func:`generated_embeddings`."""
+    from .realism import SECONDS, real_sentences
+
+    texts = [s["text"] for s in real_sentences()]
+    key = _row_key(row) | {"sentences_sha1": _digest(texts), "seconds": SECONDS, "seeds": seeds}
+    path = cache / f"{row.name}-sentences-s{seeds}.npz"
+    if (hit := _read_cache(path, key)) is None:
+        gen = _generator(row, threads)
+        hit = _pack([gen.generate(t, _settings(row, SECONDS, s)).clip.positions() for t in texts for s in range(seeds)])
+        _write_cache(path, key, hit)
+    flat = _unpack(hit["joints"], hit["frames"])
+    return [flat[i * seeds : (i + 1) * seeds] for i in range(len(texts))]
+
+
+def sentence_results(motions: list[list[np.ndarray]]) -> list[dict]:
+    """Each real sentence with how many seeds do what it asks (``passed`` of ``of``), by
+    :func:`realism.real_sentence_passes`."""
+    from .realism import real_sentence_passes, real_sentences
+
+    return [item | {"passed": sum(real_sentence_passes(item["check"], item["value"], p) for p in seeds), "of": len(seeds)}
+            for item, seeds in zip(real_sentences(), motions)]
+
+
+def score(text: np.ndarray, motion: np.ndarray, real: np.ndarray, mm: np.ndarray | None, repeat: int,
+          all_text: np.ndarray | None = None, own: np.ndarray | None = None, styles: np.ndarray | None = None,
+          head: StyleHead | None = None, positions: list[np.ndarray] | None = None) -> dict:
+    """The metrics of one repeat; ``text, motion (N, E)`` paired, ``real (N, E)`` test motion.
+    Optional: ``all_text (C, E)`` every distinct test caption and ``own (N,)`` each motion's
+    caption among them (R-precision against all captions); ``styles (N,)`` the style index each
+    motion's caption names (-1: none) for ``head``; ``positions`` the motions' joints at 20 fps."""
     rng = np.random.default_rng(3000 + repeat)
-    return {
+    out = {
         "r_precision": metrics.r_precision(text, motion, rng).tolist(),
         "fid": metrics.fid(real, motion),
         "mm_dist": metrics.mm_dist(text, motion),
         "diversity": metrics.diversity(motion, rng),
         "multimodality": None if mm is None else metrics.multimodality(mm, rng),
+        "r_precision_all": None if all_text is None else metrics.r_precision_all(all_text, motion, own).tolist(),
+        "style_accuracy": None, "style_samples": 0,
     }
+    if head is not None and styles is not None and (named := styles >= 0).any():
+        out["style_accuracy"] = float((head.predict(motion[named]) == styles[named]).mean())
+        out["style_samples"] = int(named.sum())
+    phys = asdict(physics_report([(p, GENERATED_FPS) for p in positions])) if positions else {}
+    return out | {k: phys.get(k) for k in PHYSICS_KEYS}
+
+
+SUMMARY_KEYS = ("r_precision", "fid", "mm_dist", "diversity", "multimodality", "r_precision_all", "style_accuracy", *PHYSICS_KEYS)
 
 
 def summarise(name: str, label: str, runs: list[dict], seconds: float | None = None, n: int = 0) -> dict:
-    """Mean and 95 % CI over repeats, in the results.json layout."""
+    """Mean and 95 % CI over repeats, in the results.json layout (a metric no run has is None)."""
     row = {"name": name, "label": label, "repeats": len(runs), "samples": n}
     ci = {}
-    for key in ("r_precision", "fid", "mm_dist", "diversity", "multimodality"):
-        vals = [r[key] for r in runs]
-        if vals[0] is None:
+    for key in SUMMARY_KEYS:
+        vals = [r.get(key) for r in runs]
+        if any(v is None for v in vals):
             row[key], ci[key] = None, None
             continue
         mean, half = np.mean(vals, axis=0), metrics.ci95(vals)
         row[key] = mean.tolist() if np.ndim(mean) else float(mean)
         ci[key] = half.tolist() if np.ndim(half) else float(half)
     row["ci95"] = ci
+    if runs and "style_samples" in runs[0]:
+        row["style_samples"] = float(np.mean([r["style_samples"] for r in runs]))
     if seconds is not None:
         row["generation_seconds"] = seconds
     return row
 
 
+def named_styles(test: TestSet, caps: np.ndarray) -> np.ndarray:
+    """``(N,)`` the style index of each sample whose drawn caption ``caps`` names its clip's
+    style (:func:`style.caption_names_style`), -1 elsewhere."""
+    styles = test.styles or [None] * len(caps)
+    return np.array([STYLES.index(st) if st and caption_names_style(test.texts[c], st) else -1 for st, c in zip(styles, caps)])
+
+
 def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tuple[int, int] = (MM_TEXTS, MM_REPEATS),
-                cache: Path | None = None, log=print, threads: int = 2) -> list[dict]:
+                cache: Path | None = None, log=print, threads: int = 2, sentence_seeds: int = SENTENCE_SEEDS) -> list[dict]:
+    from .realism import sentence_passed
+
     evaluator = Evaluator(threads=threads)
+    head = StyleHead.load(evaluator_sha=evaluator.sha)
     test = load_test_set(limit)
     cache = cache or cache_dir() / "eval" / "embeddings"
     real = evaluator.embed_features(test.features)
-    texts = [evaluator.embed_texts(test.caption_emb[_caption_draw(test, r)]) for r in range(repeats)]
+    caps = [_caption_draw(test, r) for r in range(repeats)]
+    texts = [evaluator.embed_texts(test.caption_emb[c]) for c in caps]
+    all_text = evaluator.embed_texts(test.caption_emb)
+    styles = [named_styles(test, c) for c in caps]
     subsets = {"": np.ones(len(test.features), bool), "_single": ~test.multi, "_multi": test.multi}
     out = []
     for row in rows:
         t0 = time.monotonic()
         if row.real:
-            gens = [{"motion": real, "mm": None, "seconds": 0.0} for _ in range(repeats)]
+            gens = [{"motion": real, "mm": None, "seconds": 0.0, "positions": test.positions} for _ in range(repeats)]
         else:
             gens = [generated_embeddings(row, test, evaluator, r, cache, mm, log, threads) for r in range(repeats)]
         for suffix, keep in subsets.items():
             if suffix and row.name not in SPLIT_ROWS:
                 continue
-            runs = [score(texts[r][keep], g["motion"][keep], real[keep], g["mm"] if not suffix else None, r)
+            runs = [score(texts[r][keep], g["motion"][keep], real[keep], g["mm"] if not suffix else None, r,
+                          all_text, caps[r][keep], styles[r][keep], head, [p for p, k in zip(g["positions"], keep) if k])
                     for r, g in enumerate(gens)]
             label = row.label + {"": "", "_single": ", single-action", "_multi": ", multi-action"}[suffix]
             seconds = None if suffix else float(np.mean([g["seconds"] for g in gens]))
             out.append(summarise(row.name + suffix, label, runs, seconds, int(keep.sum())))
             if not suffix:
                 main = out[-1]
-        log(f"{row.name}: R-precision {np.round(main['r_precision'], 3).tolist()}, FID {main['fid']:.3f}, "
-            f"MM-Dist {main['mm_dist']:.3f}, diversity {main['diversity']:.3f} ({time.monotonic() - t0:.0f} s)")
+        if not row.real and sentence_seeds:
+            main["real_sentences"] = sentence_results(sentence_motions(row, cache, sentence_seeds, threads))
+            main["real_sentences_passed"] = sum(sentence_passed(s) for s in main["real_sentences"])
+        log(f"{row.name}: R-precision {np.round(main['r_precision'], 3).tolist()}, against all captions "
+            f"{np.round(main['r_precision_all'], 3).tolist()}, FID {main['fid']:.3f}, style {main['style_accuracy']}, "
+            f"skating {main['skating']:.3f}, pops p99.9 {main['pop_p999']:.2f} ({time.monotonic() - t0:.0f} s)")
     return out
