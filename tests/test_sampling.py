@@ -153,3 +153,21 @@ def test_bad_schedule_records_are_one_line_errors(record, problem):
     with pytest.raises(ScheduleError, match=problem) as err:
         Schedule.from_record(record)
     assert "\n" not in str(err.value)
+
+
+def test_targets_two_frames_apart_hold_their_pose_on_the_frames_between():
+    """A held posture (a target on every second frame): the frames between are the pose too, not
+    short of it by the falloff (a seated foot shook by 9 cm at 10 Hz)."""
+    from pgt2m_engine.sampling.guidance import HOLD_EVERY, PoseTarget, impute
+
+    x0 = np.zeros((1, 60, 140), np.float32)
+    out = impute(x0, [PoseTarget(f, np.ones(132, np.float32)) for f in range(10, 41, HOLD_EVERY)])[0, :, 4]
+    np.testing.assert_allclose(out[10:41], 1.0, atol=0.005)
+
+
+def test_a_still_body_is_held_on_every_second_frame_of_its_span_clear_of_keys():
+    from pgt2m_engine.sampling.guidance import HOLD_EVERY, still_frames
+
+    got = still_frames([(0, 20), (20, 40)], [False, True], taken=[30], gap=4)
+    assert got[0] == 20 and all(b - a == HOLD_EVERY for a, b in zip(got, got[1:]) if b < 26)
+    assert all(20 <= f < 40 and abs(f - 30) >= 4 for f in got)

@@ -30,7 +30,8 @@ from .motion.features import CONTACT_HEIGHT, CONTACT_SPEED
 from .motion.kinematics import forward_kinematics, velocity_changes
 from .motion.rotations import qconj, qmul, qrot, quat_between
 from .motion.skeleton import FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, SOLE_HEIGHT
-from .motion.frames import runs
+from .motion.frames import ramp_max, runs
+from .motion.pops import eased_rotations
 
 # The model's contact channel is trusted up to this sole height: generated feet often hover a
 # little while they slide, and such a foot is still planted (pinned where it hovers).
@@ -151,7 +152,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
 
     # (1) a body below the floor cannot be fixed by bending legs: raise the root for those frames
     clearance = pos[:, BODY_JOINTS, 2].min(axis=1)
-    raise_by = _ramp_max(np.maximum(0.0, -clearance), ramp)
+    raise_by = ramp_max(np.maximum(0.0, -clearance), ramp)
     raised = pos + raise_by[:, None, None] * _UP
     # (2) one pin per contact (or per piece of a drifting one), from the feet lifted out of the ground
     raised_feet = _lifted_feet(raised)
@@ -165,7 +166,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     for leg in range(len(LEGS)):
         target = _ankle_target(raised_feet, pins, hold, leg, clip.rest_offsets)
         drop = np.maximum(drop, _reach_drop(raised[:, LEGS[leg][0]], target, _reach_limit(pos, leg, clip.rest_offsets)))
-    offset = np.maximum(raise_by - _ramp_max(drop, ramp), -clearance)
+    offset = np.maximum(raise_by - ramp_max(drop, ramp), -clearance)
 
     shifted = pos + offset[:, None, None] * _UP
     feet = _lifted_feet(shifted)
@@ -189,7 +190,7 @@ def fix_feet(clip: MotionClip, contacts: np.ndarray | None = None) -> MotionClip
     root[:, 2] += offset
     blend = max(1, round(BLEND_SECONDS * clip.fps))
     # per leg: a foot joint planted, or its pin fading in or out
-    held = np.stack([_ramp_max((contacts[:, leg] | contacts[:, leg + 2]).astype(np.float64), blend) for leg in (0, 1)], axis=1)
+    held = np.stack([ramp_max((contacts[:, leg] | contacts[:, leg + 2]).astype(np.float64), blend) for leg in (0, 1)], axis=1)
     return _without_new_pops(replace(clip, rotations=rotations, root_translation=root), pos, held)
 
 
@@ -248,35 +249,12 @@ def _without_new_pops(clean: MotionClip, raw: np.ndarray, held: np.ndarray) -> M
             break
         for leg in np.flatnonzero(bad.any(axis=0)):
             joints = list(LEGS[leg][:3])
-            weight = (_ramp_max(bad[:, leg].astype(np.float64), POP_SMOOTH + 1) * (held[:, leg] > 0))[:, None, None]
-            q = rot[:, joints]
-            flip = np.einsum("fjc,fjc->fj", q[1:], q[:-1]) < 0  # q and -q are one rotation: one hemisphere over time
-            q = q * np.cumprod(np.r_[np.ones((1, len(joints))), np.where(flip, -1.0, 1.0)], axis=0)[..., None]
-            avg = _moving_average(q, POP_SMOOTH)
-            mixed = (1 - weight) * q + weight * avg / np.linalg.norm(avg, axis=-1, keepdims=True)
-            rot[:, joints] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
+            weight = (ramp_max(bad[:, leg].astype(np.float64), POP_SMOOTH + 1) * (held[:, leg] > 0))[:, None, None]
+            rot[:, joints] = eased_rotations(rot[:, joints], weight, POP_SMOOTH)
         # a sole the easing put into the floor lifts the body, eased in and out as in step (1)
         soles = forward_kinematics(rot, root, clean.rest_offsets, PARENTS)[0][:, FOOT_JOINTS, 2] - SOLE_HEIGHT
-        root[:, 2] += _ramp_max(np.maximum(0.0, -soles.min(axis=1)), ramp)
+        root[:, 2] += ramp_max(np.maximum(0.0, -soles.min(axis=1)), ramp)
     return replace(clean, rotations=rot, root_translation=root)
-
-
-def _moving_average(x: np.ndarray, half: int) -> np.ndarray:
-    """``x (F, ...)`` averaged over ``half`` frames either side (the end frames repeated past the ends)."""
-    pad = np.concatenate([np.repeat(x[:1], half, axis=0), x, np.repeat(x[-1:], half, axis=0)])
-    c = np.cumsum(np.concatenate([np.zeros_like(x[:1]), pad]), axis=0)
-    return (c[2 * half + 1 :] - c[: -2 * half - 1]) / (2 * half + 1)
-
-
-def _ramp_max(x: np.ndarray, frames: int) -> np.ndarray:
-    """``x (F,)`` (>= 0) spread ``frames`` frames either way with smoothstep falloff, as a maximum:
-    never below ``x`` itself, and eased in and out around every rise."""
-    out = x.copy()
-    for s in range(1, min(frames, len(x) - 1) + 1):
-        w = _smoothstep(1.0 - s / (frames + 1))
-        out[s:] = np.maximum(out[s:], w * x[:-s])
-        out[:-s] = np.maximum(out[:-s], w * x[s:])
-    return out
 
 
 def _lifted_feet(positions: np.ndarray) -> np.ndarray:

@@ -20,22 +20,23 @@ import numpy as np
 from .assets import check_encoder_id, read_manifest, sha256_file, verify_file
 from .motion.clip import GENERATED_FPS, MotionClip
 from .control.constraints import Constraints
-from .motion.features import HEIGHT_AND_ROTATIONS
+from .motion.features import CONTACT_FEATURES, GROUND_VELOCITY, HEIGHT_AND_ROTATIONS
 from .control.keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import Backing, nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
 from .memory.retrieve import Guide, Retriever
 from .onnx_model import MotionModel
-from .plans import SubActionPlan, turn_targets_of
+from .plans import SubActionPlan, performances, turn_targets_of
 from .progress import GenerationCancelled, OnStep
-from .sampling.guidance import GUIDE_GAP, PoseTarget, held_frames, spread_frames
+from .sampling.guidance import GUIDE_GAP, PoseTarget, held_frames, spread_frames, still_frames
 from .sampling.windows import Window, plan_windows
 from .settings import GenerationError, Settings
 from .control.spans import SpanError, frame_weights, layout_spans
 from .stages import PATH_OVERSHOOT_WARNING, Conditioning, clean_up, decode_motion, deliver, denoise, label
 from .text.encoder import TextEncoder, get_encoder
-from .text.postures import holds_posture
+from .text.counts import stated_count
+from .text.postures import STILL_TEXT, holds_posture, stands_still
 from .text.split import SubAction, split_prompt
 from .text.stated_turns import stated_turn, without_circles
 from .control.timeline import Timeline, TimelineEntry
@@ -58,7 +59,13 @@ class Result:
 
 # bumped whenever the same model, assets and settings generate other motion (how guide poses are
 # imputed, what the denoiser reads): caches of generated motion (pgt2m eval table) key on it
-SAMPLING_REVISION = 2
+SAMPLING_REVISION = 3
+# seconds per footfall of a walk: the median over the corpus's 585 training walks of three or
+# more footfalls (corpus.observed.steps), what "takes three steps" lasts per step
+STEP_SECONDS = 0.6
+MIN_STILL_SECONDS = 0.5  # counts that leave less of the clip than this stretch to fill it instead
+# the frames a still body holds: ground velocity, heading change, foot contacts
+STILL_COLUMNS = np.r_[GROUND_VELOCITY, 3, CONTACT_FEATURES]
 
 
 class Generator:
@@ -115,7 +122,12 @@ class Generator:
             backing = [None] * len(emb)
         plans = []
         for text, secs, j, k, turn, behind in zip(texts, seconds, simultaneous_with, known, learned, backing):
-            plan = SubActionPlan(text, secs, j, k.warning(behind), None if turn is None else float(np.degrees(turn)))
+            count = stated_count(text)
+            if count is not None:  # the corpus's seconds are of one performance; steps go at its walking pace
+                secs = count.times * (STEP_SECONDS if count.of_steps else secs)
+            # a body held still by the generator itself needs no motion data behind it
+            warning = None if stands_still(text) else k.warning(behind)
+            plan = SubActionPlan(text, secs, j, warning, None if turn is None else float(np.degrees(turn)), count=count)
             stated = stated_turn(text)  # the prompt's own words outrank the corpus
             plans.append(plan if stated is None else replace(plan, turn=stated.degrees, turn_stated=True,
                                                              turn_either_way=stated.either_way, turn_circling=stated.circling))
@@ -134,6 +146,8 @@ class Generator:
             subs, emb = [SubAction(prompt, "", (0, len(prompt)))], emb[[0, 0]]
             plans = [replace(self._plan_texts([prompt], emb[:1], [None])[0], seconds=settings.seconds, warning=None)]
         n = settings.frames()
+        if settings.durations is None and settings.split_text:
+            subs, emb, plans = self._counted_layout(subs, emb, plans, n / GENERATED_FPS)
         durations = settings.durations or [p.seconds for p in plans]
         if len(durations) != len(subs):
             raise GenerationError(f"{len(durations)} durations for {len(subs)} sub-actions ({'; '.join(s.text for s in subs)})")
@@ -148,6 +162,28 @@ class Generator:
             if not 0 <= i < len(subs):
                 raise GenerationError(f"pick for sub-action {i + 1}, but the prompt has {len(subs)} sub-actions")
         return Timeline(entries, seconds, prompt), emb, plans
+
+    def _counted_layout(self, subs: list[SubAction], emb: np.ndarray, plans: list[SubActionPlan],
+                        seconds: float) -> tuple[list[SubAction], np.ndarray, list[SubActionPlan]]:
+        """Sub-actions whose words count their performances or steps keep the length the count
+        takes; the others share the rest of the clip. Where every sequential sub-action is counted
+        and the counts end before the clip does, the body stands still for the rest (a
+        sub-action of its own, :data:`STILL_TEXT`): "takes three steps forward" in 5 s takes three
+        steps, not nine."""
+        sequential = [i for i, s in enumerate(subs) if s.simultaneous_with is None]
+        counted = [i for i in sequential if plans[i].count is not None]
+        spare = seconds - sum(plans[i].seconds for i in counted)
+        if not counted or spare <= 0:
+            return subs, emb, plans  # nothing counted, or the counts fill the clip: shared in proportion
+        free = [i for i in sequential if plans[i].count is None]
+        if free:
+            scale = spare / sum(plans[i].seconds for i in free)
+            return subs, emb, [replace(p, seconds=p.seconds * scale) if i in free else p for i, p in enumerate(plans)]
+        if spare < MIN_STILL_SECONDS:
+            return subs, emb, plans
+        still = self.embed([STILL_TEXT])
+        plan = replace(self._plan_texts([STILL_TEXT], still, [None])[0], seconds=spare)
+        return subs + [SubAction(STILL_TEXT, "", (0, 0))], np.concatenate([emb, still]), plans + [plan]
 
     def generate(self, prompt: str, settings: Settings = Settings(), constraints: Constraints | None = None,
                  on_step: OnStep | None = None) -> Result:
@@ -250,14 +286,22 @@ class Generator:
         postures, keys) and the turn targets; appends what the user should hear to ``warnings``."""
         windows = plan_windows(n, self.model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, read, spans, emb, guides, prompt_emb)
-        at_phase = [a + int(round(self.retriever.phase(g.pose_id) * (b - a - 1))) for g, (a, b) in zip(guides, spans)]
+        # a sub-action done N times has its guide pose imposed once in each performance
+        owners = [i for i, p in enumerate(plans) for _ in range(performances(p))]
+        at_phase = [a + int(round((k + self.retriever.phase(guides[i].pose_id)) / performances(plans[i]) * (b - a - 1)))
+                    for k, i, (a, b) in ((owners[:j].count(i), i, spans[i]) for j, i in enumerate(owners))]
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
-        guide_frames = spread_frames(at_phase, spans, keyed, GUIDE_GAP, picked)
+        placed = spread_frames(at_phase, [spans[i] for i in owners], keyed, GUIDE_GAP,
+                               {j for j, i in enumerate(owners) if i in picked})
+        guide_frames = [next(f for f, i in zip(placed, owners) if i == k) for k in range(len(guides))]
         warnings += [f"sub-action {i + 1} ({timeline.entries[i].text!r}): the picked pose has no frame {GUIDE_GAP} frames clear of "
                      "the keyed poses, so it guides the motion without being imposed" for i in sorted(picked) if guide_frames[i] is None]
-        targets = [self._guide_target(g, f, settings.pose_strength) for g, f in zip(guides, guide_frames) if f is not None]
-        targets += [self._guide_target(guides[i], f, settings.pose_strength)
+        still = [stands_still(t) for t in read]  # the body's stillness is imposed, not a pose the memory has
+        targets = [self._guide_target(guides[i], f, settings.pose_strength) for f, i in zip(placed, owners)
+                   if f is not None and not still[i]]
+        targets += [self._held_target(guides[i], f, settings.pose_strength)
                     for i, f in held_frames(guide_frames, spans, [holds_posture(t) for t in read], keyed, GUIDE_GAP)]
+        targets += [self._still_target(f) for f in still_frames(spans, still, keyed, GUIDE_GAP)]
         targets += constraints.pose_targets(self.model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no action statistics (export the model folder again): how far each sub-action "
@@ -299,6 +343,19 @@ class Generator:
             return PoseTarget(frame, self.model.normalise(guide.pose), strength=strength)
         values = np.concatenate([[height], guide.pose])
         return PoseTarget(frame, self.model.normalise(values, HEIGHT_AND_ROTATIONS), HEIGHT_AND_ROTATIONS, strength)
+
+    def _held_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
+        """A held posture's target at ``frame``: the guide's, and no travel over the ground (a
+        body sitting or lying does not glide along with the walk before it)."""
+        target = self._guide_target(guide, frame, strength)
+        columns = np.r_[GROUND_VELOCITY, target.columns]
+        values = np.r_[self.model.normalise(np.zeros(2), GROUND_VELOCITY), target.values]
+        return PoseTarget(frame, values, columns, strength)
+
+    def _still_target(self, frame: int) -> PoseTarget:
+        """A body standing still at ``frame``: no travel, no turn, both feet planted."""
+        values = np.r_[np.zeros(3), np.ones(4)]
+        return PoseTarget(frame, self.model.normalise(values, STILL_COLUMNS), STILL_COLUMNS)
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, read: list[str], spans: list[tuple[int, int]],
                            emb: np.ndarray, guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:

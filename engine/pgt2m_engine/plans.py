@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .control.trajectory import TurnTarget
+from .text.counts import StatedCount
 
 
 @dataclass(frozen=True)
@@ -17,7 +18,7 @@ class SubActionPlan:
     during, a warning when the model was not trained on anything like it, and its net turn
     (degrees, counter-clockwise positive; None where the model decides): the one its words state
     (``turn_stated``; with ``turn_either_way`` only its size was said; ``turn_circling``: moving
-    in a circle), else the action statistics'."""
+    in a circle), else the action statistics'; the count its words state (``count``)."""
 
     text: str
     seconds: float
@@ -27,6 +28,12 @@ class SubActionPlan:
     turn_stated: bool = False
     turn_either_way: bool = False
     turn_circling: bool = False
+    count: StatedCount | None = None  # how many times (or steps) its words say
+
+
+def performances(plan: SubActionPlan) -> int:
+    """How many performances the sub-action's guide pose is imposed in: its count of times, else one."""
+    return plan.count.times if plan.count is not None and not plan.count.of_steps else 1
 
 
 # the seed's own random stream for the directions of turns said without one: drawing them from

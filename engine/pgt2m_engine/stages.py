@@ -21,6 +21,7 @@ from .sampling import SAMPLERS
 from .sampling.guidance import PoseTarget, impute, key_weights
 from .sampling.windows import Window, blend
 from .settings import Settings
+from .motion.pops import ease_pops
 from .motion.support import supported
 from .control.timeline import Timeline
 
@@ -88,18 +89,19 @@ def decode_motion(model: MotionModel, x: np.ndarray, settings: Settings, constra
 
 
 def clean_up(clip: MotionClip, feats: np.ndarray, n: int, settings: Settings, constraints: Constraints) -> MotionClip:
-    """Foot contact cleanup of the ``n`` generated frames (``settings.cleanup``), keyed frames
-    left as keyed."""
+    """Cleanup of the ``n`` generated frames (``settings.cleanup``): pops eased out, then the feet
+    planted; keyed frames left as keyed."""
     if not settings.cleanup:
         return clip
-    body = clip.slice(0, n) if settings.loop else clip
+    raw = clip.slice(0, n) if settings.loop else clip
+    body = ease_pops(raw)  # before the feet are pinned, which the easing would unpin
     contacts = detect_contacts(body.positions(), feats[:n, CONTACT_FEATURES])
     if settings.loop:  # cleaned across the seam, so the cycle still runs into its start
         offset = clip.root_translation[n] - clip.root_translation[0]
         return close_cycle(fix_feet_cyclic(body, contacts, offset), offset)
     clip = fix_feet(body, contacts)
     if constraints.keys:  # keyed frames are the keys, not the cleanup's variant of them
-        clip = blend_towards(clip, body, key_weights([k.frame for k in constraints.keys], n))
+        clip = blend_towards(clip, raw, key_weights([k.frame for k in constraints.keys], n))
     return clip
 
 

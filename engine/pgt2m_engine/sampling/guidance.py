@@ -41,12 +41,16 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
     """``x0 (1, N, 140)`` displaced towards ``targets``: each frame by its nearby targets'
     differences from their own frames, weighted by strength and a Gaussian falloff.
 
-    Where targets' reaches overlap, the displacement blends theirs with weights of strength x
-    falloff / squared distance (Shepard's inverse distance weighting, faded out with the falloff,
-    so a weak target has a small say), so it changes smoothly from one target to the next and
-    each target's own frame takes its own (by its strength: a keyed frame is exactly its key even
-    with keys on every frame); on one frame the later target wins (a key after a guide pose on
-    the same frame). Targets on different columns are applied in the order they come."""
+    Where targets' reaches overlap, the displacement blends theirs with weights of strength² x
+    falloff / squared distance (Shepard's inverse distance weighting, so a weak target has a small
+    say), so it changes smoothly from one target to the next and each target's own frame takes its
+    own (by its strength: a keyed frame is exactly its key even with keys on every frame); on one
+    frame the later target wins (a key after a guide pose on the same frame). The blend is faded
+    out by how likely any target is to reach the frame, ``1 - prod(1 - strength x falloff)``: one
+    target's own falloff, but between targets two frames apart (a held posture) the full
+    displacement, where fading by each target's falloff left every other frame short of the pose
+    (a seated foot shaking by 9 cm at 10 Hz). Targets on different columns are applied in the
+    order they come."""
     out = x0.copy()
     frames = out[0]  # a view: (N, 140), so slice-then-columns indexing keeps its axes in order
     n = frames.shape[0]
@@ -65,18 +69,18 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
         at = np.full(n, -1)
         at[hit] = np.arange(len(hit))
         before = frames[hit[:, None], cols[None]].astype(np.float64)
-        shift, share = np.zeros_like(before), np.zeros(len(hit))
+        shift, share, missed = np.zeros_like(before), np.zeros(len(hit)), np.ones(len(hit))
         own = {at[t.frame]: t for t in group}  # on one frame, the later target
         for target, (lo, hi, g) in zip(group, reaches):
             rows = slice(at[lo], at[lo] + hi - lo)  # a reach is a run of consecutive frames, so of rows
             dist2 = (np.arange(lo, hi) - target.frame) ** 2.0
             dist2[target.frame - lo] = np.inf  # its own frame is set below, not blended
-            gap = target.strength * (target.values - before[at[target.frame]])
-            weight = target.strength * g / dist2
-            shift[rows] += weight[:, None] * g[:, None] * gap
+            weight = target.strength**2 * g / dist2  # a weak target's raw difference must not outvote a strong one
+            shift[rows] += weight[:, None] * (target.values - before[at[target.frame]])
             share[rows] += weight
+            missed[rows] *= 1.0 - target.strength * g
         moved = share > 0
-        shift[moved] /= share[moved, None]
+        shift[moved] *= ((1.0 - missed[moved]) / share[moved])[:, None]
         for row, target in own.items():  # a target's own frame: its strength of its own difference, the rest the others'
             shift[row] = target.strength * (target.values - before[row]) + (1 - target.strength) * shift[row]
         frames[hit[:, None], cols[None]] = before + shift
@@ -142,3 +146,9 @@ def held_frames(guide_frames: list[int | None], spans: list[tuple[int, int]], ho
         if hold and f is not None:
             out += [(i, t) for t in range(f + HOLD_EVERY, b, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]
     return out
+
+
+def still_frames(spans: list[tuple[int, int]], still: list[bool], taken: list[int], gap: int) -> list[int]:
+    """The frames that hold a body still: every :data:`HOLD_EVERY`-th frame of each sub-action
+    that stands ``still``, clear of ``taken`` (keyed frames) by ``gap``."""
+    return [t for (a, b), s in zip(spans, still) if s for t in range(a, b, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]
