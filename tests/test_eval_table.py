@@ -4,6 +4,8 @@ the physical measures, the real sentences, and the report's new tables."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -28,6 +30,12 @@ def test_r_precision_all_known_answers():
     axes = np.eye(6)
     assert metrics.r_precision_all(axes, _unit(axes[0] * 0.4 + axes[1] * 0.6)[None], np.array([0])).tolist() == [0.0, 1.0, 1.0]
     assert metrics.r_precision_all(axes, _unit(axes[0] + axes[1])[None], np.array([0])).tolist() == [1.0, 1.0, 1.0]
+    # among descriptions (captions 0 and 1 say the same; 1 and 2 are shared by two), the nearest
+    # caption of a description stands for it
+    groups = [np.array([0, 1]), np.array([1, 2]), np.array([3]), np.array([4]), np.array([5])]
+    m = _unit(axes[1] * 0.6 + axes[3] * 0.4)[None]
+    assert metrics.r_precision_all(axes, m, np.array([0]), groups).tolist() == [1.0, 1.0, 1.0]  # tied with group 1
+    assert metrics.r_precision_all(axes, m, np.array([2]), groups).tolist() == [0.0, 0.0, 1.0]  # groups 0 and 1 nearer
     # random motions rank their caption uniformly among all 50
     big = _unit(rng.standard_normal((5000, 8)))
     chance = metrics.r_precision_all(caps, big, rng.integers(0, 50, 5000))
@@ -102,7 +110,7 @@ def test_generated_motions_are_cached_with_their_joints(tmp_path, monkeypatch):
 
 def test_named_styles_and_style_accuracy():
     from pgt2m_engine.evaluation.style import STYLES, StyleHead
-    from pgt2m_engine.evaluation.table import named_styles, score
+    from pgt2m_engine.evaluation.table import Targets, named_styles, score
 
     test = _tiny_test_set()
     named = named_styles(test, np.array([0, 1]))
@@ -111,9 +119,30 @@ def test_named_styles_and_style_accuracy():
     w = np.zeros((4, len(STYLES)))
     w[0, STYLES.index("happy")] = 1.0
     head = StyleHead(w, np.zeros(len(STYLES)), np.zeros(4), np.ones(4))
-    got = score(e, e, e, None, 0, styles=named, head=head)
+    targets = Targets(e, np.array([0, 1]), [np.array([0]), np.array([1])], np.array([0, 1]), named)
+    got = score(e, e, e, None, 0, targets, head)
     assert got["style_accuracy"] == 1.0 and got["style_samples"] == 1
-    assert score(e, e, e, None, 0, styles=np.array([-1, -1]), head=head)["style_accuracy"] is None
+    assert got["r_precision_all"] == [1.0, 1.0, 1.0] and got["r_precision_described"] == [1.0, 1.0, 1.0]
+    none = replace(targets, styles=np.array([-1, -1]))
+    assert score(e, e, e, None, 0, none, head)["style_accuracy"] is None
+
+
+def test_descriptions_join_samples_of_the_same_phrases_and_style():
+    from pgt2m_engine.evaluation.table import descriptions
+
+    def sample(clip, texts, captions, mirror=False):
+        return {"segments": [{"clip": clip}], "sub_actions": [{"texts": texts}], "captions": captions, "mirror": mirror}
+
+    samples = [sample("bandai/dataset-1_walk_happy_001", ["walks forward"], ["a happy person walks forward", "a person walks forward happily"]),
+               sample("bandai/dataset-1_walk_happy_002", ["walks forward"], ["a cheerful person walks forward"]),
+               sample("bandai/dataset-1_walk_sad_001", ["walks forward"], ["a sad person walks forward"]),
+               sample("cmu/001_01", ["walks forward"], ["a person walks forward"])]
+    texts = sorted({c for s in samples for c in s["captions"]})
+    own, groups = descriptions(samples, {t: i for i, t in enumerate(texts)})
+    assert own.tolist() == [0, 0, 1, 2]
+    assert [[texts[i] for i in g] for g in groups] == [
+        ["a cheerful person walks forward", "a happy person walks forward", "a person walks forward happily"],
+        ["a sad person walks forward"], ["a person walks forward"]]
 
 
 def test_sentence_results_use_the_realism_checks():
@@ -135,7 +164,7 @@ def test_report_shows_the_new_columns(tmp_path):
     from pgt2m_engine.evaluation.table import summarise
 
     base = {"r_precision": [0.5, 0.6, 0.7], "fid": 1.0, "mm_dist": 0.9, "diversity": 1.1, "multimodality": None,
-            "r_precision_all": [0.1, 0.2, 0.3], "style_accuracy": 0.4, "style_samples": 10, "skating": 0.03,
+            "r_precision_all": [0.1, 0.2, 0.3], "r_precision_described": [0.2, 0.3, 0.5], "style_accuracy": 0.4, "style_samples": 10, "skating": 0.03,
             "pop_p999": 3.4, "pop_max": 18.0, "frame0_over_3cm": 0, "floating_over_0_6s": 1}
     gt = summarise("ground_truth", "GT", [base, base | {"floating_over_0_6s": 2}], 0.0, 64)
     ours = summarise("ours", "Ours", [base, base], 12.0, 64)
@@ -144,7 +173,7 @@ def test_report_shows_the_new_columns(tmp_path):
     ours["real_sentences_passed"] = 1
     write_report([gt, ours], tmp_path, command="pgt2m eval table --repeats 2", repeats=2, minutes=1.0)
     md = (tmp_path / "results.md").read_text()
-    assert "| Ours (`ours`) | 0.100 ± 0.000 | 0.300 ± 0.000 | 0.400 ± 0.000 (10) | 0.030 ± 0.000 | 3.400 ± 0.000 |" in md
+    assert "| Ours (`ours`) | 0.100 ± 0.000 | 0.300 ± 0.000 | 0.200 ± 0.000 | 0.500 ± 0.000 | 0.400 ± 0.000 (10) |" in md
+    assert "| Ours (`ours`) | 0.030 ± 0.000 | 3.400 ± 0.000 | 18.000 ± 0.000 | 0 of 64 | 1 of 64 | 1 of 2 |" in md
     assert "| 0 of 64 | 1.5 ± 0.7 of 64 | – |" in md  # the ground truth's floating clips averaged over repeats
-    assert "| 0 of 64 | 1 of 64 | 1 of 2 |" in md
     assert "| jump | 1 | 1 |" in md and "| kick-side left | 1 | 0 |" in md and "| all | 2 | 1 |" in md

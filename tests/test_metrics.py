@@ -103,7 +103,7 @@ def test_report_layout(tmp_path):
     assert ours["name"] == "ours" and ours["r_precision"] == pytest.approx([0.5, 0.6, 0.7])
     assert ours["fid"] == pytest.approx(1.5) and ours["ci95"]["fid"] == pytest.approx(1.96 * 0.5 / np.sqrt(2))
     assert set(ours["ci95"]) == {"r_precision", "fid", "mm_dist", "diversity", "multimodality", "r_precision_all",
-                                 "style_accuracy", "skating", "pop_p999", "pop_max", "frame0_over_3cm", "floating_over_0_6s"}
+                                 "r_precision_described", "style_accuracy", "skating", "pop_p999", "pop_max", "frame0_over_3cm", "floating_over_0_6s"}
     assert ours["r_precision_all"] is None and ours["skating"] is None  # runs without them: shown as "–"
     md = (tmp_path / "results.md").read_text()
     assert "| Ours (`ours`) | 0.500 ± 0.000" in md and "honest words" in md and "multi-action" in md
@@ -127,6 +127,7 @@ def test_table_end_to_end_is_cached_and_paired(tmp_path, shared_data):
     assert ours["multimodality"] > 0 and ours["repeats"] == 2 and ours["samples"] == 64
     # against every distinct test caption it is harder than within batches of 32
     assert gt["r_precision_all"][2] < gt["r_precision"][2] and 0 <= ours["r_precision_all"][0] <= ours["r_precision_all"][2]
+    assert gt["r_precision_described"][0] >= gt["r_precision_all"][0]  # phrasings of one description no longer compete
     assert gt["style_accuracy"] > 0.5 and gt["style_samples"] > 0 and 0 <= ours["style_accuracy"] <= 1
     assert gt["frame0_over_3cm"] == 0 and 0 < gt["skating"] < 0.2 and ours["pop_max"] >= ours["pop_p999"] > 0
     assert len(ours["real_sentences"]) == 41 and "real_sentences" not in gt

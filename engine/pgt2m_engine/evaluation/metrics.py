@@ -33,15 +33,18 @@ def r_precision(text: np.ndarray, motion: np.ndarray, rng: np.random.Generator, 
     return hits / max(n, 1)
 
 
-def r_precision_all(captions: np.ndarray, motion: np.ndarray, own: np.ndarray, top: int = 3) -> np.ndarray:
-    """Top-1..``top`` share of motions ``(N, E)`` whose own caption ``own (N,)`` (an index into
-    ``captions (C, E)``, one row per distinct caption string) ranks within the ``k`` nearest of
-    all ``C``. Ties count for the own caption: only captions strictly closer push it down. A
-    caption with the same words as the own one is the same row, so it is never a competitor;
-    another phrasing of the same action is one (this is what makes the measure hard)."""
+def r_precision_all(captions: np.ndarray, motion: np.ndarray, own: np.ndarray, groups: list[np.ndarray] | None = None,
+                    top: int = 3) -> np.ndarray:
+    """Top-1..``top`` share of motions ``(N, E)`` whose own caption ranks within the ``k`` nearest
+    of all captions ``(C, E)`` (one row per distinct caption string); ``own (N,)`` indexes them.
+    With ``groups`` (caption indices of each of G descriptions; a caption may be in several) the
+    ranking is among descriptions, each as near as its nearest caption, and ``own`` indexes the
+    groups. Ties count for the own one: only strictly nearer ones push it down."""
     hits = np.zeros(top)
     for a in range(0, len(motion), 256):  # (256, C) distances at a time
         d = _distances(motion[a : a + 256], captions)
+        if groups is not None:
+            d = np.stack([d[:, g].min(axis=1) for g in groups], axis=1)
         mine = d[np.arange(len(d)), own[a : a + 256]]
         rank = (d < mine[:, None]).sum(1)
         hits += [(rank < k).sum() for k in range(1, top + 1)]

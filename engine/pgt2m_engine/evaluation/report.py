@@ -10,6 +10,26 @@ from ..atomic import write_text
 from ..render.plot import bar_chart
 
 NOTES = "results-notes.md"  # hand-written reading of the table, kept beside results.md
+TRAINED_ROWS = ("baseline_no_pose", "ours_1000", "no_temporal_encoder")  # need scripts/train_ablations.sh
+
+
+def cpu_name() -> str:
+    """"2-core AMD EPYC without AMX": the machine the table was made on, as /proc/cpuinfo names
+    it (AMX matters: the model's matrix products run several times faster with it)."""
+    import os
+    import platform
+
+    name, amx = platform.processor() or "CPU", ""
+    try:
+        info = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        info = []
+    for line in info:
+        if line.startswith("model name"):
+            name = line.split(":", 1)[1].strip()
+        elif line.startswith("flags"):
+            amx = " with AMX" if "amx_tile" in line.split() else " without AMX"
+    return f"{os.cpu_count()}-core {name}{amx}"
 
 
 def _cell(value, half) -> str:
@@ -39,23 +59,33 @@ def _count(value, half) -> str:
     return text if half is None or not math.isfinite(half) or half == 0 else f"{text} ± {half:.1f}"
 
 
-def beyond_table(rows: list[dict]) -> str:
-    """R-precision against all test captions, style accuracy, the physical measures and the
-    real sentences of each row."""
-    head = ("| row | R-precision, all captions: top-1 ↑ | top-3 ↑ | style accuracy ↑ | foot skating ↓ | pops p99.9 (m/s) ↓ | "
-            "largest pop (m/s) ↓ | frame-0 feet > 3 cm ↓ | floating > 0.6 s ↓ | real sentences ↑ |")
-    lines = [head, "|" + "---|" * 10]
+def _pair(r: dict, key: str) -> list[str]:
+    """Top-1 and top-3 cells of an R-precision list (``–`` when absent)."""
+    vals, half = r.get(key), r["ci95"].get(key)
+    return ["–", "–"] if vals is None else [_cell(vals[k], None if half is None else half[k]) for k in (0, 2)]
+
+
+def match_table(rows: list[dict]) -> str:
+    """R-precision against all test captions and all descriptions, and style accuracy."""
+    lines = ["| row | all captions: top-1 ↑ | top-3 ↑ | all descriptions: top-1 ↑ | top-3 ↑ | style accuracy ↑ (motions) |",
+             "|" + "---|" * 6]
     for r in rows:
-        ci = r["ci95"]
-        rall = r.get("r_precision_all")
-        rp = ["–", "–"] if rall is None else [_cell(rall[k], None if ci.get("r_precision_all") is None else ci["r_precision_all"][k])
-                                             for k in (0, 2)]
-        sentences = r.get("real_sentences")
-        said = "–" if not sentences else f"{r['real_sentences_passed']} of {len(sentences)}"
-        style = _cell(r.get("style_accuracy"), ci.get("style_accuracy"))
+        style = _cell(r.get("style_accuracy"), r["ci95"].get("style_accuracy"))
         if r.get("style_accuracy") is not None:
             style += f" ({r['style_samples']:.0f})"
-        lines.append(f"| {r['label']} (`{r['name']}`) | {' | '.join(rp)} | {style} | {_cell(r.get('skating'), ci.get('skating'))} | "
+        lines.append(f"| {r['label']} (`{r['name']}`) | {' | '.join(_pair(r, 'r_precision_all') + _pair(r, 'r_precision_described'))} | "
+                     f"{style} |")
+    return "\n".join(lines)
+
+
+def physics_table(rows: list[dict]) -> str:
+    """The four physical measures and the real sentences of each row."""
+    lines = ["| row | foot skating ↓ | pops p99.9 (m/s) ↓ | largest pop (m/s) ↓ | frame-0 feet > 3 cm ↓ | floating > 0.6 s ↓ | "
+             "real sentences ↑ |", "|" + "---|" * 7]
+    for r in rows:
+        ci, sentences = r["ci95"], r.get("real_sentences")
+        said = "–" if not sentences else f"{r['real_sentences_passed']} of {len(sentences)}"
+        lines.append(f"| {r['label']} (`{r['name']}`) | {_cell(r.get('skating'), ci.get('skating'))} | "
                      f"{_cell(r.get('pop_p999'), ci.get('pop_p999'))} | {_cell(r.get('pop_max'), ci.get('pop_max'))} | "
                      f"{_count(r.get('frame0_over_3cm'), ci.get('frame0_over_3cm'))} of {r['samples']} | "
                      f"{_count(r.get('floating_over_0_6s'), ci.get('floating_over_0_6s'))} of {r['samples']} | {said} |")
@@ -78,7 +108,7 @@ def sentence_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_report(rows: list[dict], out: Path, command: str, repeats: int, minutes: float) -> None:
+def write_report(rows: list[dict], out: Path, command: str, repeats: int, minutes: float, cpu: str | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / "results.json", json.dumps({"command": command, "repeats": repeats, "rows": rows}, indent=1) + "\n")
     main = [r for r in rows if not r["name"].endswith(("_single", "_multi"))]
@@ -93,18 +123,20 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
     text = [
         "# Evaluation: the Guo et al. 2022 protocol on our corpus",
         "",
-        "Made by (this table, all rows; generated embeddings are cached under `~/.cache/pgt2m/eval`):",
+        "Made by (this table, all rows; generated motions are cached under `~/.cache/pgt2m/eval`):",
         "",
         "```sh",
-        "scripts/train_ablations.sh            # the three 1,000-step models (ours, no pose, no temporal encoder)",
+        *(["scripts/train_ablations.sh            # the three 1,000-step models (ours, no pose, no temporal encoder)"]
+          if any(r["name"] in TRAINED_ROWS for r in main) else []),
         *([".venv/bin/pgt2m memory build --k 32 --out ~/.cache/pgt2m/eval/memory-k32.npz"]
           if any(r["name"] == "memory_k32" for r in main) else []),
         ".venv/bin/pgt2m eval train-evaluator --epochs 6 --threads 1  # or use the shipped assets/evaluator",
+        ".venv/bin/pgt2m eval train-style --threads 1                # or use the shipped style head",
         f".venv/bin/{command}",
         "```",
         "",
         f"{repeats} repeats per row (95 % interval: ±1.96 σ/√{repeats}). Generating the rows took {generated:.0f} min of wall time",
-        f"on this 2-core CPU (column \"gen. s / run\"; cached since), assembling this table {minutes:.0f} min.",
+        f"on a {cpu or cpu_name()} (column \"gen. s / run\"; cached since), assembling this table {minutes:.0f} min.",
         "Each repeat draws one caption per test sample (seeds 1000+r, the same draw for every row) and generates one",
         "motion of the sample's length per caption (seed 100000·r + i). R-precision ranks each text against its batch",
         "of 32; FID is against all the test motions; Diversity uses 300 pairs; MultiModality generates 10 motions for",
@@ -125,26 +157,33 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         text += [
             "## What a batch of 32 cannot see: all captions, style, physics, real sentences",
             "",
-            "The same motions (repeats and intervals as above), measured four more ways:",
+            "The same motions (repeats and intervals as above), measured more ways.",
             "",
             "- **R-precision against all captions**: the rank of each motion's own caption among every distinct test",
-            "  caption string (ties count for it); another phrasing of the same action (\"someone walks forward\" for",
-            "  \"a person walks forward\") is a competitor, so the measure asks the motion to show the style and order",
-            "  too. Chance is k / (number of distinct captions).",
+            "  caption string (ties count for it; chance is k / the number of strings). Another phrasing of the same",
+            "  action (\"someone walks forward\" for \"a person walks forward\") is a competitor, though no motion can",
+            "  show which phrasing it was made from.",
+            "- **Against all descriptions**: the same ranking among descriptions instead of strings. A description is",
+            "  every caption of the test samples whose sub-actions have the same verb phrases (the measured side and",
+            "  count included) from clips of the same style (`table.descriptions`), ranked by its nearest caption: the",
+            "  motion must show its action, side, count, order and style, not its phrasing.",
             "- **Style accuracy**: a style head on the evaluator's motion embedding (`evaluation/style.py`, shipped as",
             "  `assets/evaluator/style_head.npz`, `pgt2m eval train-style`) names one of the 15 Bandai-Namco styles; scored",
-            "  on the single-action test samples of one Bandai clip whose drawn caption names the clip's style (how many in",
-            "  brackets). The ground-truth row is the head's accuracy on those real test clips.",
-            "- **Physical measures** (`evaluation/physics.py`, defined in `docs/realism.md`), pooled over the row's motions at",
-            "  20 fps: foot skating (share of toe-contact frames sliding faster than 0.25 m/s), the 99.9th percentile and the",
-            "  largest joint velocity change, clips with the lower sole more than 3 cm up at frame 0, clips floating",
+            "  on the single-action test samples of one Bandai clip whose drawn caption names the clip's style (how many",
+            "  motions in brackets). The ground-truth row is the head's accuracy on those real test clips.",
+            "",
+            match_table(main),
+            "",
+            "- **Physical measures** (`evaluation/physics.py`, defined in `docs/realism.md`), pooled over the row's motions",
+            "  at 20 fps: foot skating (share of toe-contact frames sliding faster than 0.25 m/s), the 99.9th percentile and",
+            "  the largest joint velocity change, clips with the lower sole more than 3 cm up at frame 0, clips floating",
             "  (lowest point 0.3 m or more up) for more than 0.6 s. Real multi-action samples are chained clips, blends",
             "  included.",
             "- **Real sentences**: the 41 human-written KIT-ML sentences of `pgt2m eval realism`",
             "  (`evaluation/real_sentences.json`), generated 5 s long with seeds 0-2 and the row's model and settings,",
             "  checked by `realism.real_sentence_passes`; one passes on 2 of 3 seeds.",
             "",
-            beyond_table(main),
+            physics_table(main),
             "",
         ]
         if any(r.get("real_sentences") for r in main):
@@ -153,7 +192,7 @@ def write_report(rows: list[dict], out: Path, command: str, repeats: int, minute
         text += ["## Single-action versus multi-action test samples (as the paper's Tables 6-9)", "",
                  markdown_table(split), ""]
         if any(r.get("r_precision_all") is not None for r in split):
-            text += [beyond_table(split), ""]
+            text += [match_table(split), "", physics_table(split), ""]
     if notes.is_file():
         text += [notes.read_text().strip(), ""]
     write_text(out / "results.md", "\n".join(text))

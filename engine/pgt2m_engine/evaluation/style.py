@@ -31,13 +31,16 @@ L2_CHOICES = (1e-4, 1e-3, 1e-2, 1e-1)
 STEPS, LR = 3000, 0.5
 
 
-def clip_style(clip_id: str) -> str | None:
-    """The style class of a Bandai clip id (``bandai/dataset-1_walk_happy_001``), None for other
-    clips and for styles outside the 15."""
+def bandai_style(clip_id: str) -> str:
+    """The style label in a Bandai clip id (``bandai/dataset-1_walk_happy_001`` -> ``happy``); ""
+    for other clips."""
     m = re.fullmatch(r"bandai/dataset-\d_[^_]+_([^_]+)_\d+", clip_id)
-    if not m:
-        return None
-    style = ALIASES.get(m.group(1), m.group(1))
+    return m.group(1) if m else ""
+
+
+def clip_style(clip_id: str) -> str | None:
+    """The style class of a Bandai clip id, None for other clips and for styles outside the 15."""
+    style = ALIASES.get(bandai_style(clip_id), bandai_style(clip_id))
     return style if style in STYLES else None
 
 

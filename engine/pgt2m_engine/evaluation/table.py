@@ -105,6 +105,26 @@ class TestSet:
     positions: list[np.ndarray] | None = None
     styles: list[str | None] | None = None  # the sample's style class (single-action Bandai samples), else None
     drawable: np.ndarray | None = None  # (C,) bool: the caption splits into no more sub-actions than the model's slots
+    description: np.ndarray | None = None  # (N,) each sample's description (see descriptions())
+    descriptions: list[np.ndarray] | None = None  # caption ids of each description
+
+
+def descriptions(samples: list[dict], tid: dict[str, int]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Which test samples the same captions describe equally well: samples whose sub-actions have
+    the same verb phrases (mirrored ones say the mirrored side) from clips of the same style make
+    one description, holding every caption of those samples. Returns each sample's description
+    and each description's caption ids."""
+    from .style import bandai_style
+
+    keys: dict[str, int] = {}
+    own = []
+    for s in samples:
+        key = json.dumps([[sa["texts"], bandai_style(seg["clip"])] for sa, seg in zip(s["sub_actions"], s["segments"])])
+        own.append(keys.setdefault(key, len(keys)))
+    members: list[set[int]] = [set() for _ in keys]
+    for s, k in zip(samples, own):
+        members[k].update(tid[c] for c in s["captions"])
+    return np.array(own), [np.array(sorted(m)) for m in members]
 
 
 def guide_slots() -> int:
@@ -137,7 +157,7 @@ def load_test_set(limit: int | None = None) -> TestSet:
     return TestSet([encode(c) for c in clips], [[tid[c] for c in s["captions"]] for s in samples], texts,
                    get_encoder().encode(texts), np.array([len(s["sub_actions"]) > 1 for s in samples]),
                    [c.positions().astype(np.float32) for c in clips], [sample_style(s) for s in samples],
-                   drawable_captions(texts, guide_slots()))
+                   drawable_captions(texts, guide_slots()), *descriptions(samples, tid))
 
 
 def _caption_draw(test: TestSet, repeat: int) -> np.ndarray:
@@ -300,13 +320,28 @@ def sentence_results(motions: list[list[np.ndarray]]) -> list[dict]:
             for item, seeds in zip(real_sentences(), motions)]
 
 
+@dataclass
+class Targets:
+    """What one repeat's motions are scored against beyond their paired texts: every distinct
+    test caption ``all_text (C, E)``, each motion's drawn caption ``own (N,)``, the descriptions
+    (``groups``, caption ids each) and each motion's ``group (N,)``, and ``styles (N,)`` the style
+    index each motion's caption names (-1: none)."""
+
+    all_text: np.ndarray
+    own: np.ndarray
+    groups: list[np.ndarray]
+    group: np.ndarray
+    styles: np.ndarray
+
+    def subset(self, keep: np.ndarray) -> "Targets":
+        return replace(self, own=self.own[keep], group=self.group[keep], styles=self.styles[keep])
+
+
 def score(text: np.ndarray, motion: np.ndarray, real: np.ndarray, mm: np.ndarray | None, repeat: int,
-          all_text: np.ndarray | None = None, own: np.ndarray | None = None, styles: np.ndarray | None = None,
-          head: StyleHead | None = None, positions: list[np.ndarray] | None = None) -> dict:
-    """The metrics of one repeat; ``text, motion (N, E)`` paired, ``real (N, E)`` test motion.
-    Optional: ``all_text (C, E)`` every distinct test caption and ``own (N,)`` each motion's
-    caption among them (R-precision against all captions); ``styles (N,)`` the style index each
-    motion's caption names (-1: none) for ``head``; ``positions`` the motions' joints at 20 fps."""
+          targets: Targets | None = None, head: StyleHead | None = None, positions: list[np.ndarray] | None = None) -> dict:
+    """The metrics of one repeat; ``text, motion (N, E)`` paired, ``real (N, E)`` test motion;
+    with ``targets``, R-precision against all captions and descriptions (and style accuracy by
+    ``head``); with ``positions`` (the motions' joints at 20 fps) the physical measures."""
     rng = np.random.default_rng(3000 + repeat)
     out = {
         "r_precision": metrics.r_precision(text, motion, rng).tolist(),
@@ -314,17 +349,20 @@ def score(text: np.ndarray, motion: np.ndarray, real: np.ndarray, mm: np.ndarray
         "mm_dist": metrics.mm_dist(text, motion),
         "diversity": metrics.diversity(motion, rng),
         "multimodality": None if mm is None else metrics.multimodality(mm, rng),
-        "r_precision_all": None if all_text is None else metrics.r_precision_all(all_text, motion, own).tolist(),
-        "style_accuracy": None, "style_samples": 0,
+        "r_precision_all": None, "r_precision_described": None, "style_accuracy": None, "style_samples": 0,
     }
-    if head is not None and styles is not None and (named := styles >= 0).any():
-        out["style_accuracy"] = float((head.predict(motion[named]) == styles[named]).mean())
-        out["style_samples"] = int(named.sum())
+    if targets is not None:
+        out["r_precision_all"] = metrics.r_precision_all(targets.all_text, motion, targets.own).tolist()
+        out["r_precision_described"] = metrics.r_precision_all(targets.all_text, motion, targets.group, targets.groups).tolist()
+        if head is not None and (named := targets.styles >= 0).any():
+            out["style_accuracy"] = float((head.predict(motion[named]) == targets.styles[named]).mean())
+            out["style_samples"] = int(named.sum())
     phys = asdict(physics_report([(p, GENERATED_FPS) for p in positions])) if positions else {}
     return out | {k: phys.get(k) for k in PHYSICS_KEYS}
 
 
-SUMMARY_KEYS = ("r_precision", "fid", "mm_dist", "diversity", "multimodality", "r_precision_all", "style_accuracy", *PHYSICS_KEYS)
+SUMMARY_KEYS = ("r_precision", "fid", "mm_dist", "diversity", "multimodality", "r_precision_all", "r_precision_described",
+                "style_accuracy", *PHYSICS_KEYS)
 
 
 def summarise(name: str, label: str, runs: list[dict], seconds: float | None = None, n: int = 0) -> dict:
@@ -366,7 +404,7 @@ def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tup
     caps = [_caption_draw(test, r) for r in range(repeats)]
     texts = [evaluator.embed_texts(test.caption_emb[c]) for c in caps]
     all_text = evaluator.embed_texts(test.caption_emb)
-    styles = [named_styles(test, c) for c in caps]
+    targets = [Targets(all_text, c, test.descriptions, test.description, named_styles(test, c)) for c in caps]
     subsets = {"": np.ones(len(test.features), bool), "_single": ~test.multi, "_multi": test.multi}
     out = []
     for row in rows:
@@ -379,7 +417,7 @@ def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tup
             if suffix and row.name not in SPLIT_ROWS:
                 continue
             runs = [score(texts[r][keep], g["motion"][keep], real[keep], g["mm"] if not suffix else None, r,
-                          all_text, caps[r][keep], styles[r][keep], head, [p for p, k in zip(g["positions"], keep) if k])
+                          targets[r].subset(keep), head, [p for p, k in zip(g["positions"], keep) if k])
                     for r, g in enumerate(gens)]
             label = row.label + {"": "", "_single": ", single-action", "_multi": ", multi-action"}[suffix]
             seconds = None if suffix else float(np.mean([g["seconds"] for g in gens]))
@@ -390,6 +428,6 @@ def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tup
             main["real_sentences"] = sentence_results(sentence_motions(row, cache, sentence_seeds, threads))
             main["real_sentences_passed"] = sum(sentence_passed(s) for s in main["real_sentences"])
         log(f"{row.name}: R-precision {np.round(main['r_precision'], 3).tolist()}, against all captions "
-            f"{np.round(main['r_precision_all'], 3).tolist()}, FID {main['fid']:.3f}, style {main['style_accuracy']}, "
+            f"{np.round(main['r_precision_all'], 3).tolist()}, descriptions {np.round(main['r_precision_described'], 3).tolist()}, FID {main['fid']:.3f}, style {main['style_accuracy']}, "
             f"skating {main['skating']:.3f}, pops p99.9 {main['pop_p999']:.2f} ({time.monotonic() - t0:.0f} s)")
     return out
