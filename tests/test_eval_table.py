@@ -177,3 +177,12 @@ def test_report_shows_the_new_columns(tmp_path):
     assert "| Ours (`ours`) | 0.030 ± 0.000 | 3.400 ± 0.000 | 18.000 ± 0.000 | 0 of 64 | 1 of 64 | 1 of 2 |" in md
     assert "| 0 of 64 | 1.5 ± 0.7 of 64 | – |" in md  # the ground truth's floating clips averaged over repeats
     assert "| jump | 1 | 1 |" in md and "| kick-side left | 1 | 0 |" in md and "| all | 2 | 1 |" in md
+
+
+def test_a_missing_model_folder_fails_before_any_row_is_generated(tmp_path):
+    from pgt2m_engine.errors import Pgt2mError
+    from pgt2m_engine.evaluation.table import Row, build_table
+
+    with pytest.raises(Pgt2mError, match="no model.json"):
+        build_table([Row("ours", "shipped"), Row("no_pose", "missing", model=str(tmp_path / "none"))], repeats=1,
+                    cache=tmp_path, log=lambda *_: None)

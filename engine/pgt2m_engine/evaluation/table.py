@@ -396,6 +396,9 @@ def build_table(rows: list[Row], repeats: int, limit: int | None = None, mm: tup
                 cache: Path | None = None, log=print, threads: int = 2, sentence_seeds: int = SENTENCE_SEEDS) -> list[dict]:
     from .realism import sentence_passed
 
+    for row in rows:  # a missing model folder or memory fails now, not after an hour of other rows
+        if not row.real:
+            _row_key(row)
     evaluator = Evaluator(threads=threads)
     head = StyleHead.load(evaluator_sha=evaluator.sha)
     test = load_test_set(limit)
