@@ -171,3 +171,14 @@ def test_a_still_body_is_held_on_every_second_frame_of_its_span_clear_of_keys():
     got = still_frames([(0, 20), (20, 40)], [False, True], taken=[30], gap=4)
     assert got[0] == 20 and all(b - a == HOLD_EVERY for a, b in zip(got, got[1:]) if b < 26)
     assert all(20 <= f < 40 and abs(f - 30) >= 4 for f in got)
+
+
+def test_a_target_with_a_wider_falloff_is_settled_into_more_slowly():
+    from pgt2m_engine.sampling.guidance import FALLOFF_FRAMES, PoseTarget, impute
+
+    x0 = np.zeros((1, 80, 140), np.float32)
+    quick = impute(x0, [PoseTarget(40, np.ones(132, np.float32))])[0, :, 4]
+    slow = impute(x0, [PoseTarget(40, np.ones(132, np.float32), falloff=2 * FALLOFF_FRAMES)])[0, :, 4]
+    assert quick[40] == slow[40] == pytest.approx(1.0)
+    assert np.abs(np.diff(slow)).max() < 0.6 * np.abs(np.diff(quick)).max()
+    assert slow[40 - 2 * int(FALLOFF_FRAMES)] == pytest.approx(quick[40 - int(FALLOFF_FRAMES)], rel=1e-5)

@@ -103,3 +103,23 @@ def test_postures_that_a_sub_action_ends_in(text, holds):
     from pgt2m_engine.text.postures import holds_posture
 
     assert holds_posture(text) is holds
+
+
+def test_a_seated_pose_on_a_chair_has_its_feet_on_the_floor():
+    """The corpus's sitting dangles its legs from playground equipment: on a 0.45 m seat, the
+    shins turn at the knees until the feet reach the floor, the thighs and the body unchanged."""
+    from pgt2m_engine.memory.pose import encode_pose, pose_positions, seated_on
+    from pgt2m_engine.motion.rotations import quat_from_axis_angle
+    from pgt2m_engine.motion.skeleton import JOINT_INDEX as J
+
+    rot = np.zeros((22, 4))
+    rot[:, 0] = 1.0
+    for side in ("left", "right"):  # thighs level, shins straight on: a body sitting high up with its legs out
+        rot[J[f"{side}_hip"]] = quat_from_axis_angle(np.array([-np.pi / 2, 0.0, 0.0]))
+    dangling = encode_pose(rot)
+    before = pose_positions(dangling)
+    pelvis = 0.45 + 0.10
+    after = pose_positions(seated_on(dangling, pelvis))
+    assert after[J["pelvis"], 2] == pytest.approx(pelvis, abs=0.02)  # the lowest sole on the floor under the seat
+    np.testing.assert_allclose(after[[J["left_knee"], J["right_knee"]]] - after[J["pelvis"]],
+                               before[[J["left_knee"], J["right_knee"]]] - before[J["pelvis"]], atol=1e-6)

@@ -25,11 +25,13 @@ from .control.keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import Backing, nearest_known
 from .memory.default import MEMORY_ASSET, open_retriever
+from .memory.pose import pose_positions, seated_on
 from .memory.retrieve import Guide, Retriever
+from .motion.support import PELVIS_ABOVE_SEAT, seatedness
 from .onnx_model import MotionModel
 from .plans import SubActionPlan, performances, turn_targets_of
 from .progress import GenerationCancelled, OnStep
-from .sampling.guidance import GUIDE_GAP, PoseTarget, held_frames, spread_frames, still_frames
+from .sampling.guidance import FALLOFF_FRAMES, GUIDE_GAP, PoseTarget, held_frames, spread_frames, still_frames
 from .sampling.windows import Window, plan_windows
 from .settings import GenerationError, Settings
 from .control.spans import SpanError, frame_weights, layout_spans
@@ -63,6 +65,9 @@ SAMPLING_REVISION = 3
 # seconds per footfall of a walk: the median over the corpus's 585 training walks of three or
 # more footfalls (corpus.observed.steps), what "takes three steps" lasts per step
 STEP_SECONDS = 0.6
+# Gaussian sigma (frames) of a posture's pull: sitting or lying down takes about a second, where
+# the 0.15 s of a passing guide pose dropped a sitter 0.45 m in four frames
+SETTLE_FRAMES = 6.0
 MIN_STILL_SECONDS = 0.5  # counts that leave less of the clip than this stretch to fill it instead
 # the frames a still body holds: ground velocity, heading change, foot contacts
 STILL_COLUMNS = np.r_[GROUND_VELOCITY, 3, CONTACT_FEATURES]
@@ -286,9 +291,12 @@ class Generator:
         postures, keys) and the turn targets; appends what the user should hear to ``warnings``."""
         windows = plan_windows(n, self.model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, read, spans, emb, guides, prompt_emb)
-        # a sub-action done N times has its guide pose imposed once in each performance
-        owners = [i for i, p in enumerate(plans) for _ in range(performances(p))]
-        at_phase = [a + int(round((k + self.retriever.phase(guides[i].pose_id)) / performances(plans[i]) * (b - a - 1)))
+        # a sub-action done N times has its guide pose imposed once in each performance; a picked
+        # pose in each performance its span has room for, so it decides the whole span
+        reps = [performances(p) if i not in picked else max(performances(p), round((b - a) / GENERATED_FPS / p.seconds))
+                for i, (p, (a, b)) in enumerate(zip(plans, spans))]
+        owners = [i for i, r in enumerate(reps) for _ in range(r)]
+        at_phase = [a + int(round((k + self.retriever.phase(guides[i].pose_id)) / reps[i] * (b - a - 1)))
                     for k, i, (a, b) in ((owners[:j].count(i), i, spans[i]) for j, i in enumerate(owners))]
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
         placed = spread_frames(at_phase, [spans[i] for i in owners], keyed, GUIDE_GAP,
@@ -297,10 +305,12 @@ class Generator:
         warnings += [f"sub-action {i + 1} ({timeline.entries[i].text!r}): the picked pose has no frame {GUIDE_GAP} frames clear of "
                      "the keyed poses, so it guides the motion without being imposed" for i in sorted(picked) if guide_frames[i] is None]
         still = [stands_still(t) for t in read]  # the body's stillness is imposed, not a pose the memory has
-        targets = [self._guide_target(guides[i], f, settings.pose_strength) for f, i in zip(placed, owners)
-                   if f is not None and not still[i]]
-        targets += [self._held_target(guides[i], f, settings.pose_strength)
-                    for i, f in held_frames(guide_frames, spans, [holds_posture(t) for t in read], keyed, GUIDE_GAP)]
+        holds = [holds_posture(t) for t in read]
+        imposed = [self._on_seat(g, settings.seat_height) if hold else g for g, hold in zip(guides, holds)]
+        targets = [self._guide_target(imposed[i], f, settings.pose_strength, SETTLE_FRAMES if holds[i] else FALLOFF_FRAMES)
+                   for f, i in zip(placed, owners) if f is not None and not still[i]]
+        targets += [self._held_target(imposed[i], f, settings.pose_strength)
+                    for i, f in held_frames(guide_frames, spans, holds, keyed, GUIDE_GAP)]
         targets += [self._still_target(f) for f in still_frames(spans, still, keyed, GUIDE_GAP)]
         targets += constraints.pose_targets(self.model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
@@ -334,15 +344,23 @@ class Generator:
             prompt_emb = _unit(prompt_emb + pose_emb.mean(axis=0))
         return emb, prompt_emb
 
-    def _guide_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
+    def _guide_target(self, guide: Guide, frame: int, strength: float, falloff: float = FALLOFF_FRAMES) -> PoseTarget:
         """The imputation target of a guide pose at ``frame``: its rotations, and its root height
         where the memory knows the height it was taken at (else the model decides the height, and a
         crouch's bent legs can end up under a standing pelvis, straightened by the foot cleanup)."""
         height = self.retriever.height(guide.pose_id)
         if not np.isfinite(height):
-            return PoseTarget(frame, self.model.normalise(guide.pose), strength=strength)
+            return PoseTarget(frame, self.model.normalise(guide.pose), strength=strength, falloff=falloff)
         values = np.concatenate([[height], guide.pose])
-        return PoseTarget(frame, self.model.normalise(values, HEIGHT_AND_ROTATIONS), HEIGHT_AND_ROTATIONS, strength)
+        return PoseTarget(frame, self.model.normalise(values, HEIGHT_AND_ROTATIONS), HEIGHT_AND_ROTATIONS, strength, falloff)
+
+    @staticmethod
+    def _on_seat(guide: Guide, seat_height: float) -> Guide:
+        """A seated posture's guide with its feet brought down to the floor in front of a seat at
+        ``seat_height`` (its pose token, what the denoiser reads, stays the memory's)."""
+        if seatedness(pose_positions(guide.pose)[None])[0] < 0.5:
+            return guide
+        return replace(guide, pose=seated_on(guide.pose, seat_height + PELVIS_ABOVE_SEAT))
 
     def _held_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
         """A held posture's target at ``frame``: the guide's, and no travel over the ground (a

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion.kinematics import forward_kinematics
-from ..motion.rotations import qmul, qrot, quat_from_sixd, sixd_from_quat, yaw_quat
-from ..motion.skeleton import FOOT_JOINTS, NUM_JOINTS, PARENTS, REST_OFFSETS, SOLE_HEIGHT
+from ..motion.rotations import qconj, qmul, qrot, quat_between, quat_from_sixd, sixd_from_quat, yaw_quat
+from ..motion.skeleton import ANKLE_SOLE_HEIGHT, FOOT_JOINTS, JOINT_INDEX, NUM_JOINTS, PARENTS, REST_OFFSETS, SOLE_HEIGHT
 
 POSE_DIM = NUM_JOINTS * 6
 
@@ -52,3 +52,29 @@ def pose_positions(pose: np.ndarray) -> np.ndarray:
     soles = pos[0, FOOT_JOINTS, 2] - SOLE_HEIGHT
     pos[..., 2] -= soles.min()
     return pos[0]
+
+
+
+_LEGS = tuple((JOINT_INDEX[f"{s}_hip"], JOINT_INDEX[f"{s}_knee"], JOINT_INDEX[f"{s}_ankle"]) for s in ("left", "right"))
+
+
+def seated_on(pose: np.ndarray, pelvis_height: float) -> np.ndarray:
+    """Seated pose ``(132,)`` with each shin turned at the knee so the ankle reaches the floor
+    when the pelvis joint is ``pelvis_height`` (m) up, leaning forward as far as the shin must
+    (straight down where it cannot reach); each foot keeps its world orientation. The corpus's
+    only sitting is on playground equipment with the legs dangling, which on a chair leaves the
+    feet hanging 0.3 m above the floor."""
+    rot = decode_pose(pose)
+    pos, glob = forward_kinematics(rot[None], np.zeros((1, 3)), REST_OFFSETS, PARENTS)
+    pos, glob = pos[0], glob[0]
+    for hip, knee, ankle in _LEGS:
+        shin = pos[ankle] - pos[knee]
+        length = float(np.linalg.norm(shin))
+        drop = min(pelvis_height + pos[knee, 2] - pos[0, 2] - ANKLE_SOLE_HEIGHT, length)  # knee height over the ankle on the floor
+        ahead = np.array([shin[0], shin[1], 0.0])
+        ahead = ahead / np.linalg.norm(ahead) if np.linalg.norm(ahead) > 1e-3 else np.array([0.0, -1.0, 0.0])
+        want = ahead * np.sqrt(max(length**2 - max(drop, 0.0) ** 2, 0.0)) - np.array([0.0, 0.0, max(drop, 0.0)])
+        knee_world = qmul(quat_between(shin, want), glob[knee])
+        rot[knee] = qmul(qconj(glob[hip]), knee_world)
+        rot[ankle] = qmul(qconj(knee_world), glob[ankle])  # the foot keeps its world orientation
+    return encode_pose(rot)

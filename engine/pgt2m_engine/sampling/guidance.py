@@ -29,12 +29,14 @@ GUIDE_GAP = 8  # frames: guide poses no closer than this to each other or to a k
 class PoseTarget:
     """A pose the motion must pass through: at ``frame``, the normalised feature ``values`` of
     ``columns`` (a guide pose: the 22 rotations as 6D, ``(132,)``; a keyed pose: the root height
-    as well), pulled in with ``strength`` (1 = exactly there)."""
+    as well), pulled in with ``strength`` (1 = exactly there) over ``falloff`` frames around
+    (a body settling into a posture takes longer than one passing through a pose)."""
 
     frame: int
     values: np.ndarray
     columns: slice | np.ndarray = field(default_factory=lambda: ROTATION_FEATURES)
     strength: float = 1.0
+    falloff: float = FALLOFF_FRAMES  # Gaussian sigma (frames) of its pull on the frames around
 
 
 def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
@@ -64,7 +66,7 @@ def impute(x0: np.ndarray, targets: list[PoseTarget]) -> np.ndarray:
             groups.append([target])
     for group in groups:
         cols = _column_index(group[0].columns)
-        reaches = [_falloff(t.frame, n) for t in group]
+        reaches = [_falloff(t.frame, n, t.falloff) for t in group]
         hit = np.unique(np.concatenate([np.arange(lo, hi) for lo, hi, _ in reaches]))  # the frames any target moves
         at = np.full(n, -1)
         at[hit] = np.arange(len(hit))
@@ -96,11 +98,11 @@ def key_weights(frames: list[int], n_frames: int) -> np.ndarray:
     return out
 
 
-def _falloff(frame: int, n_frames: int) -> tuple[int, int, np.ndarray]:
+def _falloff(frame: int, n_frames: int, sigma: float = FALLOFF_FRAMES) -> tuple[int, int, np.ndarray]:
     """The frames ``[lo, hi)`` a pull at ``frame`` reaches and its Gaussian weights there."""
-    reach = int(np.ceil(REACH * FALLOFF_FRAMES))
+    reach = int(np.ceil(REACH * sigma))
     lo, hi = max(frame - reach, 0), min(frame + reach + 1, n_frames)
-    return lo, hi, np.exp(-0.5 * ((np.arange(lo, hi) - frame) / FALLOFF_FRAMES) ** 2)
+    return lo, hi, np.exp(-0.5 * ((np.arange(lo, hi) - frame) / sigma) ** 2)
 
 
 def _column_index(columns: slice | np.ndarray) -> np.ndarray:
