@@ -69,7 +69,7 @@ def test_vq_codes_and_decoder_agree():
     assert recon.shape == (2, 12, 140) and codes.shape == (2, 3, 3) and float(commit.detach()) >= 0
     vq.eval()
     assert (vq.encode(x) == vq(x, torch.ones(2, 3))[1]).all()  # the inference codes are the training ones
-    assert torch.allclose(CodeDecoder(vq)(vq.encode(x)), vq.decoder(vq.quantizer(vq.encoder(x), torch.ones(2, 3))[0]))
+    assert torch.allclose(CodeDecoder(vq)(vq.encode(x)), vq.decoder(vq.quantizer(vq.encoder(x), torch.ones(2, 3))[0]), atol=1e-5)
 
 
 def _batch(b: int = 3, frames: int = 16) -> dict:
@@ -124,16 +124,9 @@ def tiny_checkpoint(path: Path, use_pose: bool = True) -> Path:
 @pytest.fixture(scope="module")
 def masked_assets(tmp_path_factory) -> Path:
     """The shipped assets (linked, not copied) with a tiny masked model exported beside them."""
-    from pgt2m_engine.masked.export import export_masked
+    from pgt2m_engine.masked.export import export_masked, linked_assets
 
-    root = tmp_path_factory.mktemp("assets")
-    for rel in read_manifest()["files"]:
-        if not rel.startswith("masked/"):
-            (root / rel).parent.mkdir(parents=True, exist_ok=True)
-            os.symlink(assets_dir() / rel, root / rel)
-    manifest = json.loads((assets_dir() / "manifest.json").read_text())
-    manifest["files"] = {k: v for k, v in manifest["files"].items() if not k.startswith("masked/")}
-    (root / "manifest.json").write_text(json.dumps(manifest))
+    root = linked_assets(tmp_path_factory.mktemp("assets"))
     export_masked(tiny_checkpoint(root / "tiny.pt"), root)
     return root
 

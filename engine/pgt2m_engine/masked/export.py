@@ -102,3 +102,19 @@ def export_masked(checkpoint: str | Path, root: Path | None = None, model_id: st
             "licence": data["licence"], "attribution": data["attribution"],
         }, root)
     return out
+
+
+def linked_assets(root: Path) -> Path:
+    """A new assets folder at ``root`` with every shipped asset but the masked model linked (not
+    copied) and a manifest of its own: where a second masked model (the no-pose twin, a test's
+    tiny model) is exported beside the shipped one."""
+    import os
+
+    shipped = assets_dir()
+    manifest = json.loads((shipped / "manifest.json").read_text())
+    manifest["files"] = {k: v for k, v in manifest["files"].items() if not k.startswith(f"{MASKED_DIR}/")}
+    for rel in manifest["files"]:
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        os.symlink(shipped / rel, root / rel)
+    write_text(root / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    return root
