@@ -186,3 +186,22 @@ def test_a_missing_model_folder_fails_before_any_row_is_generated(tmp_path):
     with pytest.raises(Pgt2mError, match="no model.json"):
         build_table([Row("ours", "shipped"), Row("no_pose", "missing", model=str(tmp_path / "none"))], repeats=1,
                     cache=tmp_path, log=lambda *_: None)
+
+
+@pytest.mark.data
+def test_the_shipped_evaluator_and_style_head_never_saw_a_test_clip(shared_data):
+    import json
+
+    from pgt2m_engine.assets import assets_dir
+    from pgt2m_engine.corpus.build import Corpus, build_corpus
+    from pgt2m_engine.evaluation.style import STYLES, StyleHead, sample_style
+
+    build_corpus(data_dir=shared_data)
+    samples = Corpus().samples
+    test = {g["clip"] for s in samples if s["split"] == "test" for g in s["segments"]}
+    trained = json.loads((assets_dir() / "evaluator" / "evaluator.json").read_text())["trained_on"]["source_clips"]
+    assert test and not test & set(trained)
+    head = StyleHead.load()
+    styled_train = {s["segments"][0]["clip"] for s in samples if s["split"] == "train" and sample_style(s)}
+    assert head.meta["train_source_clips"] == len(styled_train) and not styled_train & test
+    assert head.w.shape[1] == len(STYLES) == 15 and head.meta["test"]["accuracy"] > 0.9
