@@ -128,7 +128,8 @@ class PGT2M_OT_split(_JobOperator, bpy.types.Operator):
             clean_prompt(settings.prompt)  # a bad prompt is reported at once, before any loading
         except Pgt2mError as exc:
             return self.fail(_one_line(exc))
-        job = state.SplitJob(state.SESSION, settings.seed, prompt=settings.prompt, scene_name=context.scene.name)
+        job = state.SplitJob(state.SESSION, settings.seed, prompt=settings.prompt, scene_name=context.scene.name,
+                             seconds=max(settings.seconds, defaults.MIN_SECONDS))
         return self.run_job(context, job)
 
 

@@ -113,11 +113,12 @@ class Session:
                 self._generator = Generator(model=model, encoder=encoder)
             return self._generator
 
-    def split(self, prompt: str) -> list[SubActionPlan]:
-        """The prompt's sub-actions with proposed durations and coverage warnings; raises
+    def split(self, prompt: str, seconds: float | None = None) -> list[SubActionPlan]:
+        """The prompt's sub-actions with proposed durations and coverage warnings, as Generate
+        lays them out over ``seconds`` (counts kept, a still body after counted steps); raises
         :class:`Pgt2mError` for an empty or too long prompt (before the model loads)."""
         split_prompt(prompt)
-        return self.generator().plan(prompt)
+        return self.generator().plan(prompt, seconds)
 
     def candidates(self, text: str, seed: int, sub_index: int, draw: int, cluster: int) -> list[Guide]:
         """Guide poses to offer for one sub-action: ``CANDIDATES_PER_CLUSTER`` from its
@@ -296,13 +297,14 @@ class SplitJob(Job):
 
     def __init__(self, session: Session, seed: int, prompt: str | None = None,
                  requests: list[tuple[int, str, int, int]] | None = None, picks: list[int] | None = None,
-                 scene_name: str = "") -> None:
+                 scene_name: str = "", seconds: float | None = None) -> None:
         super().__init__(session, scene_name)
         self.seed, self.prompt, self.requests, self.picks = seed, prompt, requests or [], picks or []
+        self.seconds = seconds
 
     def work(self) -> SplitResult:
         self.generator()
-        plans = self.session.split(self.prompt) if self.prompt is not None else None
+        plans = self.session.split(self.prompt, self.seconds) if self.prompt is not None else None
         requests = [(i, p.text, 0, 0) for i, p in enumerate(plans)] if plans is not None else self.requests
         self.total_steps = len(requests)
         out = []

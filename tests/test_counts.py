@@ -64,3 +64,18 @@ def test_a_counted_kick_is_guided_once_per_kick_and_a_still_body_stays_put():
     assert speed.mean() < 0.05  # standing, not walking on
     r = gen.generate("a person kicks twice", Settings(seconds=5.0, seed=1, steps=4))
     assert kicks(r.clip.positions()).count == 2
+
+
+def test_the_panels_plan_lays_out_as_generate_does():
+    """The add-on lays Split's plans out in proportion (operators._laid_out): with the clip's
+    seconds the plans already hold the counted layout, still body included."""
+    from pgt2m_engine.control.spans import layout_spans
+    from pgt2m_engine.generate import Generator, Settings
+
+    gen = Generator()
+    for prompt in ("a person takes three steps forward", "a person walks forward, then kicks twice"):
+        plans = gen.plan(prompt, 6.0)
+        spans = layout_spans([p.seconds for p in plans], [p.simultaneous_with for p in plans], 120)
+        tl = gen.timeline(prompt, Settings(seconds=6.0))
+        assert [p.text for p in plans] == [e.text for e in tl.entries]
+        assert spans == tl.spans(20.0)

@@ -105,10 +105,13 @@ class Generator:
         text = without_circles(text)
         return self.retriever.candidates(self.encoder.encode([text])[0], rng, top_clusters, per_cluster, text=text)
 
-    def plan(self, prompt: str) -> list[SubActionPlan]:
+    def plan(self, prompt: str, seconds: float | None = None) -> list[SubActionPlan]:
         """The prompt's sub-actions with proposed durations and coverage warnings (for a panel
-        that shows them before generating)."""
-        return self._split_and_plan(prompt)[2]
+        that shows them before generating); with ``seconds``, as :meth:`generate` lays them out
+        over that long (counted sub-actions keep their length, a still body may follow), so the
+        durations in proportion fill the clip as the generation's do."""
+        subs, emb, plans = self._split_and_plan(prompt)
+        return plans if seconds is None else self._counted_layout(subs, emb, plans, seconds)[2]
 
     def _split_and_plan(self, prompt: str) -> tuple[list[SubAction], np.ndarray, list[SubActionPlan]]:
         """Sub-actions, embeddings ``(1 + n, E)`` of the prompt and each sub-action, and plans."""

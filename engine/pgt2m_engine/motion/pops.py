@@ -2,8 +2,8 @@
 
 A pop is a joint whose velocity jumps from one frame to the next: a kick whose foot goes from
 the floor to hip height in one frame, a guide pose the sampler reached too abruptly. Real
-capture at 20 fps changes a joint's velocity by more than 6 m/s in one frame (120 m/s²) on
-about one joint-frame in 40,000 (the corpus's test clips), so above that the motion is eased:
+capture at 20 fps changes a joint's velocity by more than 4 m/s in one frame (80 m/s²) on 0.03 %
+of its joint-frames (178 of 573,936 in the corpus's test clips), so above that the motion is eased:
 the rotations of the joints that carry the popping joint (its ancestors below the pelvis; the
 pelvis and the root translation where the pelvis itself pops) are averaged over a few frames
 either side, blended in around the pop and out again, with a wider average each round until
