@@ -158,25 +158,21 @@ def test_exported_graphs_match_torch(masked_assets):
 
 
 @needs_model
-def test_masked_generation_runs_the_same_downstream(masked_assets, tmp_path):
+def test_masked_generation_runs_the_same_downstream(masked_assets, tmp_path, capfd):
     """``pgt2m generate --base masked``: a clip of the asked length, through cleanup, support and
     the clip file, with keys and loops handled by the diffusion model's projections."""
-    import subprocess
-    import sys
-
     from pgt2m_engine import places
+    from pgt2m_engine.cli import main
     from pgt2m_engine.generate import Generator, Settings
     from pgt2m_engine.motion.clip import load_clip
     from pgt2m_engine.onnx_model import open_model
 
-    env = dict(os.environ, PGT2M_ASSETS=str(masked_assets), OMP_NUM_THREADS="1")
     out = tmp_path / "m.npz"
-    run = subprocess.run([sys.executable, "-m", "pgt2m_engine", "generate", "a person walks forward, then waves",
-                          "--base", "masked", "--seconds", "3", "--out", str(out), "--json", "--threads", "1"],
-                         env=env, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
+    with places.using("assets", masked_assets):
+        assert main(["generate", "a person walks forward, then waves", "--base", "masked", "--seconds", "3", "--out", str(out),
+                     "--json", "--threads", "1"]) == 0
     clip = load_clip(out)
-    report = json.loads(run.stdout)
+    report = json.loads(capfd.readouterr().out)
     assert clip.num_frames == 60 and clip.model.startswith("pgt2m-masked@") and report["generation"]["steps"] == 10
     assert np.isfinite(clip.positions()).all() and clip.positions()[..., 2].min() > -0.05  # on the ground, not under it
     with places.using("assets", masked_assets):
@@ -184,8 +180,8 @@ def test_masked_generation_runs_the_same_downstream(masked_assets, tmp_path):
         loop = gen.generate("a person walks forward", Settings(seconds=2.0, steps=3, loop=True))
         assert loop.clip.generation["loop"] and np.allclose(loop.clip.positions()[0, :, 2], loop.clip.positions()[-1, :, 2],
                                                             atol=0.05)
-        long = gen.generate("a person walks forward, then waves", Settings(seconds=12.0, steps=2))
-        assert long.clip.num_frames == 240 and long.clip.generation["windows"] == 2
+        long = gen.generate("a person walks forward, then waves", Settings(seconds=11.0, steps=2))
+        assert long.clip.num_frames == 220 and long.clip.generation["windows"] == 2
         # a keyed pose: the tokens around it are sampled again, and the pose is the key's at its frame
         from pgt2m_engine.control.constraints import Constraints
         from pgt2m_engine.control.keys import Key
@@ -208,3 +204,24 @@ def test_bad_base_and_missing_masked_model_are_one_line_errors(tmp_path):
         run = subprocess.run([sys.executable, "-m", "pgt2m_engine", "generate", "a person walks", "--base", "masked",
                               "--out", str(tmp_path / "x.npz")], capture_output=True, text=True, timeout=60)
         assert run.returncode == 2 and "no masked model" in run.stderr and not (tmp_path / "x.npz").exists()
+
+
+@needs_model
+def test_bench_generate_reports_the_masked_base(masked_assets, capfd):
+    from pgt2m_engine import places
+    from pgt2m_engine.cli import main
+
+    with places.using("assets", masked_assets):
+        assert main(["bench", "generate", "--base", "masked", "--repeats", "1", "--json"]) == 0
+    report = json.loads(capfd.readouterr().out)
+    assert report["base"] == "masked" and report["steps"] == 10 and report["model"].startswith("pgt2m-masked@")
+    assert report["end_to_end_s"] > 0 and report["denoiser_gflops"] is None
+
+
+def test_train_flags_the_masked_model_does_not_take_are_one_line_errors(capfd):
+    from pgt2m_engine.cli import main
+
+    for flags, words in ((["--init", "assets/model"], "--init: not for --base masked"), (["--stage", "both"], "--stage 'both'")):
+        assert main(["train", "--base", "masked", *flags]) == 2
+        err = capfd.readouterr().err
+        assert words in err and err.strip().count("\n") == 0
