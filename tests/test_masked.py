@@ -6,7 +6,6 @@ randomly initialised model exported to ONNX and generated with through the whole
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import asdict
 from pathlib import Path
 

@@ -36,7 +36,7 @@ from ..memory.default import MEMORY_ASSET
 from ..memory.retrieve import Retriever
 from ..memory.store import load_memory
 from ..model.data import Batch, TrainSet, make_batch, prepare
-from ..model.loader import StepBatches, step_rng
+from ..model.loader import StepBatches
 from ..model.train import corpus_data, learning_rate, read_resume, run_folder
 from ..text.encoder import TextEncoder
 from .config import MaskedRunConfig, MaskedTrainConfig
