@@ -61,7 +61,7 @@ class Result:
 
 # bumped whenever the same model, assets and settings generate other motion (how guide poses are
 # imputed, what the denoiser reads): caches of generated motion (pgt2m eval table) key on it
-SAMPLING_REVISION = 3
+SAMPLING_REVISION = 4
 # seconds per footfall of a walk: the median over the corpus's 585 training walks of three or
 # more footfalls (corpus.observed.steps), what "takes three steps" lasts per step
 STEP_SECONDS = 0.6
@@ -250,6 +250,7 @@ class Generator:
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)  # guide draws first, then the sampling noise
         read = [without_circles(e.text) for e in timeline.entries]  # as ``emb`` was made (:meth:`embed`)
+        emb = _still_reads_before(emb, timeline, read)
         guides, picked = self._guides(timeline, emb, read, settings, rng)
         emb, prompt_emb = self._with_picked_texts(emb, prompt_emb, {i: guides[i] for i in picked})
         times["retrieve"] = time.perf_counter() - t0
@@ -296,7 +297,8 @@ class Generator:
         cond = self._window_conditions(windows, timeline, read, spans, emb, guides, prompt_emb)
         # a sub-action done N times has its guide pose imposed once in each performance; a picked
         # pose in each performance its span has room for, so it decides the whole span
-        reps = [performances(p) if i not in picked else max(performances(p), round((b - a) / GENERATED_FPS / p.seconds))
+        still = [stands_still(t) for t in read]  # the body's stillness is imposed, not a pose the memory has
+        reps = [0 if still[i] else performances(p) if i not in picked else max(performances(p), round((b - a) / GENERATED_FPS / p.seconds))
                 for i, (p, (a, b)) in enumerate(zip(plans, spans))]
         owners = [i for i, r in enumerate(reps) for _ in range(r)]
         at_phase = [a + int(round((k + self.retriever.phase(guides[i].pose_id)) / reps[i] * (b - a - 1)))
@@ -304,14 +306,13 @@ class Generator:
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
         placed = spread_frames(at_phase, [spans[i] for i in owners], keyed, GUIDE_GAP,
                                {j for j, i in enumerate(owners) if i in picked})
-        guide_frames = [next(f for f, i in zip(placed, owners) if i == k) for k in range(len(guides))]
+        guide_frames = [next((f for f, i in zip(placed, owners) if i == k), None) for k in range(len(guides))]
         warnings += [f"sub-action {i + 1} ({timeline.entries[i].text!r}): the picked pose has no frame {GUIDE_GAP} frames clear of "
                      "the keyed poses, so it guides the motion without being imposed" for i in sorted(picked) if guide_frames[i] is None]
-        still = [stands_still(t) for t in read]  # the body's stillness is imposed, not a pose the memory has
         holds = [holds_posture(t) for t in read]
         imposed = [self._on_seat(g, settings.seat_height) if hold else g for g, hold in zip(guides, holds)]
         targets = [self._guide_target(imposed[i], f, settings.pose_strength, SETTLE_FRAMES if holds[i] else FALLOFF_FRAMES)
-                   for f, i in zip(placed, owners) if f is not None and not still[i]]
+                   for f, i in zip(placed, owners) if f is not None]
         targets += [self._held_target(imposed[i], f, settings.pose_strength)
                     for i, f in held_frames(guide_frames, spans, holds, keyed, GUIDE_GAP)]
         targets += [self._still_target(f) for f in still_frames(spans, still, keyed, GUIDE_GAP)]
@@ -410,6 +411,21 @@ class Generator:
         slot_mask = (np.arange(slots)[None] < np.array([len(m) for m in members])[:, None]).astype(np.float32)
         return {"f_text": f_text, "sub_text": sub_text,
                 "f_pose": self.model.pose_feature(poses, slot_mask), "frame_sub": frame_sub}
+
+
+
+def _still_reads_before(emb: np.ndarray, timeline: Timeline, read: list[str]) -> np.ndarray:
+    """``emb (k, E)`` with each sub-action that stands still reading the sequential sub-action
+    before it: the corpus has no standing still, and conditioned on "a person stands still" the
+    model raised an arm on every seed tried (wrists 0.1-0.35 m above the chest), where on what the
+    body just did, with the stillness imposed, it stands with its arms down."""
+    out = emb
+    for i, text in enumerate(read):
+        before = [j for j in range(i) if not timeline.entries[j].simultaneous]
+        if stands_still(text) and not timeline.entries[i].simultaneous and before:
+            out = out.copy() if out is emb else out
+            out[i] = out[before[-1]]
+    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
