@@ -124,6 +124,8 @@ def test_contact_sheet_has_a_title_sub_action_strips_and_guide_frames():
                       sub_actions=["a person walks", "a person sits"], guides=guides)
     idx = preview.frame_indices(40, 8)
     assert preview.guide_cells(clip, idx) == {1, 5} and preview.sub_action_at(clip, 25) == 1
+    unimposed = [guides[0], {"frames": [20, 40], "guide_frame": None}]  # a body standing still: no guide imposed
+    assert preview.guide_cells(MotionClip(rotations=clip.rotations, root_translation=trans, fps=20.0, guides=unimposed), idx) == {1}
     sheet = preview.make_contact_sheet(clip, frames=8, cols=4, cell=(60, 50))
     bare = preview.make_contact_sheet(clip, frames=8, cols=4, cell=(60, 50), labels=False)
     assert sheet.shape[1] == bare.shape[1] and sheet.shape[0] > bare.shape[0] + 5 * LINE_HEIGHT  # title block

@@ -78,8 +78,9 @@ def sub_action_at(clip: MotionClip, index: int) -> int | None:
 
 
 def guide_cells(clip: MotionClip, indices: np.ndarray) -> set[int]:
-    """The cells (positions in ``indices``) nearest each sub-action's guide-pose frame."""
-    return {int(np.abs(indices - g["guide_frame"]).argmin()) for g in clip.guides if "guide_frame" in g}
+    """The cells (positions in ``indices``) nearest each sub-action's guide-pose frame (none for a
+    guide that was not imposed: no room, or a body standing still)."""
+    return {int(np.abs(indices - g["guide_frame"]).argmin()) for g in clip.guides if g.get("guide_frame") is not None}
 
 
 def make_contact_sheet(
