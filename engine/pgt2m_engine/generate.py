@@ -61,7 +61,7 @@ class Result:
 
 # bumped whenever the same model, assets and settings generate other motion (how guide poses are
 # imputed, what the denoiser reads): caches of generated motion (pgt2m eval table) key on it
-SAMPLING_REVISION = 4
+SAMPLING_REVISION = 5
 # seconds per footfall of a walk: the median over the corpus's 585 training walks of three or
 # more footfalls (corpus.observed.steps), what "takes three steps" lasts per step
 STEP_SECONDS = 0.6
@@ -250,7 +250,6 @@ class Generator:
         t0 = time.perf_counter()
         rng = np.random.default_rng(settings.seed)  # guide draws first, then the sampling noise
         read = [without_circles(e.text) for e in timeline.entries]  # as ``emb`` was made (:meth:`embed`)
-        emb = _still_reads_before(emb, timeline, read)
         guides, picked = self._guides(timeline, emb, read, settings, rng)
         emb, prompt_emb = self._with_picked_texts(emb, prompt_emb, {i: guides[i] for i in picked})
         times["retrieve"] = time.perf_counter() - t0
@@ -411,21 +410,6 @@ class Generator:
         slot_mask = (np.arange(slots)[None] < np.array([len(m) for m in members])[:, None]).astype(np.float32)
         return {"f_text": f_text, "sub_text": sub_text,
                 "f_pose": self.model.pose_feature(poses, slot_mask), "frame_sub": frame_sub}
-
-
-
-def _still_reads_before(emb: np.ndarray, timeline: Timeline, read: list[str]) -> np.ndarray:
-    """``emb (k, E)`` with each sub-action that stands still reading the sequential sub-action
-    before it: the corpus has no standing still, and conditioned on "a person stands still" the
-    model raised an arm on every seed tried (wrists 0.1-0.35 m above the chest), where on what the
-    body just did, with the stillness imposed, it stands with its arms down."""
-    out = emb
-    for i, text in enumerate(read):
-        before = [j for j in range(i) if not timeline.entries[j].simultaneous]
-        if stands_still(text) and not timeline.entries[i].simultaneous and before:
-            out = out.copy() if out is emb else out
-            out[i] = out[before[-1]]
-    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
