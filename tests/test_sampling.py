@@ -182,3 +182,11 @@ def test_a_target_with_a_wider_falloff_is_settled_into_more_slowly():
     assert quick[40] == slow[40] == pytest.approx(1.0)
     assert np.abs(np.diff(slow)).max() < 0.6 * np.abs(np.diff(quick)).max()
     assert slow[40 - 2 * int(FALLOFF_FRAMES)] == pytest.approx(quick[40 - int(FALLOFF_FRAMES)], rel=1e-5)
+
+
+def test_a_guide_imposed_several_times_goes_at_its_phase_in_each_part_of_the_span():
+    from pgt2m_engine.sampling.guidance import phase_frames
+
+    owners, frames = phase_frames([(0, 41), (41, 61)], [0.25, 0.5], [2, 1])
+    assert owners == [0, 0, 1] and frames == [5, 25, 51]
+    assert phase_frames([(0, 20)], [0.5], [0]) == ([], [])  # a still body: never imposed

@@ -29,9 +29,9 @@ from .memory.pose import pose_positions, seated_on
 from .memory.retrieve import Guide, Retriever
 from .motion.support import PELVIS_ABOVE_SEAT, seatedness
 from .onnx_model import MotionModel
-from .plans import SubActionPlan, performances, turn_targets_of
+from .plans import SubActionPlan, impositions, turn_targets_of
 from .progress import GenerationCancelled, OnStep
-from .sampling.guidance import FALLOFF_FRAMES, GUIDE_GAP, PoseTarget, held_frames, spread_frames, still_frames
+from .sampling.guidance import FALLOFF_FRAMES, GUIDE_GAP, PoseTarget, held_frames, phase_frames, spread_frames, still_frames
 from .sampling.windows import Window, plan_windows
 from .settings import GenerationError, Settings
 from .control.spans import SpanError, frame_weights, layout_spans
@@ -294,14 +294,9 @@ class Generator:
         postures, keys) and the turn targets; appends what the user should hear to ``warnings``."""
         windows = plan_windows(n, self.model.max_frames, loop=settings.loop)
         cond = self._window_conditions(windows, timeline, read, spans, emb, guides, prompt_emb)
-        # a sub-action done N times has its guide pose imposed once in each performance; a picked
-        # pose in each performance its span has room for, so it decides the whole span
         still = [stands_still(t) for t in read]  # the body's stillness is imposed, not a pose the memory has
-        reps = [0 if still[i] else performances(p) if i not in picked else max(performances(p), round((b - a) / GENERATED_FPS / p.seconds))
-                for i, (p, (a, b)) in enumerate(zip(plans, spans))]
-        owners = [i for i, r in enumerate(reps) for _ in range(r)]
-        at_phase = [a + int(round((k + self.retriever.phase(guides[i].pose_id)) / reps[i] * (b - a - 1)))
-                    for k, i, (a, b) in ((owners[:j].count(i), i, spans[i]) for j, i in enumerate(owners))]
+        times = [impositions(p, (b - a) / GENERATED_FPS, i in picked, still[i]) for i, (p, (a, b)) in enumerate(zip(plans, spans))]
+        owners, at_phase = phase_frames(spans, [self.retriever.phase(g.pose_id) for g in guides], times)
         keyed = [k.frame for k in constraints.keys if k.rotations is not None]
         placed = spread_frames(at_phase, [spans[i] for i in owners], keyed, GUIDE_GAP,
                                {j for j, i in enumerate(owners) if i in picked})

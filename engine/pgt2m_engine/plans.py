@@ -31,9 +31,15 @@ class SubActionPlan:
     count: StatedCount | None = None  # how many times (or steps) its words say
 
 
-def performances(plan: SubActionPlan) -> int:
-    """How many performances the sub-action's guide pose is imposed in: its count of times, else one."""
-    return plan.count.times if plan.count is not None and not plan.count.of_steps else 1
+def impositions(plan: SubActionPlan, seconds: float, picked: bool, still: bool) -> int:
+    """How many times a sub-action's guide pose is imposed over its ``seconds``: never for a body
+    standing still (its stillness is imposed instead), once in each performance its words count
+    ("kicks twice": the model does not repeat a kick on its own), and a picked pose once in each
+    performance the span has room for, so that it decides the whole span, not one moment of it."""
+    if still:
+        return 0
+    counted = plan.count.times if plan.count is not None and not plan.count.of_steps else 1
+    return max(counted, round(seconds / plan.seconds)) if picked else counted
 
 
 # the seed's own random stream for the directions of turns said without one: drawing them from

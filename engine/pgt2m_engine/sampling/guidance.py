@@ -113,6 +113,16 @@ def _same_columns(a: slice | np.ndarray, b: slice | np.ndarray) -> bool:
     return np.array_equal(_column_index(a), _column_index(b))
 
 
+def phase_frames(spans: list[tuple[int, int]], phases: list[float], times: list[int]) -> tuple[list[int], list[int]]:
+    """Where each imposition of a guide pose goes: its sub-action, and the frame at the pose's
+    ``phases[i]`` (0..1) within the k-th of ``times[i]`` equal parts of the span ``[a, b)``."""
+    owners, frames = [], []
+    for i, ((a, b), phase, n) in enumerate(zip(spans, phases, times)):
+        owners += [i] * n
+        frames += [a + int(round((k + phase) / n * (b - a - 1))) for k in range(n)]
+    return owners, frames
+
+
 def spread_frames(frames: list[int], spans: list[tuple[int, int]], taken: list[int], gap: int,
                   first: AbstractSet[int] = frozenset()) -> list[int | None]:
     """Guide frames at least ``gap`` frames from each other and from ``taken`` (keyed poses'):
