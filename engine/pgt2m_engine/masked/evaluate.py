@@ -34,21 +34,24 @@ class MaskedRow:
     random_selection: bool = True
 
 
-def rows(masked: str, twin: str) -> list[MaskedRow]:
-    """The rows: the diffusion model, the masked model and its no-pose twin (``masked``, ``twin``:
-    the assets folders holding them; "" = the shipped assets), and the masked model's Table 10
-    ablations that need no training."""
+def rows(masked: str, twin: str, no_temporal: str = "") -> list[MaskedRow]:
+    """The rows: the diffusion model, the masked model, its no-pose twin and (where
+    ``no_temporal`` names its folder) its twin without the temporal encoder (``masked``, ``twin``,
+    ``no_temporal``: the assets folders holding them; "" = the shipped assets), and the masked
+    model's Table 10 ablations that need no training."""
     return [
         MaskedRow("diffusion", "Diffusion base (shipped)", base="diffusion"),
         MaskedRow("masked", "Masked base, with pose", assets=masked),
         MaskedRow("masked_no_pose", "Masked base, no pose (same budget)", assets=twin),
+        *([MaskedRow("masked_no_temporal_encoder", "Masked base, w/o temporal encoder (same budget)", assets=no_temporal)]
+          if no_temporal else []),
         MaskedRow("masked_no_random_selection", "Masked base, w/o random selection", assets=masked, random_selection=False),
         MaskedRow("masked_no_text_split", "Masked base, w/o text splitting", assets=masked, split_text=False),
     ]
 
 
 def evaluate(chosen: list[MaskedRow], repeats: int, limit: int | None, threads: int = 1, guidance: float | None = None,
-             log=print) -> list[dict]:
+             pose_strength: float = 1.0, log=print) -> list[dict]:
     """The rows' summaries (:func:`..evaluation.table.summarise`); ``guidance`` overrides the masked rows'."""
     from .. import places
     from ..evaluation.evaluator import Evaluator
@@ -71,12 +74,13 @@ def evaluate(chosen: list[MaskedRow], repeats: int, limit: int | None, threads: 
             for r in range(repeats):
                 clips = [gen.generate(test.texts[caps[r][i]], Settings(
                     seconds=_seconds(test.features[i]), seed=100_000 * r + i, steps=BASE_STEPS[row.base],
-                    guidance=scale, split_text=row.split_text, random_selection=row.random_selection)).clip
+                    guidance=scale, split_text=row.split_text, random_selection=row.random_selection,
+                    pose_strength=pose_strength)).clip
                     for i in range(len(caps[r]))]
                 runs.append(score(texts[r], evaluator.embed_clips(clips), real, None, r))
         seconds = (time.monotonic() - t0) / repeats
         out.append(summarise(row.name, row.label, runs, seconds, len(test.features)) | {"model": gen.model.id, "base": row.base,
-                                                                                   "guidance": scale})
+                                                                                   "guidance": scale, "pose_strength": pose_strength})
         log(f"{row.name} ({gen.model.id}): R-precision {np.round(out[-1]['r_precision'], 3).tolist()}, FID {out[-1]['fid']:.3f}, "
             f"MM-Dist {out[-1]['mm_dist']:.3f}, diversity {out[-1]['diversity']:.3f} ({seconds:.0f} s a repeat)")
     return out
@@ -87,17 +91,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True, help="results JSON to write")
     p.add_argument("--masked", default="", help="assets folder holding the pose-guided masked model (default the shipped one)")
     p.add_argument("--twin", required=True, help="assets folder holding the no-pose twin in masked/")
+    p.add_argument("--no-temporal", default="", help="assets folder holding the twin trained without the temporal encoder")
     p.add_argument("--rows", help="comma-separated row names (default all)")
     p.add_argument("--repeats", type=int, default=1)
     p.add_argument("--guidance", type=float, help="the masked rows' guidance (default settings.BASE_GUIDANCE)")
+    p.add_argument("--pose-strength", type=float, default=1.0, help="every row's pose strength (default 1)")
     p.add_argument("--limit", type=int, help="test samples (default the whole split)")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
-    chosen = rows(args.masked, args.twin)
+    chosen = rows(args.masked, args.twin, args.no_temporal)
     if args.rows:
         names = args.rows.split(",")
         chosen = [r for r in chosen if r.name in names]
-    table = evaluate(chosen, args.repeats, args.limit, args.threads, args.guidance)
+    table = evaluate(chosen, args.repeats, args.limit, args.threads, args.guidance, args.pose_strength)
     write_text(args.out, json.dumps({"rows": table, "repeats": args.repeats, "limit": args.limit}, indent=1) + "\n")
     return 0
 
