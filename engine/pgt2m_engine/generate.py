@@ -20,7 +20,7 @@ import numpy as np
 from .assets import check_encoder_id, read_manifest, sha256_file, verify_file
 from .motion.clip import GENERATED_FPS, MotionClip
 from .control.constraints import Constraints
-from .motion.features import CONTACT_FEATURES, GROUND_VELOCITY, HEIGHT_AND_ROTATIONS
+from .motion.features import CONTACT_FEATURES, GROUND_VELOCITY, HEADING_CHANGE, HEIGHT_AND_ROTATIONS
 from .control.keys import keys_outside
 from .memory.action_stats import STATS_ASSET, ActionStats, load_action_stats
 from .memory.coverage import Backing, nearest_known
@@ -70,7 +70,7 @@ STEP_SECONDS = 0.6
 SETTLE_FRAMES = 6.0
 MIN_STILL_SECONDS = 0.5  # counts that leave less of the clip than this stretch to fill it instead
 # the frames a still body holds: ground velocity, heading change, foot contacts
-STILL_COLUMNS = np.r_[GROUND_VELOCITY, 3, CONTACT_FEATURES]
+STILL_COLUMNS = np.r_[GROUND_VELOCITY, HEADING_CHANGE, CONTACT_FEATURES]
 
 
 class Generator:
@@ -307,9 +307,10 @@ class Generator:
         imposed = [self._on_seat(g, settings.seat_height) if hold else g for g, hold in zip(guides, holds)]
         targets = [self._guide_target(imposed[i], f, settings.pose_strength, SETTLE_FRAMES if holds[i] else FALLOFF_FRAMES)
                    for f, i in zip(placed, owners) if f is not None]
-        targets += [self._held_target(imposed[i], f, settings.pose_strength)
-                    for i, f in held_frames(guide_frames, spans, holds, keyed, GUIDE_GAP)]
-        targets += [self._still_target(f) for f in still_frames(spans, still, keyed, GUIDE_GAP)]
+        held = {i: self._held_target(imposed[i], settings.pose_strength) for i, hold in enumerate(holds) if hold}
+        targets += [replace(held[i], frame=f) for i, f in held_frames(guide_frames, spans, holds, keyed, GUIDE_GAP)]
+        still_target = self._still_target()
+        targets += [replace(still_target, frame=f) for f in still_frames(spans, still, keyed, GUIDE_GAP)]
         targets += constraints.pose_targets(self.model.normalise)
         if self.stats is None and settings.turn_strength > 0 and not all(p.turn_stated for p in plans):
             warnings.append("these assets have no action statistics (export the model folder again): how far each sub-action "
@@ -360,18 +361,19 @@ class Generator:
             return guide
         return replace(guide, pose=seated_on(guide.pose, seat_height + PELVIS_ABOVE_SEAT))
 
-    def _held_target(self, guide: Guide, frame: int, strength: float) -> PoseTarget:
-        """A held posture's target at ``frame``: the guide's, and no travel over the ground (a
-        body sitting or lying does not glide along with the walk before it)."""
-        target = self._guide_target(guide, frame, strength)
+    def _held_target(self, guide: Guide, strength: float) -> PoseTarget:
+        """A held posture's target (at frame 0; each held frame takes a copy): the guide's, and no
+        travel over the ground (a body sitting or lying does not glide along with the walk before it)."""
+        target = self._guide_target(guide, 0, strength)
         columns = np.r_[GROUND_VELOCITY, target.columns]
         values = np.r_[self.model.normalise(np.zeros(2), GROUND_VELOCITY), target.values]
-        return PoseTarget(frame, values, columns, strength)
+        return PoseTarget(0, values, columns, strength)
 
-    def _still_target(self, frame: int) -> PoseTarget:
-        """A body standing still at ``frame``: no travel, no turn, both feet planted."""
+    def _still_target(self) -> PoseTarget:
+        """A body standing still (at frame 0; each still frame takes a copy): no travel, no turn,
+        both feet planted."""
         values = np.r_[np.zeros(3), np.ones(4)]
-        return PoseTarget(frame, self.model.normalise(values, STILL_COLUMNS), STILL_COLUMNS)
+        return PoseTarget(0, self.model.normalise(values, STILL_COLUMNS), STILL_COLUMNS)
 
     def _window_conditions(self, windows: list[Window], timeline: Timeline, read: list[str], spans: list[tuple[int, int]],
                            emb: np.ndarray, guides: list[Guide], prompt_emb: np.ndarray | None) -> dict[str, np.ndarray]:

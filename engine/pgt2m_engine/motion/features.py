@@ -25,6 +25,7 @@ from .skeleton import FOOT_JOINTS, NUM_JOINTS, SOLE_HEIGHT
 
 FEATURE_DIM = 140
 GROUND_VELOCITY = slice(1, 3)  # the root ground velocity
+HEADING_CHANGE = 3  # the heading change
 ROTATION_FEATURES = slice(4, 136)  # the 22 local rotations as 6D
 CONTACT_FEATURES = slice(136, 140)  # the foot contacts
 HEIGHT_AND_ROTATIONS = np.r_[0, 4:136]  # a pose placed at its height: root height and rotations

@@ -156,11 +156,16 @@ def held_frames(guide_frames: list[int | None], spans: list[tuple[int, int]], ho
     out = []
     for i, (f, (_, b), hold) in enumerate(zip(guide_frames, spans, holds)):
         if hold and f is not None:
-            out += [(i, t) for t in range(f + HOLD_EVERY, b, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]
+            out += [(i, t) for t in _every_other(f + HOLD_EVERY, b, taken, gap)]
     return out
 
 
 def still_frames(spans: list[tuple[int, int]], still: list[bool], taken: list[int], gap: int) -> list[int]:
     """The frames that hold a body still: every :data:`HOLD_EVERY`-th frame of each sub-action
     that stands ``still``, clear of ``taken`` (keyed frames) by ``gap``."""
-    return [t for (a, b), s in zip(spans, still) if s for t in range(a, b, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]
+    return [t for (a, b), s in zip(spans, still) if s for t in _every_other(a, b, taken, gap)]
+
+
+def _every_other(start: int, stop: int, taken: list[int], gap: int) -> list[int]:
+    """Every :data:`HOLD_EVERY`-th frame of ``[start, stop)`` at least ``gap`` from each of ``taken``."""
+    return [t for t in range(start, stop, HOLD_EVERY) if all(abs(t - k) >= gap for k in taken)]

@@ -43,15 +43,15 @@ def stated_count(text: str) -> StatedCount | None:
         after = words[i + 1] if i + 1 < len(words) else ""
         if word in TIMES:
             n, of_steps = TIMES[word], False
-        elif (word in UNITS or word.isdigit() or word in ("a", "one")) and after in _STEP_NOUNS:
-            n, of_steps = (1 if word in ("a", "one") else _number(word)), True
+        elif (word in UNITS or word.isdigit() or word == "a") and after in _STEP_NOUNS:
+            n, of_steps = (1 if word == "a" else _number(word)), True
         elif (word in UNITS or word.isdigit()) and (after in ("times", "time") or after in _PERFORMANCE_NOUNS):
             n, of_steps = _number(word), False
         else:
             continue
         if of_steps:
             return StatedCount(n, True) if 1 <= n <= MAX_COUNT else None
-        if _TURNING.search(text.lower()):
+        if _TURNING.search(" ".join(words)):
             return None
         return StatedCount(n, False) if 2 <= n <= MAX_COUNT else None
     return None
