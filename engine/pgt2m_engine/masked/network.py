@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from ..model.network import Block, ModelConfig, PoseEncoder, sinusoid
+from ..model.network import Block, ModelConfig, PoseEncoder, padding_mask, sinusoid
 
 
 @dataclass(frozen=True)
@@ -68,10 +68,7 @@ class TokenTransformer(nn.Module):
         hybrid = self.text(sub_text) + f_pose  # eq. 6, one per sub-action (B, S, d)
         tokens = h + torch.bmm(token_sub, hybrid) * keep[:, None, None]
         x = torch.cat([(self.text(f_text) * keep[:, None])[:, None], tokens], dim=1) + self.pe[: h.shape[1] + 1]
-        mask = None
-        if pad is not None:
-            pad = torch.cat([torch.zeros_like(pad[:, :1]), pad], dim=1)
-            mask = torch.zeros(pad.shape, dtype=x.dtype).masked_fill(pad, float("-inf"))[:, None, None, :]
+        mask = padding_mask(pad, x.dtype)
         for block in self.blocks:
             x = block(x, mask)
         return torch.bmm(self.norm(x[:, 1:]), self.head[layer]) + self.head_bias[layer][:, None]

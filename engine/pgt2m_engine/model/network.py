@@ -76,6 +76,15 @@ def sinusoid(n: int, d: int) -> torch.Tensor:
     return table
 
 
+def padding_mask(pad: torch.Tensor | None, dtype: torch.dtype) -> torch.Tensor | None:
+    """The attention mask ``(B, 1, 1, 1 + N)`` (-inf on padded frames) of frames ``pad (B, N)``
+    (True: padding) behind the one condition token, which is never padded; None without padding."""
+    if pad is None:
+        return None
+    pad = torch.cat([torch.zeros_like(pad[:, :1]), pad], dim=1)
+    return torch.zeros(pad.shape, dtype=dtype).masked_fill(pad, float("-inf"))[:, None, None, :]
+
+
 class PoseEncoder(nn.Module):
     """Guide poses of the sub-actions in order ``(B, S, P)`` -> one token each ``(B, S, d)``;
     ``slot_mask (B, S)`` is 1 on used slots, 0 on empty ones (zero tokens, which no frame reads)."""
@@ -131,10 +140,7 @@ class Denoiser(nn.Module):
         cond = self.time(self.t_table[t]) + self.text(f_text) * keep[:, None]
         n = x_t.shape[1]
         h = torch.cat([cond[:, None], frames], dim=1) + self.pe[: n + 1]
-        mask = None
-        if pad is not None:
-            pad = torch.cat([torch.zeros_like(pad[:, :1]), pad], dim=1)
-            mask = torch.zeros(pad.shape, dtype=h.dtype).masked_fill(pad, float("-inf"))[:, None, None, :]
+        mask = padding_mask(pad, h.dtype)
         for block in self.blocks:
             h = block(h, mask)
         return self.out(self.norm(h[:, 1:]))
