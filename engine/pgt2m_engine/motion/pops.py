@@ -70,7 +70,7 @@ def ease_pops(clip: MotionClip, limit: float = POP_ACCELERATION) -> MotionClip:
         if not bad.any():
             break
         eased = (bad[:, :, None] & _CARRIERS[None]).any(axis=1)  # (F, J): rotations to ease at each frame
-        weight = np.stack([ramp_max(eased[:, k].astype(np.float64), half + 1) for k in range(NUM_JOINTS)], axis=1)
+        weight = ramp_max(eased.astype(np.float64), half + 1)  # (F, J): ramp_max runs along time, column by column
         joints = np.flatnonzero(weight.any(axis=0))
         rot[:, joints] = eased_rotations(rot[:, joints], weight[:, joints, None], half)
         if weight[:, 0].any():
